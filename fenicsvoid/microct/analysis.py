@@ -16,7 +16,9 @@ Choices the spec leaves open:
   d_vf/Φ_vf take the union of the tip and fibre-not-tip classes (A11), the tip class alone is
   reported too.
 * ``fraction_void_volume_at_fibre_tips`` is ϑ_vt = V_vt/V_v (§4.2) with V_v the volume of the
-  voids analysed; fractions of an empty class are NaN (null in JSON), not 0.
+  voids analysed; fractions of an empty class are NaN (null in JSON), not 0. Likewise
+  ϑ_ft = V_ft/V_f with V_f the volume of the fibres analysed (components of at least
+  ``min_fibre_voxels``; with the default 1 this is the whole fibre phase).
 * ``fibre_aspect_ratio_mean`` is the number mean of r_k = l_k/d_k over the detected fibres; the
   volume-weighted mean and the weight-based distribution {w, r} of §8.5 are reported beside it.
 * The orientation tensor averages straight skeleton segments weighted by length (Eq. 3.5), its
@@ -192,7 +194,9 @@ def metrics_from_tables(tables):
         p_hat = metrics.principal_direction(a2)
     else:
         lam, vec, p_hat = np.full(3, np.nan), np.full((3, 3), np.nan), np.full(3, np.nan)
-    V_f = counts[1] * tables["voxel_volume"]
+    # V_f of Eq. (3.2) over the fibres analysed, as V_v is over the voids analysed: specks
+    # below min_fibre_voxels are neither fibres nor contacts, so not in the denominator.
+    V_f = f["volume"].sum()
     d_um = v["equivalent_diameter"] * 1e6
     ar = f["aspect_ratio"]
     w_ar = f["volume"]

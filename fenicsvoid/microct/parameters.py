@@ -212,6 +212,9 @@ class BeadParameters:
         void_size_sigma: log-SD of the void diameters.
         void_aspect_ratio: spheroid axial/equatorial semi-axis ratio (1 = sphere).
         gap: least axis-to-axis clearance beyond d_f, and matrix-void clearance, voxels.
+        interior_margin: 0 lets fibres leave through the faces (as in a cut ROI); > 0 keeps
+            every fibre axis end at least this many voxels inside every face (a
+            controlled scene, V13: no end near the S7 border rule).
         blur: partial-volume Gaussian σ_b, voxels.
         noise: Gaussian σ_n, grey units (levels 0.2/0.5/0.8).
         outliers: salt-and-pepper fraction.
@@ -237,6 +240,7 @@ class BeadParameters:
     void_size_sigma: float = 0.2
     void_aspect_ratio: float = 1.0
     gap: float = 2.0
+    interior_margin: float = 0.0
     blur: float = 0.0
     noise: float = 0.02
     outliers: float = 0.0
@@ -263,7 +267,8 @@ class BeadParameters:
         if self.aspect_ratio < 0 or self.aspect_ratio_min < 1:
             raise ValueError(f"aspect_ratio: expected ≥ 0 (0 = Weibull) with aspect_ratio_min "
                              f"≥ 1, found {self.aspect_ratio}, {self.aspect_ratio_min}")
-        for name in ("gap", "blur", "noise", "outliers", "void_size_sigma"):
+        for name in ("gap", "interior_margin", "blur", "noise", "outliers",
+                     "void_size_sigma"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name}: expected ≥ 0, found {getattr(self, name)}")
         if self.outliers >= 1:

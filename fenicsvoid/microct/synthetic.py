@@ -95,17 +95,32 @@ def cylinder_voxels(shape, centre, direction, length, diameter):
     p = p / np.linalg.norm(p)
     c = np.asarray(centre, float)
     R, half = diameter / 2.0, length / 2.0
-    ext = np.abs(p) * half + R * np.sqrt(np.clip(1.0 - p ** 2, 0.0, 1.0)) + 1.0
-    lo = np.maximum(np.floor(c - ext).astype(int), 0)
-    hi = np.minimum(np.ceil(c + ext).astype(int) + 1, shape)
-    if np.any(hi <= lo):
+    # The axis is cut into pieces about one diameter long; each piece is tested only in its own
+    # bounding box (an oblique fibre's whole box is mostly empty). The pieces partition t, so
+    # the index sets are disjoint and their union is the cylinder.
+    n_pieces = max(1, math.ceil(length / max(diameter, 1.0)))
+    edges = np.linspace(-half, half, n_pieces + 1)
+    cross = R * np.sqrt(np.clip(1.0 - p ** 2, 0.0, 1.0)) + 1.0
+    out = []
+    for k in range(n_pieces):
+        t_lo, t_hi = edges[k], edges[k + 1]
+        mid = c + 0.5 * (t_lo + t_hi) * p
+        ext = np.abs(p) * 0.5 * (t_hi - t_lo) + cross
+        lo = np.maximum(np.floor(mid - ext).astype(int), 0)
+        hi = np.minimum(np.ceil(mid + ext).astype(int) + 1, shape)
+        if np.any(hi <= lo):
+            continue
+        grid = np.meshgrid(*[np.arange(a, b) for a, b in zip(lo, hi, strict=True)],
+                           indexing="ij")
+        d = np.stack(grid, axis=-1) - c
+        t = d @ p
+        radial = np.sum(d * d, axis=-1) - t * t
+        last = k == n_pieces - 1
+        inside = ((t >= t_lo) & ((t <= t_hi) if last else (t < t_hi)) & (radial <= R * R))
+        out.append(np.ravel_multi_index(tuple(g[inside] for g in grid), shape))
+    if not out:
         return np.zeros(0, np.int64)
-    grid = np.meshgrid(*[np.arange(a, b) for a, b in zip(lo, hi, strict=True)], indexing="ij")
-    d = np.stack(grid, axis=-1) - c
-    t = d @ p
-    radial = np.sum(d * d, axis=-1) - t * t
-    inside = (np.abs(t) <= half) & (radial <= R * R)
-    return np.ravel_multi_index(tuple(g[inside] for g in grid), shape)
+    return np.concatenate(out).astype(np.int64, copy=False)
 
 
 def spheroid_voxels(shape, centre, axis, semi_axial, semi_equatorial):
@@ -196,6 +211,19 @@ def _acg_scales(key):
     return np.sqrt(s), vec
 
 
+def _direction_sampler(tensor):
+    """A function ``rng -> (3,)`` drawing one direction as :func:`sample_directions` (same stream)."""
+    a = np.array(check_orientation_tensor(tensor, name="tensor"))
+    scale, vec = _acg_scales(tuple(np.round(a, 14).ravel()))
+
+    def draw(rng):
+        x = rng.standard_normal((1, 3)) * scale
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+        return (x @ vec.T)[0]
+
+    return draw
+
+
 def sample_directions(tensor, n, rng):
     """Unit directions whose second moment follows ``tensor`` (angular central Gaussian).
 
@@ -278,7 +306,12 @@ def place_fibres(params, rng, *, shape=None, centres=None, directions=None, leng
     R = rotation(params.axes)
     a_index = R.T @ np.asarray(params.orientation, float) @ R
     cs, ps, ls = [], [], []
-    q0, q1 = np.zeros((0, 3)), np.zeros((0, 3))
+    # Placed axes: end points, mid-points and half-lengths, in arrays grown by doubling.
+    q0, q1, mids = np.zeros((64, 3)), np.zeros((64, 3)), np.zeros((64, 3))
+    halves = np.zeros(64)
+    n_placed = 0
+    clearance = d_f + params.gap
+    draw_direction = _direction_sampler(a_index) if centres is None else None
     count = 0
     given = centres is not None
     k_given = 0
@@ -295,14 +328,30 @@ def place_fibres(params, rng, *, shape=None, centres=None, directions=None, leng
             if count >= params.fibre_fraction * N3:
                 break
             for _ in range(_PLACEMENT_TRIES):
-                c = rng.uniform(-0.5, np.array(shape) - 0.5)
-                p = sample_directions(a_index, 1, rng)[0]
-                L = float(_draw_aspect_ratios(params, 1, rng)[0] * d_f)
-                t0, t1 = clip_segment(c, p, L, shape)
-                if t1 - t0 < 1.0:
-                    continue
-                if len(q0) == 0 or segment_distances(c - p * L / 2, c + p * L / 2, q0,
-                                                     q1).min() >= d_f + params.gap:
+                if params.interior_margin > 0:
+                    # Axis and length first, then the centre uniform over the box that keeps
+                    # both ends at least interior_margin inside every face.
+                    p = draw_direction(rng)
+                    L = float(_draw_aspect_ratios(params, 1, rng)[0] * d_f)
+                    lo = params.interior_margin + np.abs(p) * L / 2
+                    hi = np.array(shape) - 1 - lo
+                    if np.any(hi < lo):
+                        continue
+                    c = rng.uniform(lo, hi)
+                else:
+                    c = rng.uniform(-0.5, np.array(shape) - 0.5)
+                    p = draw_direction(rng)
+                    L = float(_draw_aspect_ratios(params, 1, rng)[0] * d_f)
+                    t0, t1 = clip_segment(c, p, L, shape)
+                    if t1 - t0 < 1.0:
+                        continue
+                # Exact pre-filter: segments whose mid-points are farther apart than the sum
+                # of the half-lengths plus the clearance cannot come closer than the clearance.
+                reach = halves[:n_placed] + (L / 2 + clearance)
+                gap2 = np.sum((mids[:n_placed] - c) ** 2, axis=1)
+                near = np.flatnonzero(gap2 < reach * reach)
+                if near.size == 0 or segment_distances(c - p * L / 2, c + p * L / 2, q0[near],
+                                                       q1[near]).min() >= clearance:
                     break
             else:
                 raise RuntimeError(f"fibre_fraction: cannot place more non-overlapping fibres "
@@ -316,8 +365,12 @@ def place_fibres(params, rng, *, shape=None, centres=None, directions=None, leng
         fibre_id.ravel()[idx] = len(cs) + 1
         count += idx.size
         cs.append(c), ps.append(p), ls.append(L)
-        q0 = np.vstack([q0, c - p * L / 2])
-        q1 = np.vstack([q1, c + p * L / 2])
+        if n_placed == len(halves):
+            q0, q1, mids = (np.concatenate([a, np.zeros_like(a)]) for a in (q0, q1, mids))
+            halves = np.concatenate([halves, np.zeros_like(halves)])
+        q0[n_placed], q1[n_placed], mids[n_placed] = c - p * L / 2, c + p * L / 2, c
+        halves[n_placed] = L / 2
+        n_placed += 1
     cs = np.array(cs).reshape(-1, 3)
     ps = np.array(ps).reshape(-1, 3)
     ls = np.array(ls)
