@@ -138,3 +138,47 @@ def test_characteristic_block_prefers_fibre_fraction_then_orientation():
             {"d_fibre": 0.004, "d_p": 0.002}, {"d_fibre": 0.3, "d_p": 0.0}]
     assert analysis.characteristic_block(rows, tie_tolerance=0.0) == 1
     assert analysis.characteristic_block(rows, tie_tolerance=0.005) == 2
+
+
+@pytest.mark.parametrize("orientation", ["z", "isotropic", "xy"])
+def test_structure_tensor_cross_check_matches_the_placed_fibres(orientation):
+    """§4.6 cross-check: the structure-tensor a (volume-weighted, no skeletons) against the
+    length-weighted a of the placed fibres (index frame). Both weight a fibre by its length
+    (equal diameters), so they differ only where S is not rank-2 (tips, contacts): ≤ 0.02 on
+    d_f = 5 voxels, L ≈ 20 d_f in a 96³ volume (≈ 50 fibres; measured ≤ 0.01; at 64³, ≈ 20
+    fibres, one fibre's tips already move a_23 by 0.02)."""
+    bead = synthetic.synthetic_bead(size=96, seed=1, orientation=orientation, void_fraction=0.0,
+                                    noise=0.02, dtype="float32")
+    a = metrics.structure_tensor_orientation(bead.grey, bead.labels == 1, slab=40)
+    ref, _ = metrics.orientation_tensors(bead.fibre_table["direction"],
+                                         bead.fibre_table["clipped_length"])
+    np.testing.assert_allclose(a, a.T, atol=1e-12)
+    assert np.trace(a) == pytest.approx(1.0, abs=1e-12)
+    assert np.abs(a - ref).max() < 0.02
+    whole = metrics.structure_tensor_orientation(bead.grey, bead.labels == 1, slab=96)
+    np.testing.assert_allclose(a, whole, atol=1e-6)   # slabs with halos = one pass (float32)
+
+
+def test_structure_tensor_in_the_physical_frame_and_pooled():
+    """Through characterise: aligned with x (physical) → a_xx ≈ 1 whatever the array axes;
+    pooling two ROIs gives their voxel-weighted mean; structure_rho = 0 turns it off."""
+    bead = synthetic.synthetic_bead(size=48, seed=3, orientation="x", void_fraction=0.0,
+                                    noise=0.0, aspect_ratio=6.0, fibre_fraction=0.05)
+    ch = analysis.characterise(bead.labels, spacing=H)
+    a = ch.metrics["orientation_tensor_structure"]
+    assert a[0, 0] > 0.97
+    half = analysis.characterise(bead.labels[:24], spacing=H)
+    other = analysis.characterise(bead.labels[24:], spacing=H)
+    pooled = analysis.metrics_from_tables(analysis.pool([half.tables, other.tables]))
+    n1, n2 = (half.labels == 1).sum(), (other.labels == 1).sum()
+    np.testing.assert_allclose(pooled["orientation_tensor_structure"],
+                               (n1 * half.metrics["orientation_tensor_structure"]
+                                + n2 * other.metrics["orientation_tensor_structure"]) / (n1 + n2),
+                               rtol=1e-12)
+    off = analysis.characterise(bead.labels, spacing=H,
+                                params=analysis.PipelineParameters(structure_rho=0.0))
+    assert np.isnan(off.metrics["orientation_tensor_structure"]).all()
+    with pytest.raises(ValueError, match="structure_rho"):
+        analysis.PipelineParameters(structure_rho=-1.0)
+    with pytest.raises(ValueError, match="mask"):
+        metrics.structure_tensor_orientation(np.zeros((4, 4, 4)), np.zeros((4, 4, 5), bool))

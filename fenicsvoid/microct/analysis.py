@@ -24,6 +24,9 @@ Choices the spec leaves open:
 * The orientation tensor averages straight skeleton segments weighted by length (Eq. 3.5), its
   4th-order moment directly (Eq. 3.6).
 * Fits (§4.5) take the d_vf list in µm, as the dissertation's tables do.
+* ``orientation_tensor_structure`` (not the dissertation's) is the structure-tensor
+  cross-check of Eqs. (3.5)–(3.6): volume-weighted over the fibre phase, from the grey
+  volume when given, else from the fibre indicator (``structure_rho = 0``: off, NaN).
 """
 
 import dataclasses
@@ -111,6 +114,14 @@ def characterise(labels, *, spacing, axes="zyx", params=None, grey=None, fibres=
     voids = features.classify_voids(labels, tips, params=params,
                                     fibre_mask=fibres.fibre_id > 0)
     tables = _tables(labels, h, axes, params, fibres, tips, voids)
+    mask = labels == 1
+    n_fibre = int(mask.sum())
+    if params.structure_rho > 0 and n_fibre:
+        image = grey if grey is not None else mask
+        a_st = metrics.structure_tensor_orientation(image, mask, sigma=params.structure_sigma,
+                                                    rho=params.structure_rho)
+        tables["structure"] = {"tensor_sum": index_to_physical(a_st, axes, order=2) * n_fibre,
+                               "voxels": n_fibre}
     return Characterisation(labels, h, axes, params, fibres, tips, voids, tables)
 
 
@@ -157,6 +168,9 @@ def pool(tables_list):
     out["tips"] = {k: sum(t["tips"][k] for t in tables_list) for k in tables_list[0]["tips"]}
     for k in ("clusters", "stitches"):
         out[k] = sum(t[k] for t in tables_list)
+    if all("structure" in t for t in tables_list):
+        out["structure"] = {k: sum(t["structure"][k] for t in tables_list)
+                            for k in ("tensor_sum", "voxels")}
     return out
 
 
@@ -259,6 +273,9 @@ def metrics_from_tables(tables):
         "fibre_stitches": tables["stitches"],
         "pz2_mean": _mean(pz2),
     }
+    st = tables.get("structure")
+    out["orientation_tensor_structure"] = (st["tensor_sum"] / st["voxels"] if st
+                                           else np.full((3, 3), np.nan))
     return out
 
 
@@ -342,7 +359,8 @@ def sub_volumes(labels, roi_metrics, *, spacing, axes, params, m):
     rows = []
     for block, sl in partition(labels.shape, m):
         ch = characterise(labels[sl], spacing=spacing, axes=axes,
-                          params=dataclasses.replace(params, sphericity_mc=False))
+                          params=dataclasses.replace(params, sphericity_mc=False,
+                                                     structure_rho=0.0))
         mt = ch.metrics
         row = {"block": block, "corner": [s.start for s in sl], "size": sl[0].stop - sl[0].start,
                "volume_fractions": mt["volume_fractions"], "void_count": mt["void_count"],

@@ -197,6 +197,61 @@ def orientation_tensors(directions, lengths):
     return a2, a4
 
 
+def structure_tensor_orientation(image, mask, *, sigma=1.0, rho=2.0, slab=128):
+    """Volume-weighted orientation tensor from the local structure tensor (a cross-check).
+
+    Not in the dissertation (spec 03 §4.6): at every voxel of ``mask`` the fibre axis is the
+    eigenvector of the *smallest* eigenvalue of the structure tensor
+    S = G_ρ * (∇(G_σ * I) ⊗ ∇(G_σ * I)) (the grey value varies least along the fibre), and
+    a_ij = ⟨p_i p_j⟩ over the masked voxels. It needs no skeleton, stitching or segmentation of
+    single fibres, so it checks Eqs. (3.5)–(3.6) independently; it weights by volume, not by
+    skeleton length, and is biased towards isotropy near tips and crossings, where S is not
+    rank-2.
+
+    Args:
+        image: (P, M, N) grey volume, or the fibre indicator of a label volume.
+        mask: (P, M, N) bool, the voxels averaged (the fibre phase).
+        sigma: derivative (noise) scale σ, voxels.
+        rho: integration scale ρ, voxels (≈ the fibre radius).
+        slab: planes per chunk along axis 0 (memory: about 12 float32 copies of a slab).
+
+    Returns:
+        (3, 3) orientation tensor in the index frame; NaN-filled for an empty mask.
+
+    Raises:
+        ValueError: shapes differ or non-positive scales.
+    """
+    image = np.asarray(image)
+    mask = np.asarray(mask, bool)
+    if image.shape != mask.shape or image.ndim != 3:
+        raise ValueError(f"mask: expected the shape of image {image.shape}, found {mask.shape}")
+    if not (sigma > 0 and rho > 0 and slab >= 1):
+        raise ValueError(f"sigma, rho: expected positive scales, found {sigma}, {rho}")
+    halo = int(math.ceil(4.0 * (sigma + rho))) + 2
+    acc, n = np.zeros((3, 3)), 0
+    P = image.shape[0]
+    for start in range(0, P, slab):
+        stop = min(P, start + slab)
+        if not mask[start:stop].any():
+            continue
+        lo, hi = max(0, start - halo), min(P, stop + halo)
+        smooth = ndimage.gaussian_filter(image[lo:hi].astype(np.float32), sigma, mode="nearest")
+        grad = np.gradient(smooth)
+        m = mask[start:stop]
+        S = np.empty((int(m.sum()), 3, 3))
+        for i in range(3):
+            for j in range(i, 3):
+                sij = ndimage.gaussian_filter(grad[i] * grad[j], rho, mode="nearest")
+                S[:, i, j] = S[:, j, i] = sij[start - lo:stop - lo][m]
+        _, vec = np.linalg.eigh(S)
+        p = vec[:, :, 0]
+        acc += p.T @ p
+        n += p.shape[0]
+    if n == 0:
+        return np.full((3, 3), np.nan)
+    return acc / n
+
+
 def principal_direction(a2):
     """Eigenvector of the largest eigenvalue of a (sign: largest component positive)."""
     lam, vec = np.linalg.eigh(np.asarray(a2, float))

@@ -62,6 +62,9 @@ class PipelineParameters:
         min_void_voxels: A12 smallest void component kept (1 = no filter).
         min_fibre_voxels: smallest fibre component analysed (1 = no filter).
         sphericity_mc: also compute the marching-cubes sphericity (§4.4, not the dissertation's).
+        structure_sigma, structure_rho: derivative and integration scales (voxels) of the
+            structure-tensor orientation cross-check (§4.6, not the dissertation's);
+            ``structure_rho = 0`` turns it off.
         rve_divisions: §8.7 sub-volume partitions m (m³ cubes each).
         tie_tolerance: §8.8 relative tie tolerance on |δϑ_f| for the characteristic RVE.
     """
@@ -90,6 +93,8 @@ class PipelineParameters:
     min_void_voxels: int = 1
     min_fibre_voxels: int = 1
     sphericity_mc: bool = True
+    structure_sigma: float = dataclasses.field(default=1.0, metadata=_meta(float, "voxel"))
+    structure_rho: float = dataclasses.field(default=2.0, metadata=_meta(float, "voxel"))
     rve_divisions: tuple = dataclasses.field(default=(5.0, 3.0, 2.0),
                                              metadata=_meta("vector", "-"))
     tie_tolerance: float = dataclasses.field(default=0.005, metadata=_meta(float, "-"))
@@ -124,6 +129,11 @@ class PipelineParameters:
             if getattr(self, name) < (0 if name == "border" else 1):
                 raise ValueError(f"{name}: expected an integer ≥ {0 if name == 'border' else 1},"
                                  f" found {getattr(self, name)}")
+        if not (math.isfinite(self.structure_sigma) and self.structure_sigma > 0
+                and math.isfinite(self.structure_rho) and self.structure_rho >= 0):
+            raise ValueError(f"structure_rho: expected structure_sigma > 0 and structure_rho "
+                             f"≥ 0 (0 = off), found {self.structure_sigma}, "
+                             f"{self.structure_rho}")
         if self.contact_gap < 1:
             raise ValueError(f"contact_gap: expected an integer ≥ 1, found {self.contact_gap}")
         divisions = tuple(self.rve_divisions)
