@@ -132,6 +132,41 @@ def test_v16_x_crossing_gives_two_fibres_with_their_directions():
     assert a == pytest.approx(np.diag([0.5, 0.5, 0.0]), abs=1e-2)   # index (z,y,x) → x, y
 
 
+def test_v16_x_crossing_on_grey_intensity_gives_the_same_fibres():
+    """S5(a) with fibre_intensity = "grey" on a blurred (σ_b = 1), noisy (σ_n = 0.02) render:
+    the crossing goes through Frangi on the stretched grey and gives the two fibres with the
+    directions and lengths of the distance-transform route (±2 voxels as above)."""
+    lab, _, _ = synthetic.fibre_volume((40, 120, 120), [[20, 60, 60]] * 2, [[0, 0, 1], [0, 1, 0]],
+                                       [80.0, 80.0], diameter=5.0)
+    grey = synthetic.render_grey(lab, blur=1.0, noise=0.02, dtype="float32",
+                                 rng=np.random.default_rng(0))
+    fs = features.detect_fibres(lab, spacing=H, params=PipelineParameters(
+        fibre_intensity="grey"), grey=grey)
+    assert len(fs.fibres) == 2 and fs.clusters == 1
+    for f, axis in zip(sorted(fs.fibres, key=lambda f: np.argmax(np.abs(f.direction))),
+                       np.eye(3)[1:], strict=True):
+        assert _angle(f.direction, axis) < 0.5
+        assert f.length == pytest.approx(80.0, abs=2.0)
+
+
+@pytest.mark.parametrize("region, expected", [("fibre", "matrix"), ("phase", "matrix"),
+                                              ("ball", "tip")])
+def test_tip_region_choices_for_a_void_beyond_the_tip(region, expected):
+    """A5: a void 2 voxels beyond a fibre end (beyond the contact gap of 1) but inside the tip
+    ball (r_tip = 7): a tip void only when the tip region is the whole ball."""
+    shape = (60, 60, 60)
+    lab, _, _ = synthetic.fibre_volume(shape, [[30, 30, 20]], [[0, 0, 1]], [20.0], diameter=5.0)
+    flat = lab.ravel()
+    idx = synthetic.spheroid_voxels(shape, [30, 30, 34.5], [0, 0, 1], 2.0, 2.0)
+    flat[idx[flat[idx] == 0]] = 2
+    assert np.nonzero(lab == 2)[2].min() - np.nonzero(lab == 1)[2].max() == 3   # 2-voxel gap
+    m = analysis.characterise(lab, spacing=H, params=PipelineParameters(
+        tip_region=region, tip_radius=7.0)).metrics
+    counts = {"tip": 0, "fibre_not_tip": 0, "matrix": 0}
+    counts[expected] = 1
+    assert m["void_count_by_class"] == counts
+
+
 def test_v16_fibre_cut_by_a_two_voxel_gap_is_stitched():
     lab, _, _ = _fibres((40, 40, 120), [[20, 20, 60]], [[0, 0, 1]], [80.0])
     lab[:, :, 59:61] = 0

@@ -97,6 +97,36 @@ def test_scene_reads_a_label_file_and_reports_a_bad_raw_file(tmp_path):
         cli.run_case(bad, tmp / "out2", MPI.COMM_WORLD)
 
 
+def test_scene_pools_two_rois(tmp_path):
+    """Two 40³ ROIs of a label file: the pooled counts are the sums, the pooled fractions the
+    voxel-weighted means, the pooled orientation the length-weighted mean (Eq. 3.5 over all
+    segments), each ROI reported on its own."""
+    tmp = _shared_tmp(tmp_path)
+    lab, _, _ = synthetic.fibre_volume((40, 40, 80), [[20, 20, 20], [20, 20, 60]],
+                                       [[0, 0, 1], [0, 1, 0]], [20.0, 10.0])
+    lab[5:9, 5:9, 45:49] = 2
+    lab[30:33, 30:33, 70:73] = 2
+    if MPI.COMM_WORLD.rank == 0:
+        np.save(tmp / "two.npy", lab)
+    MPI.COMM_WORLD.Barrier()
+    case = cases.parse_case({"scene": "microct", "volume": {
+        "path": "two.npy", "content": "labels", "roi_size": 40,
+        "roi_corners": [[0, 0, 0], [0, 0, 40]]},
+        "segmentation": {"rve_divisions": [2]}, "output": {"figures": False}},
+        tmp / "two.toml")
+    doc = cli.run_case(case, tmp / "out", MPI.COMM_WORLD)
+    one, two = doc["rois"]["I"], doc["rois"]["II"]
+    assert (one["void_count"], two["void_count"], doc["void_count"]) == (0, 2, 2)
+    assert doc["fibre_count"] == one["fibre_count"] + two["fibre_count"] == 2
+    for phase in ("matrix", "fibre", "void"):
+        assert doc["volume_fractions"][phase] == pytest.approx(
+            (one["volume_fractions"][phase] + two["volume_fractions"][phase]) / 2, rel=1e-12)
+    a = np.array(doc["orientation_tensor"])          # physical (x, y, z) = index (n, m, p)
+    l1, l2 = one["fibre_length_mean"], two["fibre_length_mean"]
+    assert a[0, 0] == pytest.approx(l1 / (l1 + l2), abs=1e-9)
+    assert a[1, 1] == pytest.approx(l2 / (l1 + l2), abs=1e-9)
+
+
 @pytest.mark.parametrize("data, key", [
     ({"segmentation": {"connectivity": 8}}, "[segmentation] connectivity"),
     ({"segmentation": {"tip_region": "sphere"}}, "[segmentation] tip_region"),

@@ -15,7 +15,10 @@ Choices the spec leaves open (spec 03 §6 A4, A5, A13):
 * **Cluster intensity** (S5 a, "slightly adjusting the cluster's intensity", unspecified): by
   default the Euclidean distance transform of the component (noise-free, largest on the fibre
   axes, dips at contact necks); ``fibre_intensity = "grey"`` contrast-stretches the grey values
-  inside the component to [0, 1] as spec 03 §3 suggests for grey input.
+  inside the component to [0, 1] as spec 03 §3 suggests for grey input. Grey values carry
+  no neck between two parallel fibres in line contact unless the scan's partial-volume
+  blur makes one; a synthetic blurred render has none, and such a pair stays one fibre
+  with ``"grey"`` (two with the distance transform), which is why it is not the default.
 * **Frangi** (``skimage.filters.frangi(black_ridges=False)``, scales ``frangi_sigmas``) on the
   component's bounding box with a margin of 3·max σ; the response inside the component is
   thresholded by Otsu; the vessels are skeletonised (S5 c, 3-D Lee thinning,
