@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from fenicsvoid import compat
-from fenicsvoid.microct import analysis, features, io, segment, synthetic
+from fenicsvoid.microct import analysis, features, io, metrics, segment, synthetic
 from fenicsvoid.microct.parameters import BeadParameters, PipelineParameters
 
 H = 1.4e-6
@@ -293,3 +293,41 @@ def test_results_are_unchanged_by_a_90_degree_rotation_with_the_axes():
     # skeletons of the rotated voxels are not bit-identical (Lee thinning visits in index
     # order): V6's 0.5° direction tolerance bounds the tensor difference by sin(1°) ≈ 0.02
     assert r["orientation_tensor"] == pytest.approx(m["orientation_tensor"], abs=0.02)
+
+
+# ----------------------------------------------------------------------------- §4.6 segments
+
+
+def test_spectral_split_of_straight_and_bent_skeletons():
+    """§4.6 option: a straight skeleton stays one segment (exact direction and length); an
+    L-shaped one (legs 30 along z and 24 along y) is cut into pieces straight within
+    straight_tol whose length-weighted tensor is that of the legs, diag(0, 24, 30)/54, to
+    within the one piece that may straddle the corner: straight within tol = 1 voxel, its legs
+    u, v obey uv/√(u² + v²) ≲ 2, so it is ≲ 5.6 voxels long and moves a_ij by ≲ 5.6·½/54 =
+    0.052 (measured: a 4.6-voxel piece at 27°, a_yz = 0.035)."""
+    leg_z = np.array([[0.0, 0.0, z] for z in range(30)])
+    leg_y = np.array([[0.0, y, 29.0] for y in range(1, 25)])
+    [(p, length)] = features.spectral_segments(leg_z, width=5.0)
+    assert abs(p[2]) == pytest.approx(1.0, abs=1e-12) and length == pytest.approx(30.0)
+    pieces = features.spectral_segments(np.vstack([leg_z, leg_y]), tol=1.0, width=5.0)
+    assert len(pieces) >= 2
+    p = np.array([q for q, _ in pieces])
+    w = np.array([length for _, length in pieces])
+    a = np.einsum("k,ki,kj->ij", w / w.sum(), p, p)
+    assert a == pytest.approx(np.diag([0.0, 24.0, 30.0]) / 54.0, abs=0.055)
+    assert w.sum() == pytest.approx(54.0, rel=0.05)
+
+
+def test_spectral_split_orientation_of_a_bead_matches_the_truth():
+    """On a bead of near-straight fibres both splits give the placed fibres' tensor (the
+    length-weighted a of the drawn axes) within 0.02 (measured 0.008 for both at 96³)."""
+    bead = synthetic.synthetic_bead(size=96, seed=1, void_fraction=0.0)
+    ref, _ = metrics.orientation_tensors(bead.fibre_table["direction"],
+                                         bead.fibre_table["clipped_length"])
+    ref = io.index_to_physical(ref, "zyx", order=2)
+    params = PipelineParameters(segment_split="spectral", structure_rho=0.0)
+    a = np.asarray(analysis.characterise(bead.labels, spacing=H, params=params)
+                   .metrics["orientation_tensor"])
+    assert np.abs(a - ref).max() < 0.02
+    with pytest.raises(ValueError, match="segment_split"):
+        PipelineParameters(segment_split="kmeans")

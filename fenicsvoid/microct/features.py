@@ -47,7 +47,12 @@ Choices the spec leaves open (spec 03 §6 A4, A5, A13):
 * **Orientation segments** (§4.6): each fibre's skeleton, ordered along p, is split
   recursively at its point farthest from the fitted line while that distance exceeds
   ``straight_tol`` (a Douglas–Peucker split); each piece contributes (p, l) as above.
-  Spectral clustering (the dissertation's ``spectralcluster``) is not implemented.
+  ``segment_split = "spectral"`` uses spectral clustering instead (the dissertation's
+  ``spectralcluster``, k not given): Gaussian affinity of the skeleton points with width
+  ``spectral_width``·d_f, symmetric normalised Laplacian, the k eigenvectors of its
+  smallest eigenvalues (dense ``scipy.linalg.eigh`` up to 400 points, ``eigsh`` above),
+  rows normalised, ``kmeans2`` (seeded, k-means++); k is the smallest number of clusters
+  whose pieces are all straight within ``straight_tol``, as for the default split.
 * **Tips** (S7, A5): T_e = voxels of the same fibre within ``tip_radius`` of the end point
   (``tip_region = "phase"``: of the fibre phase; ``"ball"``: the whole ball). A fibre whose
   fragment aspect ratio is below ``aspect_ratio_min`` is one tip as a whole. A tip is excluded
@@ -236,6 +241,62 @@ def _line_voxels(a, b):
     n = int(math.ceil(np.abs(b - a).max())) + 1
     pts = np.rint(a[None] + np.linspace(0.0, 1.0, n)[:, None] * (b - a)[None]).astype(int)
     return np.unique(pts, axis=0)
+
+
+def _piece(points):
+    c, p, _ = principal_axis(points)
+    t = (points - c) @ p
+    r = points - c - t[:, None] * p[None]
+    return p, float(t.max() - t.min() + 1.0), float(np.linalg.norm(r, axis=1).max())
+
+
+def spectral_segments(points, *, tol=1.0, width=5.0, min_points=3, seed=0):
+    """Split a skeleton into straight pieces by spectral clustering (§4.6 option).
+
+    Args:
+        points: (n, 3) skeleton points, voxels.
+        tol: largest allowed distance of a point from its piece's fitted line, voxels.
+        width: Gaussian affinity width s, voxels (W_ij = exp(−|x_i − x_j|²/(2 s²))).
+        min_points: smallest piece; k never exceeds n / min_points.
+        seed: seed of the k-means initialisation.
+
+    Returns:
+        list of (direction (3,), length) as :func:`straight_segments`.
+
+    References:
+        Ng, Jordan, Weiss (2001), On spectral clustering: analysis and an algorithm, NIPS 14.
+    """
+    from scipy.cluster.vq import kmeans2
+    from scipy.linalg import eigh
+    from scipy.sparse.linalg import eigsh
+
+    pts = np.asarray(points, float)
+    p, length, dev = _piece(pts)
+    n = len(pts)
+    k_max = n // min_points
+    if dev <= tol or k_max < 2:
+        return [(p, length)]
+    d2 = np.sum((pts[:, None] - pts[None]) ** 2, axis=-1)
+    W = np.exp(-d2 / (2.0 * width * width))
+    np.fill_diagonal(W, 0.0)
+    dinv = 1.0 / np.sqrt(W.sum(axis=1))
+    M = dinv[:, None] * W * dinv[None]            # I − L_sym: largest eigenvalues wanted
+    k_eig = min(k_max, n - 1)
+    if n <= 400:
+        lam, vec = eigh(M, subset_by_index=[n - k_eig, n - 1])
+    else:
+        lam, vec = eigsh(M, k=k_eig, which="LA")
+    vec = vec[:, np.argsort(-lam)]                 # smallest Laplacian eigenvalues first
+    rng = np.random.default_rng(seed)
+    pieces = [(p, length)]
+    for k in range(2, k_max + 1):
+        emb = vec[:, :k] / np.linalg.norm(vec[:, :k], axis=1, keepdims=True)
+        _, lab = kmeans2(emb, k, minit="++", seed=rng)
+        groups = [pts[lab == j] for j in range(k) if np.count_nonzero(lab == j) >= 2]
+        pieces = [_piece(g) for g in groups]
+        if all(dev <= tol for _, _, dev in pieces):
+            break
+    return [(p, length) for p, length, _ in pieces]
 
 
 def straight_segments(points, *, tol=1.0, min_points=3):
@@ -434,11 +495,18 @@ def detect_fibres(labels, *, spacing, params=None, grey=None):
         t = (skeleton - c) @ p
         fibres.append(Fibre(skeleton=skeleton, ends=np.array(ends).reshape(-1, 3),
                             direction=p, length=float(t.max() - t.min() + 1.0),
-                            segments=straight_segments(skeleton, tol=params.straight_tol),
+                            segments=_segments(skeleton, params, d_f),
                             fragments=len(members)))
     fibre_id = assign_fibre_voxels(comp, fibres, slices)
     finish_fibres(fibre_id, fibres)
     return FibreSet(fibre_id, fibres, clusters=clusters, stitches=len(joins))
+
+
+def _segments(skeleton, params, d_f):
+    if params.segment_split == "spectral":
+        return spectral_segments(skeleton, tol=params.straight_tol,
+                                 width=params.spectral_width * d_f)
+    return straight_segments(skeleton, tol=params.straight_tol)
 
 
 def assign_fibre_voxels(comp, fibres, slices):

@@ -25,6 +25,10 @@ THRESHOLD_METHODS = ("kmeans", "multiotsu")
 FIBRE_INTENSITY = ("distance", "grey")
 """S5(a) options: Euclidean distance transform of the component, or contrast-stretched grey."""
 
+SEGMENT_SPLITS = ("line", "spectral")
+"""§4.6 options: recursive split at the farthest point from the fitted line (default), or
+spectral clustering of the skeleton points (the dissertation's ``spectralcluster``)."""
+
 TIP_REGIONS = ("fibre", "phase", "ball")
 """S7/A5 options: ball ∩ same fibre (default), ball ∩ fibre phase, the whole ball."""
 
@@ -54,6 +58,9 @@ class PipelineParameters:
         stitch_offset: S5(e) largest lateral offset of the axes, × d_f.
         extension_cap: S5(g) longest end extension, × d_f.
         straight_tol: §4.6 segment split tolerance (max distance from the fitted line), voxels.
+        segment_split: §4.6 splitting of skeletons into straight segments, one of
+            :data:`SEGMENT_SPLITS`.
+        spectral_width: affinity width of the spectral split, × d_f.
         tip_radius: S7 r_tip, voxels (5, l. 737).
         border: S7 border exclusion, voxels (5, l. 741).
         aspect_ratio_min: S7 "AR < 3": a fragment below it is a tip as a whole.
@@ -85,6 +92,8 @@ class PipelineParameters:
     stitch_offset: float = dataclasses.field(default=0.5, metadata=_meta(float, "d_f"))
     extension_cap: float = dataclasses.field(default=2.0, metadata=_meta(float, "d_f"))
     straight_tol: float = dataclasses.field(default=1.0, metadata=_meta(float, "voxel"))
+    segment_split: str = "line"
+    spectral_width: float = dataclasses.field(default=1.0, metadata=_meta(float, "d_f"))
     tip_radius: float = dataclasses.field(default=5.0, metadata=_meta(float, "voxel"))
     border: int = 5
     aspect_ratio_min: float = dataclasses.field(default=3.0, metadata=_meta(float, "-"))
@@ -101,7 +110,8 @@ class PipelineParameters:
 
     def __post_init__(self):
         choices = {"denoise": DENOISE, "method": THRESHOLD_METHODS,
-                   "fibre_intensity": FIBRE_INTENSITY, "tip_region": TIP_REGIONS}
+                   "fibre_intensity": FIBRE_INTENSITY, "tip_region": TIP_REGIONS,
+                   "segment_split": SEGMENT_SPLITS}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}: expected one of {', '.join(allowed)}, found "
@@ -111,7 +121,8 @@ class PipelineParameters:
         if self.bins < 16:
             raise ValueError(f"bins: expected an integer ≥ 16, found {self.bins}")
         positive = ("fibre_diameter", "cluster_factor", "stitch_gap", "stitch_offset",
-                    "extension_cap", "straight_tol", "tip_radius", "aspect_ratio_min")
+                    "extension_cap", "straight_tol", "tip_radius", "aspect_ratio_min",
+                    "spectral_width")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

@@ -212,7 +212,7 @@ def _acg_scales(key):
 
 
 def _direction_sampler(tensor):
-    """A function ``rng -> (3,)`` drawing one direction as :func:`sample_directions` (same stream)."""
+    """A function ``rng -> (3,)`` drawing one direction as :func:`sample_directions` does."""
     a = np.array(check_orientation_tensor(tensor, name="tensor"))
     scale, vec = _acg_scales(tuple(np.round(a, 14).ravel()))
 
