@@ -188,6 +188,21 @@ class ClosureDerivative(NamedTuple):
     fallback: np.ndarray
 
 
+class ClosureContraction(NamedTuple):
+    """A closure contracted with a symmetric tensor Z, and its directional derivative.
+
+    Attributes:
+        az: ``(A4:Z)_ij = a_ijkl Z_kl``, shape ``(n, d, d)``.
+        daz: ``(dA4[E]:Z)_ij``, shape ``(k, n, d, d)``, or None when no E was given.
+        fallback: True at points whose ``daz`` came from central finite differences (repeated
+            eigenvalues, as :attr:`ClosureDerivative.fallback`), shape ``(n,)``.
+    """
+
+    az: np.ndarray
+    daz: np.ndarray | None
+    fallback: np.ndarray
+
+
 class _Layout:
     """Voigt index tables for one dimension d (pairs ``(i, j)``, ``i ≤ j``)."""
 
@@ -227,6 +242,7 @@ class _Layout:
         for p, (i, j) in enumerate(pairs):
             basis[p, i, j] = basis[p, j, i] = 1.0
         self.basis = basis
+        self.voigt = voigt
         # doubled bilinear maps: Ô(X, Y) + Ô(Y, X) and Ĉ(X, Y) + Ĉ(Y, X), as [b, (a, n)]
         mo2 = np.zeros((m, m, nu))
         mc2 = np.zeros((m, m, nu))
@@ -345,6 +361,34 @@ def _mm(x, M):
 _LAYOUTS = {2: _Layout(2), 3: _Layout(3)}
 
 
+#: Points per block of :meth:`Closure.contract` (component-major arrays of this many points stay
+#: in the 4 MiB L2 cache; speed only).
+_CONTRACT_CHUNK = 8192
+
+
+def _soa(x):
+    """Point-major ``(n, ...)`` → component-major ``(..., n)`` (contiguous)."""
+    return np.ascontiguousarray(np.moveaxis(x, 0, -1))
+
+
+def _smat(X, Y):
+    """Matrix product over the two axes before the last of component-major arrays.
+
+    ``X (..., d, d, n)``, ``Y (..., d, d, n)`` (n may be 1 in one of them) → ``(..., d, d, n)``.
+    """
+    return np.einsum("...ijn,...jkn->...ikn", X, Y)
+
+
+def _sT(X):
+    """Transpose of component-major matrices ``(..., d, d, n)``."""
+    return np.swapaxes(X, -3, -2)
+
+
+def _sddot(X, Z):
+    """``X:Z`` of component-major matrices, ``(..., d, d, n)`` with ``(d, d, n)`` → ``(..., n)``."""
+    return np.einsum("...ijn,ijn->...n", X, Z)
+
+
 class _Parts(NamedTuple):
     """Per-point ingredients of ``A4 = Σ Bo U⊗U + Bc cross(U, U)`` and of its derivative.
 
@@ -384,6 +428,8 @@ class Closure(abc.ABC):
     normalised = True
     #: Built on the eigen-decomposition of a (may use the FD fallback, spec §4).
     eigen_based = False
+    #: The basis of :class:`_Parts` is ``U = (δ, a, a²)`` (β-form and IBOF closures).
+    _a_basis = False
 
     # -- public interface -------------------------------------------------------------------
 
@@ -510,6 +556,165 @@ class Closure(abc.ABC):
         return ClosureDerivative(
             a4.reshape(a_batch + shape), da4.reshape(out_batch + shape), fallback.reshape(a_batch)
         )
+
+    def contract(self, a, Z, E=None):
+        """``A4:Z`` and ``dA4[E]:Z`` without forming the fourth-order tensors (spec 06 §2, §3).
+
+        The orientation models use the closure only in contractions with a symmetric second-order
+        tensor (``A4:D`` in Eq. 6.10, ``A4:C`` in 6.38, ``A4:a`` in 6.59), so the Newton Jacobian
+        needs ``dA4[E_s]:D``, not ``dA4``. With ``A4 = Σ_rs Bo_rs U_r⊗U_s + Bc_rs(U_r,ik U_s,jl
+        + U_r,il U_s,jk)`` (module docstring) and symmetric Z:
+        ``A4:Z = Σ_r U_r (V_r:Z) + 2 Σ_rs Bc_rs U_r Z U_s`` with ``V_r = Σ_s Bo_rs U_s``, and
+        ``d(A4:Z) = Σ_j dq_j Q_j + Σ_r [dU_r (V_r:Z) + (dU_r:Z) V_r] + 2(M + Mᵀ)``,
+        ``M = Σ_r dU_r Z Vc_r``, ``Vc_r = Σ_s Bc_rs U_s``, ``Q_j`` the contraction with
+        ``(Bo, Bc) → (∂Bo/∂q_j, ∂Bc/∂q_j)``. Equal to ``_ddot(derivative(a, E), Z)`` to
+        rounding; where :meth:`derivative_info` falls back to finite differences so does this
+        (central differences of ``A4:Z`` with the same step), with the same mask.
+
+        Args:
+            a: Orientation tensors, shape ``(n, d, d)`` (or ``(d, d)``).
+            Z: Symmetric tensors, shape ``(n, d, d)`` or ``(d, d)`` (shared).
+            E: None, or symmetric directions ``(k, d, d)`` (shared by all points) or
+                ``(k, n, d, d)``.
+
+        Returns:
+            :class:`ClosureContraction` (``az`` (n, d, d), ``daz`` (k, n, d, d) or None).
+
+        Raises:
+            ValueError: As :meth:`derivative`.
+        """
+        d = self.dim
+        a = self._check_a(a)
+        if a.ndim == 2:
+            a = a[None]
+        if a.ndim != 3:
+            raise ValueError(f"a must have shape (n, {d}, {d}) for contract; got {a.shape}")
+        n = a.shape[0]
+        Z = np.asarray(Z, dtype=float)
+        if Z.shape not in ((d, d), (n, d, d)):
+            raise ValueError(f"Z must have shape ({d}, {d}) or ({n}, {d}, {d}); got {Z.shape}")
+        Zs = Z[..., None] if Z.ndim == 2 else _soa(Z)
+        Es = None
+        if E is not None:
+            E = np.asarray(E, dtype=float)
+            self._check_E(E[:, None] if E.ndim == 3 else E, a)
+            if E.ndim == 3:
+                Es = E[..., None]
+            elif E.ndim == 4 and E.shape[1:] == (n, d, d):
+                Es = np.ascontiguousarray(np.moveaxis(E, 1, -1))
+            else:
+                raise ValueError(f"E must have shape (k, {d}, {d}) or (k, {n}, {d}, {d}); got "
+                                 f"{E.shape}")
+        az = np.empty((d, d, n))
+        daz = None if Es is None else np.empty((Es.shape[0], d, d, n))
+        fallback = np.zeros(n, dtype=bool)
+        for s0 in range(0, max(n, 1), _CONTRACT_CHUNK):
+            s = slice(s0, min(s0 + _CONTRACT_CHUNK, n))
+            z = Zs if Zs.shape[-1] == 1 else Zs[..., s]
+            e = None if Es is None else (Es if Es.shape[-1] == 1 else Es[..., s])
+            out = self._contract_soa(a[s], z, e)
+            az[..., s] = out.az
+            if daz is not None:
+                daz[..., s] = out.daz
+            fallback[s] = out.fallback
+        return ClosureContraction(
+            np.moveaxis(az, -1, 0), None if daz is None else np.moveaxis(daz, -1, 1), fallback
+        )
+
+    def _contract_soa(self, a, Z, E):
+        """:meth:`contract` on one block, component-major.
+
+        Args:
+            a: checked tensors ``(n, d, d)`` (point-major).
+            Z: ``(d, d, n)`` or ``(d, d, 1)``.
+            E: None, ``(k, d, d, n)`` or ``(k, d, d, 1)``.
+
+        Returns:
+            :class:`ClosureContraction` with ``az (d, d, n)``, ``daz (k, d, d, n)`` (or None).
+        """
+        parts = self._parts(a)
+        shared = None
+        if E is None or E.shape[-1] == 1:
+            shared = self._contract_shared(parts, Z, None if E is None else E[..., 0])
+        az, daz = self._contract_parts(parts, Z, E) if shared is None else shared
+        flag = np.zeros(a.shape[0], dtype=bool)
+        if E is not None:
+            flag = np.asarray(self._degenerate(parts), dtype=bool).reshape(-1)
+            if np.any(flag):
+                z = Z if Z.shape[-1] == 1 else Z[..., flag]
+                e = E if E.shape[-1] == 1 else E[..., flag]
+                daz[..., flag] = self._contract_fd(a[flag], z, e)
+        return ClosureContraction(az, daz, flag)
+
+    def _contract_shared(self, parts, Z, E):
+        """``(A4:Z, d(A4:Z)[E])`` for directions shared by all points, or None (general path).
+
+        Z ``(d, d, n|1)``, E None or constant ``(k, d, d)``; component-major results.
+        """
+        return _contract_a_basis(parts, Z, E) if self._a_basis else None
+
+    def _contract_fd(self, a, Z, E):
+        """Central differences of ``A4:Z`` along E with the step of :meth:`_finite_difference`.
+
+        Shapes as :meth:`_contract_soa` (component-major); returns ``(k, d, d, m)``.
+        """
+        h = getattr(self, "fd_step", FD_STEP)
+        e = np.broadcast_to(E, E.shape[:-1] + (a.shape[0],))
+        scale = np.max(np.abs(e), axis=(1, 2))  # (k, m)
+        live = scale > 0.0
+        step = np.where(live, h / np.where(live, scale, 1.0), 0.0)
+        out = np.empty(e.shape)
+        for i in range(e.shape[0]):
+            de = np.moveaxis(e[i] * step[i], -1, 0)  # (m, d, d)
+            plus, _ = self._contract_parts(self._parts(a + de), Z, None)
+            minus, _ = self._contract_parts(self._parts(a - de), Z, None)
+            inv = np.where(live[i], 0.5 / np.where(live[i], step[i], 1.0), 0.0)
+            out[i] = (plus - minus) * inv
+        return out
+
+    def _contract_parts(self, parts, Z, E):
+        """``(A4:Z, dA4[E]:Z)`` component-major from :class:`_Parts` (see :meth:`contract`)."""
+        lay = self._layout
+        U = _soa(parts.U[..., lay.voigt])  # (r, d, d, n)
+        Bo = _soa(parts.Bo)  # (r, r, n)
+        Bc = Bo if parts.Bc is None else _soa(parts.Bc)
+        Zn = np.broadcast_to(Z, U.shape[1:])
+        UZ = _sddot(U, Zn)  # U_s:Z (r, n)
+        ZU = np.einsum("ijn,rjkn->rikn", Zn, U)  # Z U_s
+        P = np.einsum("rijn,sjkn->rsikn", U, ZU)  # U_r Z U_s (r, r, d, d, n)
+        cZ = np.einsum("rsn,sn->rn", Bo, UZ)  # V_r:Z
+        az = np.einsum("rijn,rn->ijn", U, cZ) + 2.0 * np.einsum("rsn,rsijn->ijn", Bc, P)
+        if E is None:
+            return az, None
+        Vo = np.einsum("rsn,sijn->rijn", Bo, U)
+        ZVc = np.einsum("rsn,sijn->rijn", Bc, ZU)  # Z Vc_r
+        daz = self._contract_basis(parts, U, Vo, cZ, ZVc, Zn, E)
+        if parts.dBo is not None:
+            dBo = _soa(parts.dBo)  # (J, r, r, n)
+            dBc = dBo if parts.dBc is None else _soa(parts.dBc)
+            Q = np.einsum("jrsn,rikn,sn->jikn", dBo, U, UZ) + 2.0 * np.einsum(
+                "jrsn,rsikn->jikn", dBc, P
+            )
+            grads = _soa(parts.grads)  # (J, m, n): dq_j = grads_j · vec(E)
+            vec_e = E[:, lay.pi, lay.pj]  # (k, m, n|1)
+            dq = np.einsum("jmn,kmn->kjn", grads, vec_e)
+            daz = daz + np.einsum("kjn,jiln->kiln", dq, Q)
+        return az, daz
+
+    def _contract_basis(self, parts, U, Vo, cZ, ZVc, Z, E):
+        """``Σ_r [dU_r (V_r:Z) + (dU_r:Z) V_r] + 2(M + Mᵀ)``, ``M = Σ_r dU_r Z Vc_r``.
+
+        Component-major: U, Vo, ZVc ``(r, d, d, n)``, cZ ``(r, n)``, Z ``(d, d, n)``, E
+        ``(k, d, d, n|1)``; returns ``(k, d, d, n)``. This default is for the basis
+        ``U = (δ, a, a²)`` with ``dU = (0, E, Ea + aE)`` (β-form and IBOF closures).
+        """
+        a = U[1]
+        aE = np.einsum("ijn,kjln->kiln", a, E)
+        dU2 = aE + _sT(aE)  # d(a²) = Ea + aE
+        t2 = (E * cZ[1] + dU2 * cZ[2] + _sddot(E, Z)[:, None, None] * Vo[1]
+              + _sddot(dU2, Z)[:, None, None] * Vo[2])
+        m = np.einsum("kijn,jln->kiln", E, ZVc[1] + _smat(a, ZVc[2])) + _smat(aE, ZVc[2])
+        return t2 + 2.0 * (m + _sT(m))
 
     # -- per-closure ingredients ------------------------------------------------------------
 
@@ -671,6 +876,82 @@ class Closure(abc.ABC):
         return E
 
 
+def _rank_one_terms(E):
+    """Non-zero entries ``(p, q, E_pq)`` of each constant direction ``E (k, d, d)``."""
+    return [[(int(p), int(q), float(e[p, q])) for p, q in zip(*np.nonzero(e), strict=True)]
+            for e in E]
+
+
+def _contract_a_basis(parts, Z, E):
+    """:meth:`Closure.contract` for ``U = (δ, a, a²)`` and directions shared by all points.
+
+    Component-major: Z ``(d, d, n|1)``, E None or constant ``(k, d, d)``; returns
+    ``(A4:Z (d, d, n), d(A4:Z)[E] (k, d, d, n) or None)``. The formula of :meth:`Closure.contract`
+    with ``dU = (0, E, Ea + aE)`` is regrouped as
+    ``d(A4:Z)[E] = (V_1:Z) E + X + Xᵀ + (Z:E) Vo_1 + ((aZ + Za):E) Vo_2 + Σ_j (G_j:E) Q_j`` with
+    ``X = (V_2:Z) E a + 2 E Y_1 + 2 a E Y_2``, ``Y_1 = Z Vc_1 + a Z Vc_2``, ``Y_2 = Z Vc_2``;
+    the products with the constant E are applied entry by entry (``E = Σ E_pq e_p e_qᵀ``), so
+    each direction costs a few element-wise operations and no matrix product.
+    """
+    lay = _LAYOUTS[3 if parts.U.shape[-1] == 6 else 2]
+    d = lay.d
+    A = _soa(parts.cache["a"])  # (d, d, n)
+    n = A.shape[-1]
+    A2 = _soa(parts.U[:, 2][:, lay.voigt])  # a² (as computed by the closure)
+    Zn = np.broadcast_to(Z, (d, d, n))
+    Bo = _soa(parts.Bo)
+    Bc = Bo if parts.Bc is None else _soa(parts.Bc)
+    ZA = _smat(Zn, A)
+    ZA2 = _smat(ZA, A)
+    AZA = _smat(A, ZA)
+    AZA2 = _smat(AZA, A)
+    A2ZA2 = _smat(A, AZA2)
+    sym = (Zn, ZA + _sT(ZA), ZA2 + _sT(ZA2), AZA, AZA2 + _sT(AZA2), A2ZA2)  # Σ over (r, s), (s, r)
+    pairs = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+    trZ = np.trace(Zn, axis1=0, axis2=1)
+    UZ = np.stack([trZ, _sddot(A, Zn), _sddot(A2, Zn)])  # U_s:Z (3, n)
+    eye = np.eye(d)[..., None]
+
+    def contraction(bo, bc):
+        """``Σ_r U_r (Σ_s bo_rs U_s:Z) + 2 Σ_rs bc_rs U_r Z U_s`` for (3, 3, n) coefficients."""
+        c = np.einsum("rsn,sn->rn", bo, UZ)
+        out = c[0] * eye + c[1] * A + c[2] * A2
+        for (r, t), m in zip(pairs, sym, strict=True):
+            out = out + (2.0 * bc[r, t]) * m
+        return out, c
+
+    az, cZ = contraction(Bo, Bc)
+    if E is None:
+        return az, None
+    Vo1 = Bo[1, 0] * eye + Bo[1, 1] * A + Bo[1, 2] * A2
+    Vo2 = Bo[2, 0] * eye + Bo[2, 1] * A + Bo[2, 2] * A2
+    ZVc1 = Bc[1, 0] * Zn + Bc[1, 1] * ZA + Bc[1, 2] * ZA2
+    Y2 = Bc[2, 0] * Zn + Bc[2, 1] * ZA + Bc[2, 2] * ZA2  # Z Vc_2
+    Y1 = ZVc1 + _smat(A, Y2)
+    S2 = ZA + _sT(ZA)  # aZ + Za
+    Q = []
+    if parts.dBo is not None:
+        dBo = _soa(parts.dBo)
+        dBc = dBo if parts.dBc is None else _soa(parts.dBc)
+        Q = [contraction(dBo[j], dBc[j])[0] for j in range(dBo.shape[0])]
+        dq = np.einsum("jmn,km->kjn", _soa(parts.grads), E[:, lay.pi, lay.pj])
+    out = np.empty((E.shape[0], d, d, n))
+    for k, terms in enumerate(_rank_one_terms(E)):
+        X = np.zeros((d, d, n))
+        ez = np.zeros(n)
+        es = np.zeros(n)
+        for p, q, c in terms:
+            X[p] += (c * cZ[2]) * A[q] + (2.0 * c) * Y1[q]
+            X += (2.0 * c) * A[:, p, None] * Y2[None, q]
+            ez += c * Zn[p, q]
+            es += c * S2[p, q]
+        o = X + _sT(X) + ez * Vo1 + es * Vo2 + cZ[1] * E[k][..., None]
+        for j, Qj in enumerate(Q):
+            o += dq[k, j] * Qj
+        out[k] = o
+    return az, out
+
+
 # =============================================================================================
 # Hinch–Leal β-form (Eq. 6.78): ISO, LIN, QDR, HYB1, HYB2, SF2, HL1, HL2
 # =============================================================================================
@@ -757,6 +1038,8 @@ class BetaFormClosure(Closure):
         a_f: HYB1 weight ``f = a_f a:a − b_f`` (Table 6.2; None for the others).
         b_f: HYB1 constant, as a_f.
     """
+
+    _a_basis = True
 
     h1: float | None = None
     h2: float | None = None
@@ -908,6 +1191,8 @@ class IBOFClosure(Closure):
     ``β3, β4, β6`` fifth-order polynomials in ``II = ½(tr²a − tr a²)`` and ``III = det a``
     (Eq. 6.109) and ``β1, β2, β5`` from Eq. 6.107. 3-D only.
     """
+
+    _a_basis = True
 
     def _parts(self, a):
         lay = self._layout
@@ -1074,6 +1359,62 @@ class OrthotropicClosure(Closure):
 
     def _degenerate(self, parts):
         return eigenvalue_gap(parts.cache["lam"]) < self.gap_tol
+
+    def _contract_shared(self, parts, Z, E):
+        """:meth:`Closure.contract` in the principal frame, for directions shared by all points.
+
+        With ``U_r = φ_rφ_r``, ``Z̃ = ΦᵀZΦ`` and ``B = Bo`` (= Bc here):
+        ``A4:Z = Φ K Φᵀ``, ``K = diag(B diag(Z̃)) + 2 B∘Z̃`` (∘ element-wise). Along E, with
+        ``Ẽ = ΦᵀEΦ``, ``dΛ = diag(Ẽ)``, ``Ω_lm = Ẽ_lm/(Λ_m − Λ_l)`` (spec §4, ``dΦ = ΦΩ``,
+        Ω antisymmetric) and ``dZ̃ = Z̃Ω − ΩZ̃``:
+        ``d(A4:Z) = Φ (ΩK − KΩ + dK) Φᵀ``,
+        ``dK = diag(dB diag(Z̃) + B diag(dZ̃)) + 2(dB∘Z̃ + B∘dZ̃)``, ``dB = Σ_j ∂B/∂Λ_j dΛ_j``.
+        Every step is a 3×3 operation per point in the principal frame; degenerate pairs have
+        Ω = 0 (those points fall back to finite differences in the caller).
+        """
+        P = _soa(np.swapaxes(parts.cache["phit"], -1, -2))  # P[i, m] = Φ_im = (φ_m)_i
+        PT = _sT(P)
+        n = P.shape[-1]
+        Zt = _smat(_smat(PT, np.broadcast_to(Z, (3, 3, n))), P)
+        B = _soa(parts.Bo)
+        diag = np.einsum("iin->in", Zt)
+        idx = np.arange(3)
+        K = 2.0 * B * Zt
+        K[idx, idx] += np.einsum("rsn,sn->rn", B, diag)
+        az = _smat(_smat(P, K), PT)
+        if E is None:
+            return az, None
+        Et = np.zeros((E.shape[0], 3, 3, n))
+        for k, terms in enumerate(_rank_one_terms(E)):
+            for p, q, c in terms:
+                Et[k] += c * P[p][:, None] * P[q][None, :]  # Ẽ_lm = Σ E_pq Φ_pl Φ_qm
+        inv, _ = inverse_gaps(parts.cache["lam"], gap_tol=self.gap_tol)
+        om = Et * _soa(inv)
+        dB = np.einsum("jrsn,kjn->krsn", _soa(parts.dBo), np.einsum("kjjn->kjn", Et))
+        dZt = _smat(Zt, om) - _smat(om, Zt)
+        dK = 2.0 * (dB * Zt + B * dZt)
+        dK[:, idx, idx] += (np.einsum("krsn,sn->krn", dB, diag)
+                            + np.einsum("rsn,ksn->krn", B, np.einsum("kiin->kin", dZt)))
+        M = _smat(om, K) - _smat(K, om) + dK
+        return az, _smat(_smat(P, M), PT)
+
+    def _contract_basis(self, parts, U, Vo, cZ, ZVc, Z, E):
+        """Eigenprojector part of :meth:`Closure.contract` (spec §4, as :meth:`_basis_jacobian`).
+
+        ``dP_m = Σ_{l≠m} Ω_lm H_lm`` with ``Ω_lm = ½ H_lm:E/(Λ_m − Λ_l)``, ``Ω_ml = −Ω_lm``, so
+        ``Σ_r dU_r Y_r = Σ_{pairs l<m} Ω_lm H_lm (Y_m − Y_l)`` for any per-projector Y: three
+        products per block, whatever the number of directions.
+        """
+        inv, _ = inverse_gaps(parts.cache["lam"], gap_tol=self.gap_tol)
+        phi = _soa(parts.cache["phit"])  # (3 [m], 3 [i], n): row m is φ_m
+        ls, ms = _PAIRS_L, _PAIRS_M
+        fl, fm = phi[ls], phi[ms]  # (3 pairs, d, n)
+        h = fl[:, :, None] * fm[:, None, :] + fm[:, :, None] * fl[:, None, :]  # H_lm (p, d, d, n)
+        omega = 0.5 * np.einsum("pijn,kijn->kpn", h, E) * _soa(inv[..., ls, ms])  # (k, p, n)
+        y = _smat(h, ZVc[ms] - ZVc[ls])  # H_lm Z (Vc_m − Vc_l)
+        t = h * (cZ[ms] - cZ[ls])[:, None, None] + _sddot(h, Z)[:, None, None] * (Vo[ms] - Vo[ls])
+        m = np.einsum("kpn,pijn->kijn", omega, y)
+        return np.einsum("kpn,pijn->kijn", omega, t) + 2.0 * (m + _sT(m))
 
 
 # =============================================================================================

@@ -237,10 +237,33 @@ class Linearisation:
 class _State:
     """Lazily evaluated quantities shared by a model and the models it wraps."""
 
-    def __init__(self, model, a, flow, E):
+    def __init__(self, model, a, flow, E, E_shared=None):
         self.model, self.a, self.flow, self.E = model, a, flow, E
+        self.E_shared = E_shared  # (k, d, d) when the same directions apply at every point
         self._A4 = self._dA4 = self._spec = None
+        self._contracted = []
         self.closure_fallback = np.zeros(a.shape[0], dtype=bool)
+
+    def contract(self, Z):
+        """``(A4:Z, dA4[E]:Z)`` (dA4 part None without E), cached per Z object.
+
+        Uses :meth:`Closure.contract` (no fourth-order array is formed) unless the full A4 was
+        already needed, or the closure has no ``contract`` (then the full tensors are contracted).
+        """
+        for key, value in self._contracted:
+            if key is Z:
+                return value
+        closure = self.model.closure
+        if hasattr(closure, "contract") and self._A4 is None:
+            E = self.E_shared if self.E_shared is not None else self.E
+            out = closure.contract(self.a, Z, E)
+            value = (out.az, out.daz)
+            if E is not None:
+                self.closure_fallback = self.closure_fallback | np.asarray(out.fallback, bool)
+        else:
+            value = (_ddot4(self.A4, Z), None if self.E is None else _ddot4(self.dA4, Z))
+        self._contracted.append((Z, value))
+        return value
 
     def _closure(self):
         closure = self.model.closure
@@ -344,12 +367,14 @@ class OrientationModel:
         """
         a, flow = self._inputs(a, L)
         E = np.asarray(E, dtype=float)
+        shared = None
         if E.ndim == 3:
+            shared = E
             E = np.broadcast_to(E[:, None], (E.shape[0], *a.shape))
         if E.ndim != 4 or E.shape[1:] != a.shape:
             raise ValueError(f"E: expected shape (k, {a.shape[0]}, {self.dim}, {self.dim}), "
                              f"found {E.shape}")
-        state = _State(self, a, flow, np.ascontiguousarray(E))
+        state = _State(self, a, flow, np.ascontiguousarray(E), shared)
         F, dF = self._evaluate(state)
         fallback = state.closure_fallback.copy()
         if self.uses_spectrum:
@@ -397,13 +422,16 @@ class OrientationModel:
     def _hydrodynamic(self, s, A4=None, dA4=None):
         """``ȧ^HD = W·a − a·W + κ(D·a + a·D − 2A4:D)`` (Eq. 6.10, sign of §9 A1) and dHD."""
         W, D, a = s.flow.W, s.flow.D, s.a
-        A4 = s.A4 if A4 is None else A4
-        F = W @ a - a @ W + self.kappa * (D @ a + a @ D - 2.0 * _ddot4(A4, D))
+        if A4 is None and dA4 is None:
+            AD, dAD = s.contract(D)
+        else:
+            AD = _ddot4(s.A4 if A4 is None else A4, D)
+            dAD = None if s.E is None else _ddot4(s.dA4 if dA4 is None else dA4, D)
+        F = W @ a - a @ W + self.kappa * (D @ a + a @ D - 2.0 * AD)
         if s.E is None:
             return F, None
         E = s.E
-        dA4 = s.dA4 if dA4 is None else dA4
-        dF = W @ E - E @ W + self.kappa * (D @ E + E @ D - 2.0 * _ddot4(dA4, D))
+        dF = W @ E - E @ W + self.kappa * (D @ E + E @ D - 2.0 * dAD)
         return F, dF
 
     def _isotropic_diffusion(self, s, C_I):
@@ -505,7 +533,7 @@ class RSC(FolgarTucker):
     def _evaluate(self, s):
         F, dF = super()._evaluate(s)
         sp, D = s.spec, s.flow.D
-        AD = _ddot4(s.A4, D)
+        AD, dAD = s.contract(D)
         dv_D = _principal(sp.vectors, D)
         v_AD = _principal(sp.vectors, AD)
         w = sp.values * dv_D - v_AD  # principal values of (L4 − M4:A4):D
@@ -514,7 +542,6 @@ class RSC(FolgarTucker):
         F = F - c * (2.0 * self.kappa * _assemble(sp.vectors, w) + G)
         if s.E is None:
             return F, None
-        dAD = _ddot4(s.dA4, D)
         ddv_D = _principal_derivative(sp.vectors, sp.dvectors, D, np.zeros_like(s.E))
         dv_AD = _principal_derivative(sp.vectors, sp.dvectors, AD, dAD)
         dw = sp.dvalues * dv_D + sp.values * ddv_D - dv_AD
@@ -802,12 +829,11 @@ class ARD(OrientationModel):
     def _evaluate(self, s):
         F, dF = self._hydrodynamic(s)
         C, dC = self.diffusion.tensor(s)
-        A4C = _ddot4(s.A4, C)
-        dA4C = None
-        if s.E is not None:
-            dA4C = _ddot4(s.dA4, C)
-            if dC is not None:
-                dA4C = dA4C + _ddot4(s.A4, dC)
+        if s.E is None or dC is None:  # only A4:C and dA4:C (iARD, Dz; or no derivative)
+            A4C, dA4C = s.contract(C)
+        else:
+            A4C = _ddot4(s.A4, C)
+            dA4C = _ddot4(s.dA4, C) + _ddot4(s.A4, dC)
         G, dG = self._ard(s, C, dC, A4C, dA4C)
         return F + G, (None if dF is None else dF + dG)
 

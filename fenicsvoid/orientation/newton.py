@@ -12,7 +12,9 @@ The iteration, "Specified implementation" of spec 06 §6, for all points togethe
 1. ``R``, ``J`` for every active point (one call of :meth:`OrientationModel.linearise`);
 2. converged where ``‖R‖₂ ≤ tol·s`` with ``s = max(γ̇, ω)`` of the point's flow
    (``γ̇ = sqrt(2D:D)``, ``ω = sqrt(2W:W)``);
-3. ``Δx`` from ``np.linalg.solve`` on the (M, n, n) stack with rows scaled to unit norm; where
+3. ``Δx`` from one vectorised LU with partial pivoting over the (M, n, n) stack
+   (:func:`batched_solve`, LAPACK's algorithm written over the point axis) with rows scaled to
+   unit norm; where
    ``cond₂`` of that row-equilibrated J exceeds 1e12 the minimum-norm least-squares step
    (pseudo-inverse, singular values below ``1e-12 σ_max`` dropped) replaces it (a zero or
    non-finite row leaves the point where it is);
@@ -29,6 +31,13 @@ guess of :func:`table_6_16_guess`, the Jeffery blend of :func:`jeffery_blend_gue
 pseudo-transient continuation (fixed-step RK4 of the model's own ODE from the given guess, or
 from the isotropic state when that guess is not physical, over ``continuation_strain`` strain
 units, then Newton). Every attempt that failed is reported in the point's ``reason``.
+
+Evaluation. Jeffery, FT and SRF are evaluated through
+:class:`fenicsvoid.orientation.reduced.ReducedFT`: the flow-only part of J is built once per point
+and per solve, and the closure enters only as ``A4:D`` and ``dA4[E_s]:D``
+(:meth:`~fenicsvoid.orientation.closures.Closure.contract`, no fourth-order array is formed).
+Every other model uses ``model.rate``/``model.linearise``. Both give the same R and exact J
+(``reduced=False`` forces the general path; the tests compare them).
 
 Choices the spec leaves open (recorded here):
 
@@ -54,6 +63,7 @@ import dataclasses
 import numpy as np
 
 from fenicsvoid.orientation.models import OrientationModel, spectrum
+from fenicsvoid.orientation.reduced import ReducedFT
 
 PHYSICAL_TOLERANCE = 1e-8
 """Eigenvalues of a converged a must lie in [−tol, 1 + tol] (spec 06 §6 item 3)."""
@@ -312,7 +322,9 @@ class SteadyState:
         line_search_failures: accepted t_min steps during the final attempt, shape (N,) int.
         reason: "" where converged, else why every attempt failed, shape (N,) object.
         residual_history: ‖R‖₂ per iteration of the first attempt, shape (K + 1, N), NaN after
-            a point stopped.
+            a point stopped; K is the largest number of iterations any point used in that
+            attempt (rows after it would be all NaN and are not stored: 8 bytes per point and
+            row matter at 1e6 points).
         growth_rate: largest real part of the eigenvalues of J at ``a`` (1/s), shape (N,):
             negative for a root that is stable under time integration, positive for one that a
             transient leaves (e.g. the HL2 root of spec 06 §8); NaN where not computed.
@@ -359,52 +371,135 @@ def _raw_linearise(model, x, L, E, jacobian):
         R = to_unknowns(lin.rate)
         J = np.moveaxis(to_unknowns(lin.derivative), 0, -1)
         return R, J, lin.fallback
-    R = to_unknowns(model.rate(a, L))
+    return _fd_linearise(lambda x_: _raw_residual(model, x_, L), x)
+
+
+def _fd_linearise(residual, x):
+    """R and the central-difference J (step of spec 06 §10 item 2) from a residual function."""
+    R = residual(x)
     n = x.shape[-1]
     J = np.empty((*x.shape, n))
     h = 1e-6 * np.maximum(np.abs(x), 1e-3)
     for s in range(n):
         step = np.zeros_like(x)
         step[:, s] = h[:, s]
-        J[:, :, s] = (_raw_residual(model, x + step, L) - _raw_residual(model, x - step, L)) / (
-            2.0 * h[:, s, None])
+        J[:, :, s] = (residual(x + step) - residual(x - step)) / (2.0 * h[:, s, None])
     return R, J, np.zeros(x.shape[0], dtype=bool)
 
 
-def _guarded(fn, x, L, E, nan_result):
-    """Evaluate ``fn`` on a batch, with NaN where a closure raises ValueError.
+class _Evaluator:
+    """R and (R, J, fallback) at any subset of one chunk's points (module docstring).
+
+    Jeffery, FT and SRF use :class:`~fenicsvoid.orientation.reduced.ReducedFT` (the flow-only
+    part of J built once per point, the closure only contracted with D); every other model goes
+    through ``model.rate``/``model.linearise``. Both give the same R and exact J.
+    """
+
+    def __init__(self, model, L, jacobian, reduced=True):
+        self.model, self.L, self.jacobian = model, L, jacobian
+        self.E = basis(model.dim)
+        self.system = ReducedFT.build(model, L) if reduced else None
+
+    def _sys(self, idx):
+        return self.system if idx is None else self.system.take(idx)
+
+    def _L(self, idx):
+        return self.L if idx is None else _take(self.L, idx)
+
+    def raw_residual(self, idx, x):
+        if self.system is not None:
+            return self._sys(idx).residual(x)
+        return _raw_residual(self.model, x, self._L(idx))
+
+    def raw_linearise(self, idx, x):
+        if self.jacobian == "fd":
+            return _fd_linearise(lambda x_: self.raw_residual(idx, x_), x)
+        if self.system is not None:
+            return self._sys(idx).linearise(x)
+        return _raw_linearise(self.model, x, self._L(idx), self.E, "exact")
+
+    def residual(self, idx, x):
+        n = x.shape[-1]
+        return _guarded(self.raw_residual, idx, x, lambda m: np.full((m, n), np.nan))
+
+    def linearise(self, idx, x):
+        """(R (M, n), J (M, n, n), fallback (M,)) at unknowns x (NaN where undefined)."""
+        n = x.shape[-1]
+        return _guarded(self.raw_linearise, idx, x,
+                        lambda m: (np.full((m, n), np.nan), np.full((m, n, n), np.nan),
+                                   np.zeros(m, dtype=bool)))
+
+
+def _guarded(fn, idx, x, nan_result):
+    """Evaluate ``fn(idx, x)`` on a batch, with NaN where a closure raises ValueError.
 
     A closure's formula can be undefined at a non-physical iterate (HL2 with a:a > 1, a pole of
     a rational closure). The batch is then split and NaN returned for the offending points, so
     that their step is rejected or the point is reported as diverged.
     """
     try:
-        return fn(x, L, E)
+        return fn(idx, x)
     except ValueError:
         M = x.shape[0]
         if M == 1:
             return nan_result(1)
+        if idx is None:
+            idx = np.arange(M)
         h = M // 2
-        parts = []
-        for sl in (slice(0, h), slice(h, M)):
-            parts.append(_guarded(fn, x[sl], _take(L, sl), None if E is None else E[:, sl],
-                                  nan_result))
+        parts = [_guarded(fn, idx[sl], x[sl], nan_result) for sl in (slice(0, h), slice(h, M))]
         return tuple(np.concatenate(p) for p in zip(*parts, strict=True)) if isinstance(
             parts[0], tuple) else np.concatenate(parts)
 
 
-def _residual(model, x, L):
-    n = x.shape[-1]
-    return _guarded(lambda x_, L_, E_: _raw_residual(model, x_, L_), x, L, None,
-                    lambda m: np.full((m, n), np.nan))
+def batched_solve(A, b):
+    """Solve ``A x = b`` for a stack of small systems, with ``det A``, vectorised over the stack.
 
+    Gaussian elimination with partial pivoting (the algorithm of LAPACK's getrf/getrs, which
+    ``np.linalg.solve`` calls once per matrix), written over the point axis: for n ≤ 5 unknowns
+    it is a few dozen whole-array operations instead of M small LAPACK calls, and the
+    determinant (product of the pivots with the sign of the row swaps) comes for free.
 
-def _linearise(model, x, L, E, jacobian):
-    """(R (M, n), J (M, n, n), fallback (M,)) at unknowns x (NaN where undefined)."""
-    n = x.shape[-1]
-    return _guarded(lambda x_, L_, E_: _raw_linearise(model, x_, L_, E_, jacobian), x, L, E,
-                    lambda m: (np.full((m, n), np.nan), np.full((m, n, n), np.nan),
-                               np.zeros(m, dtype=bool)))
+    Args:
+        A: matrices (M, n, n).
+        b: right-hand sides (M, n).
+
+    Returns:
+        ``(x (M, n), det (M,))``; a zero pivot gives a non-finite x at that point (the caller
+        screens singular points by det).
+    """
+    M, n = b.shape
+    U = np.array(np.moveaxis(A, 0, -1), dtype=float, order="C")  # (n rows, n cols, M)
+    y = np.array(b.T, dtype=float, order="C")  # (n, M)
+    det = np.ones(M)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for k in range(n):
+            best = np.abs(U[k, k])
+            piv = np.full(M, k)
+            for r in range(k + 1, n):
+                v = np.abs(U[r, k])
+                bigger = v > best
+                piv[bigger] = r
+                best = np.maximum(best, v)
+            swap = np.flatnonzero(piv != k)
+            if swap.size:
+                p = piv[swap]
+                row, rhs = U[k][:, swap], y[k, swap]
+                U[k][:, swap] = U[p, :, swap].T
+                U[p, :, swap] = row.T
+                y[k, swap] = y[p, swap]
+                y[p, swap] = rhs
+                det[swap] *= -1.0
+            det *= U[k, k]
+            pivot = np.where(U[k, k] != 0.0, U[k, k], np.inf)  # zero pivot: no elimination
+            for r in range(k + 1, n):
+                f = U[r, k] / pivot
+                U[r, k + 1:] -= f * U[k, k + 1:]
+                y[r] -= f * y[k]
+        x = np.empty_like(y)
+        for k in range(n - 1, -1, -1):
+            acc = y[k] - np.einsum("jm,jm->m", U[k, k + 1:], x[k + 1:]) if k < n - 1 else y[k]
+            x[k] = acc / U[k, k]
+    return x.T, det
 
 
 def _solve(J, R):
@@ -413,6 +508,7 @@ def _solve(J, R):
     Rows are scaled to unit norm (the same equations, better scaled). A cheap screen flags
     candidates by the Hadamard ratio ``|det J̃| < 1e-9`` of the scaled J̃ (for unit rows
     ``|det J̃| ≤ n^{n/2}/cond₂``, so every ``cond₂ > 1e12`` is caught); only those get an SVD.
+    The step and det come from one vectorised LU (:func:`batched_solve`).
     """
     rows = np.linalg.norm(J, axis=-1)
     zero = ~(rows.min(axis=-1) > 0) | ~np.all(np.isfinite(J), axis=(-2, -1))
@@ -420,7 +516,9 @@ def _solve(J, R):
     Jn = J / safe[..., None]
     Jn[zero] = np.eye(J.shape[-1])
     Rn = R / safe
-    suspect = (np.abs(np.linalg.det(Jn)) < 1e-9) | zero
+    Rn[zero] = 0.0
+    step, det = batched_solve(Jn, -Rn)
+    suspect = ~(np.abs(det) >= 1e-9) | zero
     bad = zero.copy()
     if np.any(suspect & ~zero):
         s_idx = np.flatnonzero(suspect & ~zero)
@@ -430,8 +528,7 @@ def _solve(J, R):
         bad[s_idx] = ~(cond <= SINGULAR_CONDITION)
     dx = np.zeros_like(R)
     good = ~bad
-    if np.any(good):
-        dx[good] = -np.linalg.solve(Jn[good], Rn[good][..., None])[..., 0]
+    dx[good] = step[good]
     ls = bad & ~zero
     if np.any(ls):
         pinv = np.linalg.pinv(Jn[ls], rcond=1e-12)
@@ -448,11 +545,11 @@ def _physical(x, dim):
     return (lam.min(axis=-1) >= -PHYSICAL_TOLERANCE) & (lam.max(axis=-1) <= 1 + PHYSICAL_TOLERANCE)
 
 
-def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian):
+def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian, reduced=True):
     """Damped Newton for a batch; returns per-point arrays (see :func:`steady_state`)."""
     dim = model.dim
     M, n = x0.shape
-    E = np.ascontiguousarray(np.broadcast_to(basis(dim)[:, None], (n, M, dim, dim)))
+    ev = _Evaluator(model, L, jacobian, reduced)
     scale = _flow_scale(L)
     scale = np.broadcast_to(scale, (M,)) if np.ndim(scale) == 0 else scale
     x = x0.copy()
@@ -463,7 +560,7 @@ def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian):
     singular = np.zeros(M, dtype=bool)
     history = np.full((max_iter + 1, M), np.nan)
     rest = scale == 0.0
-    R, J, fb = _linearise(model, x, L, E, jacobian)
+    R, J, fb = ev.linearise(None, x)
     fallback |= fb
     rn = np.linalg.norm(R, axis=-1)
     rn[~np.isfinite(rn)] = np.inf
@@ -483,14 +580,14 @@ def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian):
         idx = np.flatnonzero(active)
         need = idx[~have_J[idx]]
         if need.size:
-            Rn, Jn, fb = _linearise(model, x[need], _take(L, need), E[:, need], jacobian)
+            Rn, Jn, fb = ev.linearise(need, x[need])
             R[need], J[need] = Rn, Jn
             fallback[need] |= fb
         dx, bad = _solve(J[idx], R[idx])
         singular[idx] = bad
         t = np.ones(idx.size)
         x_new = x[idx] + dx
-        R_new, J_new, fb_new = _linearise(model, x_new, _take(L, idx), E[:, idx], jacobian)
+        R_new, J_new, fb_new = ev.linearise(idx, x_new)
         rn_new = np.linalg.norm(R_new, axis=-1)
         rn_new[~np.isfinite(rn_new)] = np.inf
         fresh = np.ones(idx.size, dtype=bool)  # J_new valid at x_new
@@ -500,7 +597,7 @@ def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian):
                 r = np.flatnonzero(reject)
                 t[r] *= 0.5
                 x_new[r] = x[idx[r]] + t[r, None] * dx[r]
-                R_new[r] = _residual(model, x_new[r], _take(L, idx[r]))
+                R_new[r] = ev.residual(idx[r], x_new[r])
                 rn_r = np.linalg.norm(R_new[r], axis=-1)
                 rn_r[~np.isfinite(rn_r)] = np.inf
                 rn_new[r] = rn_r
@@ -524,6 +621,7 @@ def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian):
     ok = np.ones(M, dtype=bool)
     ok[conv] = _physical(x[conv], dim)
     status[conv & ~ok] = "nonphysical"
+    history = history[: int(iters.max(initial=0)) + 1]
     return x, status, iters, rn, fallback, ls_fail, history, rest
 
 
@@ -573,7 +671,8 @@ def _continuation_start(a0, dim):
 
 
 def steady_state(model, L, a0=None, *, tol=1e-10, max_iter=50, line_search=True, retries=True,
-                 jacobian="exact", chunk=8192, continuation_strain=50.0, stability=True):
+                 jacobian="exact", chunk=8192, continuation_strain=50.0, stability=True,
+                 reduced=True):
     """Steady orientation tensors ``F(a) = 0`` for N points by batched damped Newton (spec 06 §6).
 
     Args:
@@ -589,6 +688,9 @@ def steady_state(model, L, a0=None, *, tol=1e-10, max_iter=50, line_search=True,
         chunk: points per batch.
         continuation_strain: strain units ``γ̇t`` of the continuation run (last retry).
         stability: compute ``growth_rate`` (eigenvalues of J) at the converged points.
+        reduced: evaluate Jeffery/FT/SRF through
+            :class:`~fenicsvoid.orientation.reduced.ReducedFT` (same R and J, faster); False
+            forces ``model.rate``/``model.linearise`` (for comparison).
 
     Returns:
         :class:`SteadyState`. Failures are reported per point, not raised; call
@@ -626,7 +728,12 @@ def steady_state(model, L, a0=None, *, tol=1e-10, max_iter=50, line_search=True,
         parts.append(_steady_chunk(model, _take(L, sl), a_init[sl], tol=tol, max_iter=max_iter,
                                    line_search=line_search, retries=retries, jacobian=jacobian,
                                    continuation_strain=continuation_strain,
-                                   stability=stability))
+                                   stability=stability, reduced=reduced))
+    rows = max(p.residual_history.shape[0] for p in parts)
+    for p in parts:  # chunks may have used different numbers of iterations: pad with NaN
+        h = p.residual_history
+        if h.shape[0] < rows:
+            p.residual_history = np.vstack([h, np.full((rows - h.shape[0], h.shape[1]), np.nan)])
     fields = {f.name: np.concatenate([getattr(p, f.name) for p in parts],
                                      axis=1 if f.name == "residual_history" else 0)
               for f in dataclasses.fields(SteadyState)}
@@ -634,12 +741,13 @@ def steady_state(model, L, a0=None, *, tol=1e-10, max_iter=50, line_search=True,
 
 
 def _steady_chunk(model, L, a0, *, tol, max_iter, line_search, retries, jacobian,
-                  continuation_strain, stability):
+                  continuation_strain, stability, reduced):
     dim = model.dim
     M = a0.shape[0]
     x0 = to_unknowns(a0)
     x, status, iters, rn, fb, lsf, history, rest = _newton(
-        model, L, x0, tol=tol, max_iter=max_iter, line_search=line_search, jacobian=jacobian)
+        model, L, x0, tol=tol, max_iter=max_iter, line_search=line_search, jacobian=jacobian,
+        reduced=reduced)
     total = iters.copy()
     guess = np.full(M, "given", dtype=object)
     reason = np.full(M, "", dtype=object)
@@ -668,7 +776,7 @@ def _steady_chunk(model, L, a0, *, tol, max_iter, line_search, retries, jacobian
                 start = rk4(model, Lb, begin, t_end, n_steps=n_steps, keep=False).a[-1]
             xr, sr, ir, rr, fr, lr, _, _ = _newton(model, Lb, to_unknowns(start), tol=tol,
                                                    max_iter=max_iter, line_search=line_search,
-                                                   jacobian=jacobian)
+                                                   jacobian=jacobian, reduced=reduced)
             total[bad] += ir
             won = sr == "converged"
             for j, i in enumerate(bad):
@@ -682,9 +790,7 @@ def _steady_chunk(model, L, a0, *, tol, max_iter, line_search, retries, jacobian
     growth = np.full(M, np.nan)
     conv = np.flatnonzero((status == "converged") & ~rest)
     if stability and conv.size:
-        E = np.ascontiguousarray(np.broadcast_to(basis(dim)[:, None],
-                                                 (x.shape[-1], conv.size, dim, dim)))
-        _, J, _ = _linearise(model, x[conv], _take(L, conv), E, jacobian)
+        _, J, _ = _Evaluator(model, L, jacobian, reduced).linearise(conv, x[conv])
         ok = np.all(np.isfinite(J), axis=(-2, -1))
         growth[conv[ok]] = np.linalg.eigvals(J[ok]).real.max(axis=-1)
     return SteadyState(a=from_unknowns(x, dim), x=x, status=status.astype(str),
