@@ -19,7 +19,16 @@ geometry) the benchmark measures
 
 Optionally (``--3d``) coarse 3D rungs: a prolate spheroid r_e = 6 in a ball R = 10a, one set of
 unit solutions, the rate error at φ = 0 and π/2 and the tip-pressure error at φ = π/4 against
-Jeffery (spec 05 §10 table).
+Jeffery (spec 05 §10 table), both for the P1 vertex value (``tip_error_p1``) and the recovered
+surface pressure (``tip_error``, :class:`fenicsvoid.fibre.stokes.SurfaceTraction`). Rungs 3d-c
+and 3d-d refine only the tips, for the tip-pressure convergence curve.
+
+Solver options (``--petsc KEY=VALUE ...``) go to the unit-solution solver of every rung, e.g.
+``mat_mumps_icntl_7=5`` (METIS ordering; 0 AMD, 3 SCOTCH, 4 PORD, 7 automatic),
+``mat_mumps_icntl_28=2 mat_mumps_icntl_29=1`` (parallel PT-SCOTCH analysis),
+``mat_mumps_icntl_35=1 mat_mumps_cntl_7=1e-10`` (block low-rank factors), or an iterative
+solver. Set ``OPENBLAS_NUM_THREADS=1`` when the ranks fill the cores (OpenBLAS-pthread
+otherwise oversubscribes them inside MUMPS).
 
 The ladder varies the tip and surface sizes (units of b), the near-field cap and growth, and the
 domain factor m = R/a (2D confinement decays only as (a/R)², so the period needs m ≳ 40).
@@ -73,11 +82,17 @@ QUICK_2D = ["2d-a", "2d-d"]
 LADDER_3D = [
     ("3d-a", 10.0, 0.25, 0.5, 6.0, 0.3),
     ("3d-b", 10.0, 0.125, 0.333, 6.0, 0.3),
+    ("3d-c", 10.0, 0.0625, 0.333, 6.0, 0.3),   # tip refinement only (tip-pressure curve)
+    ("3d-d", 10.0, 0.03125, 0.333, 6.0, 0.3),
 ]
 
 
 def _wall(comm, start):
     return comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+
+
+PETSC_OPTIONS = {}
+"""Linear-solver options of every rung (``--petsc KEY=VALUE``), e.g. MUMPS orderings."""
 
 
 def _build(comm, dim, m, sizes):
@@ -87,7 +102,7 @@ def _build(comm, dim, m, sizes):
     pm = geometry.particle_mesh(comm, axes, m * R_E, sizes)
     mesh_time = _wall(comm, start)
     problem = stokes.StokesProblem(pm)
-    sup = stokes.Superposition(problem)
+    sup = stokes.Superposition(problem, options=PETSC_OPTIONS or None)
     return problem, sup, mesh_time, _wall(comm, start)
 
 
@@ -199,10 +214,13 @@ def rung_3d(comm, name, m, tip, surface, far, growth):
         out[f"rate_error_phi{label}"] = float(err)
         if label == "_pi4":
             tip_fe = problem.extremes(sup.surface_pressure(L_loc))["tips"]
+            tip_rec = sup.surface.extremes(sup.recovered_pressure(L_loc))["tips"]
             tip_exact = float(pressure.spheroid_tip_pressure(L_loc, axes))
-            out["tip_pressure"] = float(tip_fe.mean())
+            out["tip_pressure_p1"] = float(tip_fe.mean())
+            out["tip_error_p1"] = float(tip_fe.mean() / tip_exact - 1.0)
+            out["tip_pressure"] = float(tip_rec.mean())  # recovered (SurfaceTraction)
             out["tip_pressure_exact"] = tip_exact
-            out["tip_error"] = float(tip_fe.mean() / tip_exact - 1.0)
+            out["tip_error"] = float(tip_rec.mean() / tip_exact - 1.0)
     out["run_time"] = _wall(comm, start)
     return out
 
@@ -284,7 +302,15 @@ def main(argv=None):
                         help="run only these rungs (names from the ladders, e.g. 2d-d 3d-a)")
     parser.add_argument("--gnf-max-dofs", type=float, default=40_000,
                         help="measure the shear-thinning step only on rungs up to this size")
+    parser.add_argument("--petsc", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="linear-solver options of the unit solutions, e.g. "
+                             "mat_mumps_icntl_7=5 mat_mumps_icntl_35=1")
     args = parser.parse_args(argv)
+    for item in args.petsc:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            parser.error(f"--petsc: expected KEY=VALUE, found {item!r}")
+        PETSC_OPTIONS[key] = value
     comm = MPI.COMM_WORLD
     out = Path(args.out)
     if comm.rank == 0:
@@ -310,7 +336,8 @@ def main(argv=None):
                 print(json.dumps(rows[-1]), flush=True)
     if comm.rank == 0 and rows:
         print(_table(rows))
-        doc = {"ranks": comm.size, "dolfinx": ".".join(map(str, compat.dolfinx_version())),
+        doc = {"ranks": comm.size, "petsc_options": PETSC_OPTIONS,
+               "dolfinx": ".".join(map(str, compat.dolfinx_version())),
                "python": platform.python_version(), "machine": platform.machine(),
                "cpus": os.cpu_count(), "load_average": os.getloadavg(), "dt": DT,
                "aspect_ratio": R_E, "jeffery_period": orbits.tumbling_period(R_E),

@@ -46,6 +46,10 @@ def test_f1_circle_in_disk_exact_confined_solution():
     assert ext["max"] == pytest.approx(-exact, rel=1e-2)
     x = ext["x_min"] / np.linalg.norm(ext["x_min"])
     assert abs(x[0] * x[1]) == pytest.approx(0.5, abs=1e-2)  # on a diagonal (stretching axis)
+    # the recovered pressure (−n·t of the reaction traction) meets the same 1 % bound
+    rec = sup.surface.extremes(sup.recovered_pressure(SHEAR))
+    assert rec["min"] == pytest.approx(exact, rel=1e-2)
+    assert rec["max"] == pytest.approx(-exact, rel=1e-2)
 
 
 @pytest.mark.parametrize("phi", [0.0, np.pi / 4])
@@ -63,6 +67,9 @@ def test_f2_ellipse_rate_against_jeffery(ellipse10, phi):
         # confinement at R = 10a raises |p_tip| by ~2 % [measured −7.09]; spec: 3 %
         np.testing.assert_allclose(ext["tips"], exact, rtol=3e-2)
         assert ext["min"] == pytest.approx(exact, rel=3e-2)
+        # recovered tip pressure: measured −7.04/−7.06 (P1 −7.09/−7.10), same 3 %
+        rec = sup.surface.extremes(sup.recovered_pressure(L_loc))
+        np.testing.assert_allclose(rec["tips"], exact, rtol=3e-2)
 
 
 def test_f2_confinement_error_shrinks_as_the_domain_grows():
@@ -93,6 +100,10 @@ def test_superposition_equals_a_direct_solve(ellipse10):
     p_direct = problem.surface_pressure(w) - problem.gauge(w)
     # LU back-substitutions vs one solve: rounding, ~1e-12 of the O(10) pressures
     np.testing.assert_allclose(sup.surface_pressure(L_loc), p_direct, atol=1e-9)
+    # the recovered pressure is linear in the solution too (CG rtol 1e-13 on the surface mass)
+    _, p_rec = sup._reactions(w)
+    np.testing.assert_allclose(sup.recovered_pressure(L_loc), p_rec - problem.gauge(w),
+                               atol=1e-8)
 
 
 def test_power_law_n1_equals_newtonian(ellipse10):
@@ -103,9 +114,10 @@ def test_power_law_n1_equals_newtonian(ellipse10):
     law = stokes.ScaledLaw(rheology.PowerLaw(1.0, 1.0), 1.0)
     gnf = stokes.NonlinearStokes(problem, sup, law)
     omega, w, outer = gnf.solve(L_loc, [Y[2] + 0.05])
-    # linear problem: one Newton step per SNES solve, and the outer Newton's exact Jacobian
-    # converges in one step from a wrong guess (plus the converged check)
-    assert gnf.snes_iterations == outer and outer == 2
+    # linear problem: one Newton step for the first SNES; the outer Newton's exact Jacobian
+    # converges in one step from a wrong guess (plus the converged check), and its tangent
+    # predictor w + ∂w/∂ω Δω is then the exact solution, so the second SNES takes no step
+    assert outer == 2 and gnf.snes_iterations == 1
     # the outer tolerance 1e-8 a² on the torque (non-dimensional) bounds |Δω| by ~1e-8
     assert omega[0] == pytest.approx(Y[2], rel=1e-7)
     p = problem.surface_pressure(w) - problem.gauge(w)

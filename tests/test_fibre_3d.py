@@ -12,8 +12,9 @@ from fenicsvoid import kinematics
 from fenicsvoid.fibre import geometry, stokes
 
 LAM = 0.2  # a/R
-# spec 05 §8 F4: h_surf = 0.2 a, h_far = 1.0 a in a ball R = 5a
-SIZES = geometry.MeshSizes(tip=0.2, surface=0.2, far=1.0, growth=0.3)
+# spec 05 §8 F4: h_surf = 0.2 a, h_far = 1.0 a in a ball R = 5a; refined to 0.025 a at the poles
+# ±a e1 (the "tips"), where the pole pressure is checked (54k DOFs)
+SIZES = geometry.MeshSizes(tip=0.025, surface=0.2, far=1.0, growth=0.3)
 
 
 @pytest.fixture(scope="module")
@@ -68,23 +69,55 @@ def test_f4_sphere_drag_and_torque(sphere_in_ball):
 
 
 def test_f4_sphere_pole_pressure(sphere_in_ball):
-    """Fixed-frame uniaxial strain E = diag(1, −½, −½): p = P·(n·E·n) on the sphere, exactly.
+    """Fixed-frame uniaxial strain E = diag(1, −½, −½): the pressure at both poles, directly.
 
-    The confined solution's surface pressure is proportional to n·E·n, with the pole value
+    The confined solution's surface pressure is P·(n·E·n), with the pole value
     P = −5μ N/Dn = −5.2534 μE at λ = 0.2 (far-field-mean gauge; spec 05 §8 F4, tolerance 5 %).
-    P is recovered as the least-squares coefficient of the P1 surface pressures on n·E·n over
-    every surface vertex (collective sums). The raw P1 value at a single pole vertex scatters by
-    about ±13 % on this mesh (−5.97 and −4.60 at the two poles, measured), which is what the
-    benchmark's tip-pressure convergence curve is for.
+    Measured (two poles; Debian 12 gmsh / Debian 13 gmsh mesh the same sizes differently):
+    h = 0.2a everywhere: P1 −5.97/−4.60, recovered −5.75/−4.62 (±13 %); poles refined to
+    0.05a: P1 −5.14/−5.18 and −4.97/−5.06, recovered −5.18/−5.13 and −4.92/−5.09 (up to −6 %);
+    0.025a (this mesh): P1 −5.34/−5.20 and −5.20/−5.20, recovered −5.33/−5.23 and −5.16/−5.17,
+    i.e. within 1.7 %. Recovered = :class:`SurfaceTraction` (−n·t of the reaction traction).
     """
     problem, sup = sphere_in_ball
-    comm = problem.comm
     L_loc = np.diag([1.0, -0.5, -0.5])
-    p = sup.surface_pressure(L_loc)
-    n = problem.surface_x / np.linalg.norm(problem.surface_x, axis=1, keepdims=True)
-    nEn = np.einsum("ij,jk,ik->i", n, L_loc, n)
-    P = (comm.allreduce(float(p @ nEn), op=MPI.SUM)
-         / comm.allreduce(float(nEn @ nEn), op=MPI.SUM))
-    assert P == pytest.approx(-5 * _pole_factor(LAM), rel=5e-2)
+    exact = -5 * _pole_factor(LAM)
+    p1 = problem.extremes(sup.surface_pressure(L_loc))
+    rec = sup.surface.extremes(sup.recovered_pressure(L_loc))
+    np.testing.assert_allclose(p1["tips"], exact, rtol=5e-2)
+    np.testing.assert_allclose(rec["tips"], exact, rtol=5e-2)
     # the free sphere does not rotate or translate in pure strain (symmetry)
     np.testing.assert_allclose(sup.velocity(L_loc), 0.0, atol=1e-3)
+
+
+def test_cylinder_with_hemispherical_ends_geometry():
+    """Spec 05 §5 cylinder, r̄_κ = 0.5 (hemispherical ends), r_c = 7: the P2 surface encloses the
+    exact volume π r² (L − 2r) + 4π r³/3 and the tips (±L/2, 0, 0) are mesh vertices.
+
+    Tolerance: the curved P2 surface at h = 0.2 H1 has a geometric error O(h³) per unit area,
+    measured −7e-5 relative; 5e-4 bounds it (a straight-sided mesh misses by ~2 %). The
+    divergence-theorem volume needs a closed surface, so x1 n1 and the radial part must agree.
+    """
+    import ufl
+    from dolfinx import fem
+
+    comm = MPI.COMM_WORLD
+    H1, length = 1.0, 7.0
+    pm = geometry.cylinder_in_ball(comm, length, H1, 0.5 * H1, 1.5 * length,
+                                   geometry.MeshSizes(tip=0.2, surface=0.4, far=3.0,
+                                                      growth=0.5))
+    r = 0.5 * H1
+    exact = math.pi * r**2 * (length - 2 * r) + 4 / 3 * math.pi * r**3
+    x, nf = ufl.SpatialCoordinate(pm.mesh), ufl.FacetNormal(pm.mesh)
+    ds = ufl.Measure("ds", domain=pm.mesh, subdomain_data=pm.facet_tags)(geometry.PARTICLE)
+
+    def integral(expr):
+        return comm.allreduce(fem.assemble_scalar(fem.form(expr * ds)), op=MPI.SUM)
+
+    axial = integral(-x[0] * nf[0])  # n = −nf points out of the particle
+    radial = integral(-(x[1] * nf[1] + x[2] * nf[2]) / 2)
+    assert axial == pytest.approx(exact, rel=5e-4)
+    assert radial == pytest.approx(exact, rel=5e-4)
+    np.testing.assert_allclose(pm.tips, [[3.5, 0, 0], [-3.5, 0, 0]])
+    problem = stokes.StokesProblem(pm)  # raises unless the tips are pressure vertices
+    assert problem.comm.allreduce(len(problem.surface_w), op=MPI.SUM) > 100

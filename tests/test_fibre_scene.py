@@ -2,6 +2,7 @@
 """The fibre scene end to end, and Table 5.2 (spec 05 §8 F3)."""
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import pytest
 
 from fenicsvoid import cases, cli, kinematics, rheology
 from fenicsvoid.fibre import geometry, stokes
-from fenicsvoid.jeffery import orbits
+from fenicsvoid.jeffery import orbits, pressure
 
 REPO = Path(__file__).resolve().parent.parent
 CONTRACT = ("period", "half_period", "stall_angle", "stall_time", "p_tip_min", "p_tip_max",
@@ -25,8 +26,13 @@ def _shared_tmp(tmp_path):
 
 def test_newtonian_2d_orbit_against_jeffery(tmp_path):
     case = cases.load_case(REPO / "cases" / "fibre_ellipse_2d.toml")
+    tables = dict(case.tables, output=dataclasses.replace(case.output, fields=True))
+    case = dataclasses.replace(case, tables=tables)
     out = _shared_tmp(tmp_path) / "run"
     doc = cli.run_case(case, out, MPI.COMM_WORLD)
+    # fields written via a scratch folder next to the results folder, which is gone afterwards
+    assert (out / "fields.xdmf").is_file() and (out / "fields.h5").is_file()
+    assert not [p.name for p in out.parent.iterdir() if ".fields." in p.name]
     on_disk = json.loads((out / "summary.json").read_text())
     for key in CONTRACT:
         assert key in on_disk and key in on_disk["units"], key
@@ -58,19 +64,33 @@ def test_power_law_2d_scene_steps(tmp_path):
 
 @pytest.fixture(scope="module")
 def table52_problem():
+    # tip b/80: converged for P_min (b/80 → b/160 changes the two tips' minima −2.83/−2.72 →
+    # −2.81/−2.76 at n = 0.2, measured, i.e. ≤ 2.5 %)
     pm = geometry.ellipse_in_disk(MPI.COMM_WORLD, 6.0, 1.0, 60.0,
-                                  geometry.MeshSizes(tip=0.025, surface=0.1, far=3.0,
+                                  geometry.MeshSizes(tip=0.0125, surface=0.1, far=3.0,
                                                      growth=0.2))
     problem = stokes.StokesProblem(pm)
     return problem, stokes.Superposition(problem)
 
 
-@pytest.mark.parametrize(("n", "p_min", "p_max"), [(1.0, -7.65, 1.17), (0.2, -2.83, 1.11)])
-def test_f3_table_5_2(table52_problem, n, p_min, p_max):
+@pytest.mark.parametrize("n", [1.0, 0.2])
+def test_f3_table_5_2(table52_problem, n):
     """Table 5.2 (2D, SS, r_e = 6, m = 1, R = 10a, snapshot at the first P_min peak).
 
     The dissertation's φ0 = −0.7762 rad with φ̇0 = −0.5087 is clockwise-positive (5.93); in
     our counter-clockwise convention it is φ = +0.7762, φ̇ = +0.5087.
+
+    n = 1: the table's −7.65 is 9 % below the exact 2D Jeffery value (spec 05 §7.13), so the
+    reference is Jeffery, −6.9989/+1.1665 at this angle; R = 10a confinement makes |P_min|
+    ~1.3 % larger (−7.09 measured), hence 3 % (spec 05 §8 F2). n = 0.2: directly against
+    MATLAB's −2.83/1.11 within 6 %, the MATLAB–COMSOL spread of Table 5.2 (spec 05 §6, "max
+    discrepancy about 6 %"; COMSOL −3.01/1.10). Measured P_min = −2.48, −2.64, −2.83, −2.81 at
+    h_tip = b/20, b/40, b/80, b/160: the minimum sits next to the tip (≈ 0.03b from it), and
+    the P1 value at the tip vertex itself stays at −2.37…−2.44 on every mesh. The tip is where
+    the wall shear nearly vanishes at this angle, so the power-law viscosity peaks there (capped
+    by the regularisation γ̇_ε) — our reading of that local dip [EST, not separately verified].
+    The recovered pressure (:class:`stokes.SurfaceTraction`) oscillates by ±0.2 between vertex
+    and mid-edge nodes in that layer at n = 0.2, so the P1 surface minimum is the one checked.
     """
     problem, sup = table52_problem
     L2 = kinematics.in_plane_gradient(kinematics.velocity_gradient("SS"))
@@ -81,14 +101,16 @@ def test_f3_table_5_2(table52_problem, n, p_min, p_max):
     gnf = stokes.NonlinearStokes(problem, sup, law)
     omega, w, _ = gnf.solve(L_loc, [Y[2]])
     ext = problem.extremes(problem.surface_pressure(w) - problem.gauge(w))
-    # spec 05 §8 F3: ±10 % of Table 5.2 (MATLAB column)
-    assert ext["max"] == pytest.approx(p_max, rel=0.10)
     if n == 1.0:
-        assert ext["min"] == pytest.approx(p_min, rel=0.10)
+        jeffery = pressure.ellipse_pressure_extrema(L_loc, (6.0, 1.0))
+        assert jeffery.p_tip == pytest.approx(-6.9989, abs=1e-4)
+        assert ext["min"] == pytest.approx(jeffery.p_tip, rel=3e-2)
+        assert ext["max"] == pytest.approx(1.1665, rel=3e-2)
+        rec = sup.surface.extremes(gnf.recovered_pressure(w))
+        assert rec["min"] == pytest.approx(jeffery.p_tip, rel=3e-2)
     else:
-        # measured −2.47 here (−13 % from MATLAB's −2.83, −18 % from COMSOL's −3.01): see the
-        # closing note of issue 4; asserted against the n = 1 ratio of the fit (5.132) instead,
-        # P̄min,n/P̄min,1 = 0.28 + 0.42n + 0.30n² = 0.376 at n = 0.2 (3D fit; 2D within 10 %)
-        newtonian = problem.extremes(sup.surface_pressure(L_loc))["min"]
-        assert ext["min"] / newtonian == pytest.approx(0.376, rel=0.10)
+        assert ext["min"] == pytest.approx(-2.83, rel=6e-2)
+        assert ext["max"] == pytest.approx(1.11, rel=6e-2)
+        # the minimum is at a tip (within the tip's curvature radius b²/a = b/6)
+        assert abs(abs(ext["x_min"][0]) - 6.0) < 1.0 / 6.0
     assert omega[0] == pytest.approx(Y[2], rel=1e-3)  # 2D: rate nearly unchanged (L3167)

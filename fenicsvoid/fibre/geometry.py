@@ -20,6 +20,14 @@ Choices the spec leaves open (spec 05 §5 [CHOICE], §10 lessons):
   particle, so the near cap should be about a.
 * Geometry order 2 by default (``setOrder(2)``): mid-edge nodes lie on the true ellipse or
   spheroid, so the P2 velocity sees the curved tip (§10: "tips as curved P2 geometry").
+* Cylinder (spec §5 "Cylinder", :func:`cylinder_in_ball`): an OCC cylinder along x1 whose end
+  edges are filleted with r_κ (``occ.fillet``), or, for r_κ = radius (r̄_κ = 0.5), a cylinder
+  fused with two hemispheres whose poles are turned onto x1. Flat end faces get the tip points
+  (±L/2, 0, 0) embedded as vertices. Known defect: with geometry order 2 the filleted ends
+  (torus patches) give an inconsistent curved surface (the divergence-theorem volumes
+  ∮x1n1 and ∮(x2n2 + x3n3)/2 differ by 4 % at h = 0.2 H1, r̄_κ = 0.1, while order 1 is
+  consistent); the hemispherical ends are exact to 7e-5. Use ``order=1`` for filleted ends
+  until this is resolved.
 * Physical tags: cells :data:`FLUID`; facets :data:`PARTICLE` and :data:`FAR_FIELD`.
 """
 
@@ -30,8 +38,8 @@ import numpy as np
 
 from fenicsvoid import compat
 
-__all__ = ["FAR_FIELD", "FLUID", "PARTICLE", "MeshSizes", "ParticleMesh", "ellipse_in_disk",
-           "particle_mesh", "spheroid_in_ball"]
+__all__ = ["FAR_FIELD", "FLUID", "PARTICLE", "MeshSizes", "ParticleMesh", "cylinder_in_ball",
+           "ellipse_in_disk", "particle_mesh", "spheroid_in_ball"]
 
 FLUID = 1
 """Cell tag of the fluid."""
@@ -162,14 +170,61 @@ def _build_2d(model, a, b, R, sizes):
     _size_field(model, arcs, [tip_p, tip_m], a, b, R, sizes, 2)
 
 
-def _build_3d(model, a, b, R, sizes):
+def _pole_sphere(occ, x, r):
+    """OCC sphere of radius r centred at (x, 0, 0), its poles turned onto the x1 axis."""
+    s = occ.addSphere(0.0, 0.0, 0.0, r)
+    occ.rotate([(3, s)], 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, math.pi / 2)  # poles z → x1
+    occ.translate([(3, s)], x, 0.0, 0.0)
+    return s
+
+
+def _cylinder_body(model, h, r, fillet):
+    """OCC cylinder along x1, |x1| ≤ h, radius r, with filleted or hemispherical ends."""
+    occ = model.occ
+    if fillet >= r * (1 - 1e-9):  # r̄_κ = 0.5: hemispherical ends (poles on x1 are vertices)
+        cyl = occ.addCylinder(-(h - r), 0.0, 0.0, 2 * (h - r), 0.0, 0.0, r)
+        body, _ = occ.fuse([(3, cyl)], [(3, _pole_sphere(occ, h - r, r)),
+                                        (3, _pole_sphere(occ, -(h - r), r))])
+        occ.synchronize()
+        return body, False
+    cyl = occ.addCylinder(-h, 0.0, 0.0, 2 * h, 0.0, 0.0, r)
+    occ.synchronize()
+    faces = model.getBoundary([(3, cyl)], oriented=False)
+    edges = {abs(t) for _, t in model.getBoundary(faces, combined=False, oriented=False)}
+    ends = [t for t in sorted(edges) if _flat_in_x1(model, 1, t, h)]
+    body = occ.fillet([cyl], ends, [fillet])
+    occ.synchronize()
+    return body, True
+
+
+def _flat_in_x1(model, dim, tag, h):
+    """True if the entity lies in a plane x1 = ±h (an end circle or end face)."""
+    x0, _, _, x1, _, _ = model.getBoundingBox(dim, tag)
+    return abs(x1 - x0) < 1e-6 * h and abs(abs(x0) - h) < 1e-6 * h
+
+
+def _build_3d(model, a, b, R, sizes, shape="spheroid", fillet=0.0):
     occ = model.occ
     ball = occ.addSphere(0.0, 0.0, 0.0, R)
-    body = occ.addSphere(0.0, 0.0, 0.0, 1.0)
-    occ.rotate([(3, body)], 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, math.pi / 2)  # poles z → x1
-    occ.dilate([(3, body)], 0.0, 0.0, 0.0, a, b, b)
-    fluid, _ = occ.cut([(3, ball)], [(3, body)])
+    embed = False
+    if shape == "cylinder":
+        body, embed = _cylinder_body(model, a, b, fillet)
+    else:
+        sph = occ.addSphere(0.0, 0.0, 0.0, 1.0)
+        occ.rotate([(3, sph)], 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, math.pi / 2)  # poles z → x1
+        occ.dilate([(3, sph)], 0.0, 0.0, 0.0, a, b, b)
+        body = [(3, sph)]
+    fluid, _ = occ.cut([(3, ball)], body)
     occ.synchronize()
+    if embed:
+        # flat ends: the tip points (±a, 0, 0) are made vertices of the end faces
+        faces = [t for _, t in model.getBoundary(fluid, oriented=False)
+                 if _flat_in_x1(model, 2, t, a)]
+        for sign in (1.0, -1.0):
+            point = occ.addPoint(sign * a, 0.0, 0.0)
+            occ.synchronize()
+            face = [t for t in faces if model.getBoundingBox(2, t)[0] * sign > 0]
+            model.mesh.embed(0, [point], 2, face[0])
     volume = fluid[0][1]
     surfaces = model.getBoundary([(3, volume)], oriented=False)
     particle, outer = [], []
@@ -177,28 +232,32 @@ def _build_3d(model, a, b, R, sizes):
         bbox = model.getBoundingBox(2, tag)
         (particle if max(abs(v) for v in bbox) < 0.5 * (a + R) else outer).append(tag)
     tips = []
-    for _, tag in model.getEntities(0):
+    for _, tag in sorted(set(model.getEntities(0))):
         x = model.getValue(0, tag, [])
         if abs(abs(x[0]) - a) < 1e-8 * a and abs(x[1]) + abs(x[2]) < 1e-8 * a:
             tips.append(tag)
     if len(tips) != 2:
-        raise RuntimeError(f"gmsh: expected the two spheroid tips as vertices, found {len(tips)}")
+        raise RuntimeError(f"gmsh: expected the two particle tips as vertices, found {len(tips)}")
     model.addPhysicalGroup(3, [volume], FLUID)
     model.addPhysicalGroup(2, particle, PARTICLE)
     model.addPhysicalGroup(2, outer, FAR_FIELD)
     _size_field(model, particle, tips, a, b, R, sizes, 3)
 
 
-def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0):
+def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0,
+                  shape="spheroid", fillet=0.0):
     """Build the particle-frame mesh with gmsh on ``rank`` and distribute it over ``comm``.
 
     Args:
         comm: MPI communicator (collective).
-        semi_axes: (a, b) for the 2D ellipse or (a, b, b) for the 3D spheroid, length.
+        semi_axes: (a, b) for the 2D ellipse or (a, b, b) for the 3D spheroid or cylinder
+            (a = half-length, b = radius), length.
         radius: outer radius R > a, same length unit.
         sizes: :class:`MeshSizes` in units of b.
         order: geometry order (1 straight, 2 curved P2 cells).
         rank: the rank that runs gmsh.
+        shape: ``"spheroid"`` (3D; the 2D ellipse needs no shape) or ``"cylinder"``.
+        fillet: cylinder edge-fillet radius r_κ (0 < r_κ ≤ b; r_κ = b: hemispherical ends).
 
     Returns:
         :class:`ParticleMesh`.
@@ -220,6 +279,10 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
                          f"R = {radius}")
     if order not in (1, 2):
         raise ValueError(f"order: expected 1 or 2, found {order}")
+    if shape not in ("spheroid", "cylinder") or (shape == "cylinder" and dim != 3):
+        raise ValueError(f"shape: expected 'spheroid', or 'cylinder' in 3D, found {shape!r}")
+    if shape == "cylinder" and not (0 < fillet <= b and a > fillet):
+        raise ValueError(f"fillet: expected 0 < r_κ ≤ b = {b} (and < a), found {fillet}")
     gmsh.initialize()  # this builder owns the gmsh session (gmsh 4.8 cannot query it)
     error = None
     try:
@@ -227,7 +290,10 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
             gmsh.option.setNumber("General.Terminal", 0)
             gmsh.model.add(f"particle{dim}d")
             try:
-                (_build_2d if dim == 2 else _build_3d)(gmsh.model, a, b, radius, sizes)
+                if dim == 2:
+                    _build_2d(gmsh.model, a, b, radius, sizes)
+                else:
+                    _build_3d(gmsh.model, a, b, radius, sizes, shape, fillet)
                 gmsh.model.mesh.generate(dim)
                 if order == 2:
                     gmsh.model.mesh.setOrder(2)
@@ -257,3 +323,27 @@ def ellipse_in_disk(comm, a, b, radius, sizes=MeshSizes(), *, order=2):
 def spheroid_in_ball(comm, a, b, radius, sizes=MeshSizes(), *, order=2):
     """3D: :func:`particle_mesh` for the prolate spheroid (a, b, b) in a ball of radius R."""
     return particle_mesh(comm, (a, b, b), radius, sizes, order=order)
+
+
+def cylinder_in_ball(comm, length, diameter, fillet, radius, sizes=MeshSizes(), *, order=2):
+    """3D: a cylinder along x1 with rounded end edges in a ball of radius R (spec 05 §5).
+
+    Spec §5 "Cylinder": diameter H1, edge fillet r_κ = r̄_κ H1 with r̄_κ ∈ [0.05, 0.5]
+    (0.5 = hemispherical ends), aspect r_c = length / H1; the domain "10 times the cylinder
+    length" is read as R = 10 × half-length (spec [CHOICE]), chosen by the caller.
+
+    Args:
+        comm: MPI communicator (collective).
+        length: end-to-end length (tip to tip), length.
+        diameter: H1, same unit.
+        fillet: r_κ (0 < r_κ ≤ H1/2), same unit.
+        radius: outer radius R > length/2.
+        sizes: :class:`MeshSizes` in units of the radius H1/2.
+        order: geometry order.
+
+    Returns:
+        :class:`ParticleMesh` with ``semi_axes = (length/2, H1/2, H1/2)``; the tips (end-face
+        centres, or hemisphere poles) are mesh vertices.
+    """
+    return particle_mesh(comm, (0.5 * length, 0.5 * diameter, 0.5 * diameter), radius, sizes,
+                         order=order, shape="cylinder", fillet=fillet)

@@ -26,7 +26,9 @@ Choices the spec leaves open:
   max_t |p_tip,J|`` (both signals cross zero, so they are normalised by their amplitude), with
   φ̇_J and p_tip,J evaluated at the FEA orientations; ``jeffery_period_difference`` is relative.
 * Fields (``[output] fields = true``): velocity and pressure (interpolated to the geometry's
-  degree) at the instant of the surface-pressure minimum and at the end, in ``fields.xdmf``.
+  degree) at the instant of the surface-pressure minimum and at the end, in ``fields.xdmf``;
+  written (collectively) into a hidden scratch folder next to the results folder
+  (``.<name>.fields.*``, moved in by rank 0 and removed), not into the system /tmp.
 """
 
 import dataclasses
@@ -182,12 +184,14 @@ def _write_fields(problem, snapshots, directory):
             xdmf.write_function(p_out, t)
 
 
-def run(case, comm):
+def run(case, comm, out=None):
     """Run a fibre case (collective over ``comm``; rank 0 writes).
 
     Args:
         case: validated :class:`fenicsvoid.cases.Case` with ``scene = "fibre"``.
         comm: MPI communicator.
+        out: the results folder the run is for (optional); the field files are written into a
+            hidden scratch folder next to it (not the system temporary directory).
 
     Returns:
         :class:`Result`.
@@ -290,8 +294,13 @@ def run(case, comm):
             figure["surface"] = (surf[0] * s.b, surf[1] * scale)
     field_dir = None
     if case.output.fields:
-        field_dir = comm.bcast(tempfile.mkdtemp(prefix="fenicsvoid_fields_")
-                               if comm.rank == 0 else None, root=0)
+        field_dir = None
+        if comm.rank == 0:
+            parent = Path(out).resolve().parent if out is not None else Path.cwd()
+            parent.mkdir(parents=True, exist_ok=True)
+            name = Path(out).name if out is not None else "fibre"
+            field_dir = tempfile.mkdtemp(prefix=f".{name}.fields.", dir=parent)
+        field_dir = comm.bcast(field_dir, root=0)
         _write_fields(problem, [(float(t[k_min]), w_min), (float(t[-1]), w_end)], field_dir)
     notes = list(case.flow.notes)
     if s.dim == 2:

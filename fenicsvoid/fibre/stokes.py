@@ -26,6 +26,12 @@ Choices the spec leaves open:
 * **Gauge** (spec §5 BC2 [CHOICE]): pressures are reported shifted so that the mean over the
   far-field boundary is 0 (the scene adds p0).
 * **Surface pressure** is the P1 pressure at the particle-surface vertices (spec §5 outputs).
+  A recovered surface pressure is available too (:class:`SurfaceTraction`: ``p = −n·t`` with
+  the consistent reaction traction t, at the P2 surface nodes; ``Superposition.
+  recovered_pressure``, ``NonlinearStokes.recovered_pressure``). Measured: it matches the P1
+  value within ~1 % for the 2D Newtonian tip and the circle, does not improve the coarse sphere
+  poles of F4 (P1 −5.97/−4.60, recovered −5.75/−4.62, exact −5.25), and oscillates between
+  vertex and mid-edge nodes in the tip layer of a power law n = 0.2 (so the scene keeps P1).
 * **Quadrature**: one fixed degree (default 4) for the Newtonian and the nonlinear forms, so that
   a power law with n = 1 reproduces the Newtonian solution to solver tolerance.
 * **GNF** (spec §5 (c)): SNES Newton on the nonlinear Stokes problem at given particle velocity,
@@ -34,6 +40,11 @@ Choices the spec leaves open:
   comes from tangent problems (rotation mode j on the particle, 0 outside), back-substituted with
   the SNES's last factorisation; if a direct start of the SNES fails, continuation in the power
   index n from 1 in steps of 0.2 (spec §5), halving a step that fails (down to 0.2/64).
+  After each outer step the next SNES starts from the first-order predictor
+  ``w + Σ_j ∂w/∂ω_j Δω_j`` (the tangent solutions of the torque Jacobian), so that it needs
+  about one Newton step; one Jacobian matrix and SNES serve every power index (the MUMPS
+  analysis of the fixed sparsity is kept). :data:`FROZEN_LU_OPTIONS` is an opt-in
+  Newton–Krylov variant that reuses one LU across steps.
 """
 
 import dataclasses
@@ -48,8 +59,8 @@ import numpy as np
 from fenicsvoid import compat, solvers
 from fenicsvoid.fibre import geometry
 
-__all__ = ["NonlinearStokes", "ScaledLaw", "StokesProblem", "Superposition",
-           "far_field_basis", "rigid_modes"]
+__all__ = ["FROZEN_LU_OPTIONS", "NonlinearStokes", "ScaledLaw", "StokesProblem",
+           "Superposition", "SurfaceTraction", "far_field_basis", "rigid_modes"]
 
 
 def rigid_modes(dim):
@@ -257,18 +268,131 @@ class StokesProblem:
         Returns:
             dict with ``min``, ``x_min``, ``max``, ``x_max`` and ``tips`` (2,).
         """
-        if p_surface.size:
-            k_min, k_max = int(np.argmin(p_surface)), int(np.argmax(p_surface))
-            local = (p_surface[k_min], self.surface_x[k_min], p_surface[k_max],
-                     self.surface_x[k_max])
-        else:
-            local = (math.inf, None, -math.inf, None)
-        tips = np.array([p_surface[k] if k >= 0 else 0.0 for k in self.tip_local])
-        gathered = self.comm.allgather(local)
-        lo = min(gathered, key=lambda g: g[0])
-        hi = max(gathered, key=lambda g: g[2])
-        return {"min": float(lo[0]), "x_min": np.asarray(lo[1]), "max": float(hi[2]),
-                "x_max": np.asarray(hi[3]), "tips": self.comm.allreduce(tips, op=MPI.SUM)}
+        return _extremes(self.comm, p_surface, self.surface_x, self.tip_local)
+
+
+def _extremes(comm, p_surface, x, tip_local):
+    """Global min/max of owned surface values with their points, and the tip values."""
+    if p_surface.size:
+        k_min, k_max = int(np.argmin(p_surface)), int(np.argmax(p_surface))
+        local = (p_surface[k_min], x[k_min], p_surface[k_max], x[k_max])
+    else:
+        local = (math.inf, None, -math.inf, None)
+    tips = np.array([p_surface[k] if k >= 0 else 0.0 for k in tip_local])
+    gathered = comm.allgather(local)
+    lo = min(gathered, key=lambda g: g[0])
+    hi = max(gathered, key=lambda g: g[2])
+    return {"min": float(lo[0]), "x_min": np.asarray(lo[1]), "max": float(hi[2]),
+            "x_max": np.asarray(hi[3]), "tips": comm.allreduce(tips, op=MPI.SUM)}
+
+
+class SurfaceTraction:
+    """Recovered particle-surface pressure from the consistent reaction traction; collective.
+
+    The P1 pressure at a surface vertex converges slowly at a sharp tip (spec 05 §10: −9.6
+    against −15.53). The reaction of the particle's Dirichlet velocity dofs, ``r_i = R(w; φ_i)``
+    (the residual of (5.101) on the P2 basis functions φ_i of the particle surface), is the
+    variationally consistent traction: the surface field ``t`` with ``∫_Γ t·φ_i ds = −r_i``
+    (the traction σ·n on the particle, n its outward normal), found by one solve with the P2
+    surface mass matrix ``M = ∫_Γ u·v ds`` (identity on every other dof). On a rigid no-slip
+    surface the normal viscous stress vanishes (∇(u − rigid) = g ⊗ n with g·n = div u = 0), so
+    ``−n·σ·n = p`` and the recovered surface pressure is ``p = −n·t`` at the P2 surface nodes
+    (vertices and edge midpoints). It uses the whole stress of the elements touching the
+    surface, P2 velocity gradients included, rather than the P1 vertex value alone.
+
+    The normal n is the L2 projection of the (curved, P2-geometry) facet normal on the same
+    surface space, normalised at each node, so any particle shape works (spheroid, cylinder).
+
+    Args:
+        problem: :class:`StokesProblem`.
+        options: PETSc options of the surface-mass solve (prefix ``fenicsvoid_fibre_traction_``;
+            default CG + Jacobi, rtol 1e-13).
+
+    Attributes:
+        x: owned surface-node coordinates (n_local, d).
+        tip_local: local index of each tip node in ``x`` or −1 (2,).
+    """
+
+    def __init__(self, problem, *, options=None):
+        import ufl
+        from dolfinx import fem
+        from dolfinx.fem import petsc as fpetsc
+
+        self.problem = pr = problem
+        V, dim = pr.V, pr.dim
+        imap = V.dofmap.index_map
+        n_blocks = imap.size_local + imap.num_ghosts
+        blocks = np.asarray(fem.locate_dofs_topological(V, dim - 1, pr.particle_facets))
+        others = np.setdiff1d(np.arange(n_blocks, dtype=np.int32), blocks).astype(np.int32)
+        bc = fem.dirichletbc(fem.Function(V), others)
+        u, v = ufl.TrialFunction(V), ufl.TestFunction(V)
+        ds = pr.ds(geometry.PARTICLE)
+        # the zero volume term only gives the identity rows a place in the sparsity pattern
+        zero = fem.Constant(pr.mesh, PETSc.ScalarType(0.0))
+        mass = ufl.inner(u, v) * ds + zero * ufl.inner(u, v) * ufl.dx(domain=pr.mesh)
+        self.M = fpetsc.assemble_matrix(fem.form(mass), bcs=[bc])
+        self.M.assemble()
+        # CG + Jacobi: the surface mass matrix is well conditioned after diagonal scaling
+        # (bounded independently of h); a direct solve would factorise the stored zeros
+        defaults = {"ksp_type": "cg", "pc_type": "jacobi", "ksp_rtol": 1e-13,
+                    "ksp_atol": 1e-30, "ksp_max_it": 2000}
+        defaults.update(options or {})
+        self.ksp = solvers.linear_solver(self.M, pr.comm, solvers.prefix("fibre", "traction"),
+                                         defaults)
+        self.ksp.setUp()
+        owned = blocks[blocks < imap.size_local]
+        self.blocks = owned
+        self.x = V.tabulate_dof_coordinates()[owned, :dim]
+        # W indices of the owned V dofs (V_to_W is unrolled: block k, component c → k·d + c)
+        self.v_to_w = np.asarray(pr.V_to_W).reshape(-1, dim)[:imap.size_local]
+        self._t = fem.Function(V)
+        self._rhs = fem.Function(V)
+        nf = ufl.FacetNormal(pr.mesh)
+        # FacetNormal points out of the fluid, i.e. into the particle: n = −nf
+        b = fpetsc.assemble_vector(fem.form(ufl.inner(-nf, v) * ds))
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fpetsc.set_bc(b, [bc])
+        n = fem.Function(V)
+        solvers.solve(self.ksp, b, compat.petsc_vector(n))
+        b.destroy()
+        normal = n.x.array[:imap.size_local * dim].reshape(-1, dim)[owned]
+        self.normal = normal / np.linalg.norm(normal, axis=1, keepdims=True)
+        self.tip_local = []
+        tol = 1e-8 * pr.pmesh.semi_axes[0]
+        for tip in pr.pmesh.tips:
+            hit = np.flatnonzero(np.linalg.norm(self.x - tip, axis=1) < tol)
+            self.tip_local.append(int(hit[0]) if hit.size else -1)
+        counts = pr.comm.allreduce(np.array([int(k >= 0) for k in self.tip_local]), op=MPI.SUM)
+        if np.any(counts != 1):
+            raise RuntimeError(f"recovered pressure: the tips {pr.pmesh.tips.tolist()} are not "
+                               f"velocity nodes (found {counts.tolist()} owners)")
+
+    def traction(self, residual):
+        """Surface traction σ·n on the particle from an assembled residual vector.
+
+        Args:
+            residual: ``R(w; ·)`` on the mixed space, ghost-accumulated (PETSc Vec).
+
+        Returns:
+            (n_local, d) traction at the owned surface nodes (non-dimensional).
+        """
+        dim = self.problem.dim
+        r = residual.getArray(readonly=True)
+        rhs = self._rhs.x.array
+        rhs[:] = 0.0
+        owned = rhs[:len(self.v_to_w) * dim].reshape(-1, dim)
+        owned[self.blocks] = -r[self.v_to_w[self.blocks]]
+        self._rhs.x.scatter_forward()
+        solvers.solve(self.ksp, compat.petsc_vector(self._rhs), compat.petsc_vector(self._t))
+        return self._t.x.array[:len(self.v_to_w) * dim].reshape(-1, dim)[self.blocks].copy()
+
+    def pressure(self, residual):
+        """Recovered surface pressure ``p = −n·t`` at the owned surface nodes (pin gauge)."""
+        return -np.einsum("ij,ij->i", self.normal, self.traction(residual))
+
+    def extremes(self, p_surface):
+        """As :meth:`StokesProblem.extremes`, on the recovered surface nodes."""
+        return _extremes(self.problem.comm, p_surface, self.x, self.tip_local)
 
 
 def _stokes_forms(problem, law):
@@ -293,15 +417,17 @@ class Superposition:
     Args:
         problem: :class:`StokesProblem`.
         options: PETSc options for the linear solver (prefix ``fenicsvoid_fibre_stokes_``).
+        traction_options: PETSc options of the surface-traction solve (:class:`SurfaceTraction`).
 
     Attributes:
+        surface: the :class:`SurfaceTraction` (recovered pressure nodes, their extremes).
         resistance: R (n_rigid, n_rigid), force in mode k per unit velocity in mode j.
         far_forces: F_L (n_rigid, n_basis): force in mode k of far-field basis m, particle fixed.
         factor_time: wall time of assembly + factorisation (s, max over ranks).
         solve_time: mean wall time of one back-substitution (s).
     """
 
-    def __init__(self, problem, *, options=None):
+    def __init__(self, problem, *, options=None, traction_options=None):
         import ufl
         from dolfinx import fem
         from dolfinx.fem import petsc as fpetsc
@@ -344,10 +470,14 @@ class Superposition:
             xi = w.copy()
             xi.x.array[pr.Q_to_W] = 0.0
             self.xi.append(xi)
-        self.resistance = np.array([[self.force(w)[k] for w in self.rigid]
-                                    for k in range(n_rigid)])
-        self.far_forces = np.array([[self.force(w)[k] for w in self.far]
-                                    for k in range(n_rigid)])
+        # one residual per unit solution gives its forces and its recovered surface pressure
+        self.surface = SurfaceTraction(pr, options=traction_options)
+        rigid = [self._reactions(w) for w in self.rigid]
+        far = [self._reactions(w) for w in self.far]
+        self.resistance = np.array([f for f, _ in rigid]).T
+        self.far_forces = np.array([f for f, _ in far]).T
+        self.rigid_pr = np.array([p for _, p in rigid]).T
+        self.far_pr = np.array([p for _, p in far]).T
         self.rigid_p = np.array([pr.surface_pressure(w) for w in self.rigid]).T
         self.far_p = np.array([pr.surface_pressure(w) for w in self.far]).T
         self.rigid_gauge = np.array([pr.gauge(w) for w in self.rigid])
@@ -374,6 +504,18 @@ class Superposition:
         self.problem.set_far_field(L_loc)
         self.problem.set_rigid(velocity)
         return self._solve()
+
+    def _reactions(self, w):
+        """Forces (:meth:`force`) and recovered surface pressure (pin gauge) of ``w``."""
+        from dolfinx.fem import petsc as fpetsc
+
+        self.problem.w.x.array[:] = w.x.array
+        r = fpetsc.assemble_vector(self.residual_form)
+        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        forces = np.array([-r.dot(compat.petsc_vector(x)) for x in self.xi])
+        p = self.surface.pressure(r)
+        r.destroy()
+        return forces, p
 
     def force(self, w, xi=None):
         """Generalised forces on the particle ``F_k = −R(w; ξ_k)`` (spec §10 residual form).
@@ -417,6 +559,20 @@ class Superposition:
         Y = self.velocity(L_loc) if velocity is None else np.asarray(velocity, dtype=float)
         return self.far_p @ c + self.rigid_p @ Y - (self.far_gauge @ c + self.rigid_gauge @ Y)
 
+    def recovered_pressure(self, L_loc, velocity=None):
+        """Recovered surface pressures of the superposed solution (far-field mean 0).
+
+        Args:
+            L_loc: trace-free local gradient (d, d), non-dimensional.
+            velocity: generalised particle velocity; default the force-free one.
+
+        Returns:
+            (n_local,) values at the owned nodes ``self.surface.x`` (:class:`SurfaceTraction`).
+        """
+        c = self.coefficients(L_loc)
+        Y = self.velocity(L_loc) if velocity is None else np.asarray(velocity, dtype=float)
+        return self.far_pr @ c + self.rigid_pr @ Y - (self.far_gauge @ c + self.rigid_gauge @ Y)
+
     def solution(self, L_loc, velocity=None):
         """The superposed solution Function (for fields and checks)."""
         from dolfinx import fem
@@ -429,6 +585,22 @@ class Superposition:
         return w
 
 
+FROZEN_LU_OPTIONS = {"ksp_type": "gmres", "ksp_gmres_restart": 40, "ksp_max_it": 40,
+                     "ksp_rtol": 1e-9, "ksp_atol": 1e-14, "snes_lag_preconditioner": -2,
+                     "snes_lag_preconditioner_persists": True}
+"""Optional SNES options of :class:`NonlinearStokes`: Newton–Krylov with a frozen LU.
+
+Each Newton step solves the exact (re-assembled) Jacobian by GMRES, preconditioned by an LU
+factorisation of an earlier Jacobian; the LU is computed once and kept across Newton steps,
+outer iterations, RK4 stages and time steps (``snes_lag_preconditioner -2`` + ``persists``),
+and recomputed when the power index changes or a solve with it fails (GMRES not converged in
+``ksp_max_it``, or a line-search failure), after which that solve is repeated. Not the
+default: in 2D a factorisation costs only ~15 back-substitutions, and the frozen LU needed
+~30 GMRES iterations per Newton step (measured, 10k DOFs, n = 0.5: 124 factorisation times per
+RK4 step against ~30 for plain Newton). It is meant for 3D, where one LU costs ~60 solves.
+"""
+
+
 class NonlinearStokes:
     """Shear-thinning Stokes with torque-free rotation (spec 05 §5 (c)); collective.
 
@@ -436,7 +608,8 @@ class NonlinearStokes:
         problem: :class:`StokesProblem`.
         superposition: the Newtonian :class:`Superposition` (test functions ξ, warm start).
         law: a :class:`ScaledLaw`.
-        options: PETSc options of the SNES (prefix ``fenicsvoid_fibre_snes_``).
+        options: PETSc options of the SNES (prefix ``fenicsvoid_fibre_snes_``), over
+            :data:`FROZEN_LU_OPTIONS` and the project's Newton defaults.
         torque_tolerance: outer-Newton tolerance on |Q| (non-dimensional, units μ_ref γ̇_c b^d).
         max_outer: outer Newton iterations before failing.
         continuation_step: step in n of the continuation from n = 1.
@@ -447,7 +620,10 @@ class NonlinearStokes:
         from dolfinx import fem
 
         self.problem, self.sup, self.law = problem, superposition, law
-        self.options = options
+        self.options = dict(options or {})
+        self.frozen = self.options.get("snes_lag_preconditioner") is not None and \
+            self.options.get("ksp_type", "preonly") != "preonly"
+        self.refactorisations = 0
         a = problem.pmesh.semi_axes[0]
         self.torque_tolerance = (torque_tolerance if torque_tolerance is not None
                                  else 1e-8 * a ** problem.dim)
@@ -460,6 +636,7 @@ class NonlinearStokes:
                       fem.dirichletbc(self.u_part_t, problem.dofs_particle, problem.W.sub(0)),
                       problem.bcs[2]]
         self._forms = {}
+        self.tangents = [fem.Function(problem.W) for _ in self.rot]
         self.snes_iterations = 0
         self.continuations = 0
         self.snes = None
@@ -475,9 +652,15 @@ class NonlinearStokes:
             F, J = _stokes_forms(self.problem, law)
             self._forms[key] = (fem.form(F), fem.form(J), fem.form(ufl.action(J, self.dw)))
         self.F_form, self.J_form, self.Jdw_form = self._forms[key]
+        changed = self.snes is not None and law is not getattr(self, "current", None)
         self.current = law
         if self.snes is not None:
-            self.snes.destroy()
+            # same sparsity for every law: keep the matrix, the SNES and its analysis; a new
+            # power index changes the Jacobian too much for the frozen LU
+            if changed and self.frozen:
+                self._refactorise()
+            return
+        self._fresh = True
         self.A = fpetsc.create_matrix(self.J_form)
         self.b = fpetsc.create_vector(self.F_form)
         self.snes = solvers.nonlinear_solver(self.problem.comm,
@@ -512,6 +695,34 @@ class NonlinearStokes:
         fpetsc.assemble_matrix(A, self.J_form, self.problem.bcs)
         A.assemble()
 
+    def _refactorise(self):
+        """Rebuild the LU at the next Jacobian, then freeze it again (lag −2)."""
+        key = f"{self.snes.getOptionsPrefix()}snes_lag_preconditioner"
+        database = PETSc.Options()
+        database[key] = -2  # petsc4py 3.18 has no SNES.setLagPreconditioner
+        try:
+            self.snes.setFromOptions()
+        finally:
+            del database[key]
+        self._fresh = True
+
+    def _newton(self, x):
+        """One SNES solve from x; with a frozen LU, refactorise once and retry on failure."""
+        pr = self.problem
+        start = pr.w.x.array.copy() if self.frozen else None
+        fresh, self._fresh = self._fresh, False
+        try:
+            solvers.solve_nonlinear(self.snes, x)
+        except solvers.SolverError:
+            if not self.frozen or fresh:
+                raise  # the LU was already that of this solve's first Jacobian
+            self.snes_iterations += self.snes.getIterationNumber()
+            pr.w.x.array[:] = start
+            self._refactorise()
+            self.refactorisations += 1
+            solvers.solve_nonlinear(self.snes, x)
+        self.snes_iterations += self.snes.getIterationNumber()
+
     def _snes_solve(self, guess):
         """SNES at the current BCs from ``guess``; continuation in n if a direct start fails."""
         pr = self.problem
@@ -520,8 +731,7 @@ class NonlinearStokes:
         start = guess.x.array.copy()
         try:
             pr.w.x.array[:] = start
-            solvers.solve_nonlinear(self.snes, x)
-            self.snes_iterations += self.snes.getIterationNumber()
+            self._newton(x)
             pr.w.x.scatter_forward()
             return
         except solvers.SolverError as first:
@@ -539,14 +749,13 @@ class NonlinearStokes:
                 self._set_law(law)
                 saved = pr.w.x.array.copy()
                 try:
-                    solvers.solve_nonlinear(self.snes, x)
+                    self._newton(x)
                 except solvers.SolverError:
                     pr.w.x.array[:] = saved
                     step *= 0.5
                     if step < self.continuation_step / 64:
                         raise
                     continue
-                self.snes_iterations += self.snes.getIterationNumber()
                 n_done = n_next
         except solvers.SolverError as err:
             self._set_law(target)
@@ -563,6 +772,26 @@ class NonlinearStokes:
         out = np.array([-r.dot(compat.petsc_vector(self.sup.xi[k])) for k in self.rot])
         r.destroy()
         return out
+
+    def recovered_pressure(self, w):
+        """Recovered surface pressure of a solution ``w`` of this law (far-field mean 0).
+
+        Args:
+            w: a converged solution Function of this law.
+
+        Returns:
+            (n_local,) values at the owned nodes ``superposition.surface.x``
+            (:class:`SurfaceTraction`).
+        """
+        from dolfinx.fem import petsc as fpetsc
+
+        pr = self.problem
+        pr.w.x.array[:] = w.x.array
+        r = fpetsc.assemble_vector(self.F_form)
+        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        p = self.sup.surface.pressure(r)
+        r.destroy()
+        return p - pr.gauge(w)
 
     def _torque_jacobian(self):
         """dQ_k/dω_j from tangent solves with the SNES's factorisation (spec §5 (c))."""
@@ -583,6 +812,7 @@ class NonlinearStokes:
             b = pr.rhs(self.bcs_t, self.J_form)
             solvers.solve(ksp, b, compat.petsc_vector(self.dw))
             self.dw.x.scatter_forward()
+            self.tangents[col].x.array[:] = self.dw.x.array  # ∂w/∂ω_j (predictor)
             r = fpetsc.assemble_vector(self.Jdw_form)
             r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
             J[:, col] = [-r.dot(compat.petsc_vector(self.sup.xi[k])) for k in self.rot]
@@ -620,7 +850,12 @@ class NonlinearStokes:
             history.append(float(np.linalg.norm(torque)))
             if history[-1] <= self.torque_tolerance:
                 return omega, pr.w.copy(), it
-            omega = omega - np.linalg.solve(self._torque_jacobian(), torque)
+            delta = -np.linalg.solve(self._torque_jacobian(), torque)
+            omega = omega + delta
+            # first-order predictor w + Σ ∂w/∂ω_j Δω_j: the next SNES starts almost converged
+            guess = pr.w.copy()
+            for d, tangent in zip(delta, self.tangents, strict=True):
+                guess.x.array[:] += d * tangent.x.array
         raise solvers.SolverError(f"outer Newton on the particle rotation did not converge in "
                                   f"{self.max_outer} iterations: |Q| = {history} (tolerance "
                                   f"{self.torque_tolerance:.3g})")
