@@ -1,0 +1,341 @@
+# SPDX-License-Identifier: MIT
+"""Free surface Γ3: kinematic iteration with spine-based mesh motion (spec 07 §1.4 FS1).
+
+The flow is solved with Γ3 traction-free (σ·n = 0, the natural condition); the surface is then
+moved so that it becomes the streamline through its pinned lip point, and the mesh follows. The
+streamline is found from the stream function ψ (u = ∂ψ/∂y, v = −∂ψ/∂x), computed from u by the
+Neumann projection ``∫ ∇ψ·∇φ dx = ∫ (−v, u)·∇φ dx`` (P2, pinned at one point; spec §1.4 "∇²ψ =
+−ω or flux integration"). Each surface vertex moves along its spine by one linearised step
+towards the contour ψ = ψ_lip of its side, under-relaxed by β:
+
+* top side ``y = h(x)`` (vertical spines): ``Δy = β (ψ_lip − ψ)/u``;
+* left side ``x = g(y)`` (horizontal spines): ``Δx = β (ψ − ψ_lip)/v``.
+
+The mesh moves algebraically along the same spines: vertices right of the right lip and below
+the capillary entrance (the bead; die swell: right of the die exit) are scaled in y by
+``h_new(x)/h_old(x)`` — the nozzle's wide part above the capillary, which also lies right of
+the lip's x, stays fixed; vertices
+below the nozzle exit plane and left of the right lip are mapped in x linearly between the left
+surface and the line x = D/2. No remeshing: the topology, the dofs and the compiled forms stay.
+
+Choices the spec leaves open:
+
+* Convergence (spec §1.4, adapted): the iteration stops at its fixed point, when the largest
+  vertex move is below ``move_tolerance``·L (1e-4); a run that does not get there in
+  ``max_iterations`` raises :class:`FreeSurfaceError` with the history. The kinematic residual
+  ``sqrt(Σ (u·n)² ℓ / Σ |u|² ℓ)`` over the surface vertices (ℓ: the vertex's share of the
+  surface length; lips and the contact point excluded) is recorded and compared with
+  ``tolerance`` (1e-3) in ``History.converged_residual``, which the scene reports. It is a
+  discretisation measure, not an iteration error: at the fixed point it decreases with the mesh
+  size (planar die swell, surface size H/20: RMS 1.4e-4), and the spec's vertex-wise
+  ``max |u·n|/|u|`` (``residual_max``) levels off at ≈ 1.4e-2 at the vertex next to the lip
+  (stick–slip singularity, spec §1.7) while the surface no longer moves (moves < 1e-12). The
+  normal at a vertex is that of the chord through its two neighbours.
+* Under-relaxation β = 0.5 (spec: 0.3–0.7) and a cap on each move of ``max_step``·D (0.05):
+  robust against the large linearised steps next to the lips, where u → 0.
+* The contact point of the left side with the moving substrate (a moving-contact-line
+  singularity, spec §1.4) is placed where the chord from the last free vertex along that
+  vertex's velocity meets y = 0 (a streamline extrapolation; the substrate velocity at the
+  contact itself is V_s e_x and says nothing). Free vertices of the left side whose
+  |v| < 0.05 |u| (surface nearly parallel to the horizontal spine) move with their upper
+  neighbour. No Navier-slip patch is
+  used (the spec allows one; not implemented).
+* The top side's end on Γ5 is free; its height must come out ≈ h_b (reported).
+"""
+
+import dataclasses
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fenicsvoid import compat
+from fenicsvoid.deposition import fields, geometry
+
+__all__ = ["FreeSurfaceError", "Surface", "iterate", "stream_function", "surface_vertices"]
+
+
+class FreeSurfaceError(RuntimeError):
+    """The kinematic iteration did not converge; the message holds the history."""
+
+
+@dataclasses.dataclass
+class Surface:
+    """One side of Γ3 as its ordered vertices.
+
+    Attributes:
+        name: "top" (y = h(x)) or "left" (x = g(y)).
+        points: (k, 2) vertices from the pinned lip to the free end, mm.
+    """
+
+    name: str
+    points: np.ndarray
+
+    @property
+    def spine(self):
+        """Index of the moving coordinate: 1 (y) for the top side, 0 (x) for the left side."""
+        return 1 if self.name == "top" else 0
+
+    def normals(self):
+        """Unit normals (k, 2) at the vertices (chord of the neighbours)."""
+        P = self.points
+        t = np.zeros_like(P)
+        t[1:-1] = P[2:] - P[:-2]
+        t[0], t[-1] = P[1] - P[0], P[-1] - P[-2]
+        t /= np.linalg.norm(t, axis=1)[:, None]
+        return np.column_stack([-t[:, 1], t[:, 0]])
+
+
+def surface_vertices(fmesh):
+    """Coordinates of every vertex on Γ3 (facet tag FREE), on every rank, unique, mm (collective).
+
+    Returns:
+        (k, 2) array.
+    """
+    from dolfinx import fem
+
+    mesh = fmesh.mesh
+    S = compat.function_space(mesh, 1)
+    ft = fmesh.facet_tags
+    dofs = fem.locate_dofs_topological(S, 1, ft.indices[ft.values == geometry.FREE])
+    x = S.tabulate_dof_coordinates()[dofs, :2]
+    if len(x):
+        # snap to the geometry nodes: the tabulated coordinates carry rounding of the map
+        from scipy.spatial import cKDTree
+
+        nodes = mesh.geometry.x[:, :2]
+        _, nearest = cKDTree(nodes).query(x)
+        x = nodes[nearest].copy()
+    allx = np.vstack(mesh.comm.allgather(x))
+    scale = max(np.abs(allx).max(), 1.0) if allx.size else 1.0
+    _, index = np.unique(np.round(allx / scale, 12), axis=0, return_index=True)
+    return allx[np.sort(index)]
+
+
+def split_surface(vertices, fmesh):
+    """Order Γ3's vertices into its sides (top; and left for the deposition), lips first."""
+    kind = fmesh.kind
+    if kind == "swell":
+        v = vertices[np.argsort(vertices[:, 0])]
+        return [Surface("top", v)]
+    r = 0.5 * fmesh.params["capillary_width"]
+    top = vertices[vertices[:, 0] > 0.0]
+    left = vertices[vertices[:, 0] <= 0.0]
+    top = top[np.argsort(top[:, 0])]
+    left = left[np.argsort(-left[:, 1])]
+    if abs(top[0, 0] - r) > 1e-9 * r or abs(left[0, 0] + r) > 1e-9 * r:
+        raise RuntimeError("free surface: the surface vertices do not start at the lips "
+                           f"({top[0]}, {left[0]})")
+    return [Surface("top", top), Surface("left", left)]
+
+
+def stream_function(flow, pin):
+    """Stream function ψ (P2, mm²/s) of the flow's velocity, ψ(pin) = 0 (collective).
+
+    Args:
+        flow: solved :class:`fenicsvoid.deposition.stokes.StokesFlow`.
+        pin: (2,) point, a mesh vertex.
+
+    Returns:
+        The Function ψ.
+    """
+    import ufl
+    from dolfinx import fem
+    from dolfinx.fem import petsc as fpetsc
+
+    from fenicsvoid import solvers
+
+    mesh = flow.mesh
+    S = compat.function_space(mesh, 2)
+    psi, phi = ufl.TrialFunction(S), ufl.TestFunction(S)
+    u = flow.velocity()
+    tol = 1e-9 * max(1.0, float(np.abs(pin).max()))
+    dofs = fem.locate_dofs_geometrical(
+        S, lambda x: np.hypot(x[0] - pin[0], x[1] - pin[1]) < tol)
+    if mesh.comm.allreduce(len(dofs), op=MPI.SUM) == 0:
+        raise RuntimeError(f"stream function: no dof at the pin point {pin}")
+    zero = fem.Function(S)
+    bc = fem.dirichletbc(zero, dofs)
+    a = fem.form(ufl.inner(ufl.grad(psi), ufl.grad(phi)) * ufl.dx)
+    L = fem.form(ufl.inner(ufl.as_vector([-u[1], u[0]]), ufl.grad(phi)) * ufl.dx)
+    A = fpetsc.assemble_matrix(a, bcs=[bc])
+    A.assemble()
+    b = fpetsc.assemble_vector(L)
+    fpetsc.apply_lifting(b, [a], [[bc]])
+    from petsc4py import PETSc
+
+    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+    fpetsc.set_bc(b, [bc])
+    out = fem.Function(S)
+    ksp = solvers.linear_solver(A, mesh.comm, solvers.prefix("deposition", "streamfunction"))
+    try:
+        solvers.solve(ksp, b, compat.petsc_vector(out))
+    finally:
+        ksp.destroy()
+        A.destroy()
+        b.destroy()
+    out.x.scatter_forward()
+    return out
+
+
+def kinematic_residual(surface, u):
+    """The kinematic residuals of one side: vertex-wise maximum and length-weighted RMS.
+
+    Largest |u·n|/|u| over the vertices with |u| > 1e-6 max|u| (lips and the contact point
+    excluded), and ``sqrt(Σ (u·n)² ℓ / Σ |u|² ℓ)`` (module docstring).
+    """
+    n = surface.normals()
+    speed = np.linalg.norm(u, axis=1)
+    un = np.abs(np.sum(u * n, axis=1))
+    ok = speed > 1e-6 * speed.max()
+    ok[0] = False
+    if surface.name == "left":
+        ok[-1] = False  # the contact point: u = V_s e_x, the chord angle is the contact angle
+    P = surface.points
+    ell = np.zeros(len(P))
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    ell[:-1] += 0.5 * seg
+    ell[1:] += 0.5 * seg
+    rms = np.sqrt(np.sum(un[ok] ** 2 * ell[ok]) / np.sum(speed[ok] ** 2 * ell[ok]))
+    return float(np.max(un[ok] / speed[ok])), float(rms)
+
+
+def _interp(xq, xp, fp):
+    """Piecewise-linear interpolation for increasing or decreasing xp (numpy)."""
+    if xp[0] > xp[-1]:
+        xp, fp = xp[::-1], fp[::-1]
+    return np.interp(xq, xp, fp)
+
+
+def move_mesh(fmesh, old, new):
+    """Move the mesh vertices along the spines from the old to the new surfaces (module doc)."""
+    x = fmesh.mesh.geometry.x
+    for s_old, s_new in zip(old, new, strict=True):
+        if s_old.name == "top":
+            x0 = s_old.points[0, 0]
+            # Only the bead under and right of the lip moves; the nozzle's wide part (right of
+            # the lip's x, above the capillary entrance) is fixed geometry.
+            sel = (x[:, 0] > x0) & (x[:, 1] < fmesh.params.get("capillary_entrance_y", np.inf))
+            ratio = _interp(x[sel, 0], s_old.points[:, 0], s_new.points[:, 1]) / \
+                _interp(x[sel, 0], s_old.points[:, 0], s_old.points[:, 1])
+            x[sel, 1] *= ratio
+        else:
+            x_ref = 0.5 * fmesh.params["capillary_width"]
+            y_lip = s_old.points[0, 1]
+            sel = (x[:, 1] < y_lip) & (x[:, 0] < x_ref)
+            y = x[sel, 1]
+            g_old = _interp(y, s_old.points[:, 1], s_old.points[:, 0])
+            g_new = _interp(y, s_old.points[:, 1], s_new.points[:, 0])
+            x[sel, 0] = x_ref + (x[sel, 0] - x_ref) * (x_ref - g_new) / (x_ref - g_old)
+
+
+@dataclasses.dataclass
+class History:
+    """Per-iteration record of the kinematic iteration."""
+
+    residual_max: list = dataclasses.field(default_factory=list)
+    residual: list = dataclasses.field(default_factory=list)
+    move: list = dataclasses.field(default_factory=list)
+    end_height: list = dataclasses.field(default_factory=list)
+    contact_x: list = dataclasses.field(default_factory=list)
+    converged_residual: bool | None = None
+
+    def as_columns(self):
+        """Columns for a CSV (iteration, residual, rms, move, end height, contact x)."""
+        k = len(self.residual)
+        cols = {"iteration": np.arange(1, k + 1), "kinematic_residual": self.residual,
+                "kinematic_residual_max": self.residual_max, "max_move": self.move,
+                "end_height": self.end_height}
+        if self.contact_x:
+            cols["contact_x"] = self.contact_x
+        return cols
+
+
+def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_tolerance=1e-4,
+            max_step=0.05, max_iterations=40, pin=None, fixed=False, on_step=None):
+    """Kinematic free-surface iteration FS1 (or one FS0 solve with ``fixed=True``).
+
+    Args:
+        flow: :class:`fenicsvoid.deposition.stokes.StokesFlow` with Γ3 traction-free.
+        length_scale: D (deposition) or H (die swell), mm: unit of the move tolerances.
+        relaxation: β ∈ (0, 1].
+        tolerance: on max |u·n|/|u|.
+        move_tolerance: on the largest vertex move, in units of ``length_scale``.
+        max_step: cap on one vertex move, in units of ``length_scale``.
+        max_iterations: before :class:`FreeSurfaceError`.
+        pin: the point where ψ = 0 (default: the first side's lip).
+        fixed: solve once on the current shape (FS0) and only report the residual.
+        on_step: callback(iteration, history) after each step.
+
+    Returns:
+        ``(surfaces, history)``: the converged sides (:class:`Surface`) and the :class:`History`.
+
+    Raises:
+        FreeSurfaceError: not converged in ``max_iterations`` (message with the history).
+        SolverError: a flow solve failed.
+    """
+    fmesh = flow.fmesh
+    history = History()
+    surfaces = split_surface(surface_vertices(fmesh), fmesh)
+    pin = surfaces[-1].points[0] if pin is None else np.asarray(pin, dtype=float)
+    for it in range(1, max_iterations + 1):
+        flow.solve(warm=it > 1)
+        psi = stream_function(flow, pin)
+        u_fn = flow.w.sub(0).collapse()
+        new, worst, rms, move = [], 0.0, 0.0, 0.0
+        for s in surfaces:
+            (pv, uv), found = fields.evaluate_functions(fmesh.mesh, [psi, u_fn], s.points)
+            if not found.all():
+                raise RuntimeError(f"free surface: vertices not located in the mesh: "
+                                   f"{s.points[~found].tolist()}")
+            res, r2 = kinematic_residual(s, uv)
+            worst, rms = max(worst, res), max(rms, r2)
+            psi_v, target = pv[:, 0], pv[0, 0]
+            if s.name == "top":
+                speed = uv[:, 0]
+                delta = (target - psi_v) / np.where(np.abs(speed) > 0, speed, np.inf)
+            else:
+                speed = uv[:, 1]
+                delta = (psi_v - target) / np.where(np.abs(speed) > 0, speed, np.inf)
+            delta[0] = 0.0
+            if s.name == "left":
+                weak = np.abs(uv[:, 1]) < 0.05 * np.linalg.norm(uv, axis=1)
+                weak[0] = weak[-1] = False
+                for k in range(1, len(delta) - 1):
+                    if weak[k]:
+                        delta[k] = delta[k - 1]
+                # contact point: end of the chord from the last free vertex along its velocity
+                # (streamline extrapolation to y = 0)
+                P, uk = s.points[-2], uv[-2]
+                slope = uk[0] / uk[1] if uk[1] < 0 else 0.0
+                delta[-1] = (P[0] + delta[-2] - P[1] * slope) - s.points[-1, 0]
+            delta = relaxation * np.clip(delta, -max_step * length_scale,
+                                         max_step * length_scale)
+            points = s.points.copy()
+            points[:, s.spine] += delta
+            move = max(move, float(np.abs(delta).max()))
+            new.append(Surface(s.name, points))
+        history.residual_max.append(worst)
+        history.residual.append(rms)
+        history.move.append(move / length_scale)
+        history.end_height.append(float(surfaces[0].points[-1, 1]))
+        if len(surfaces) > 1:
+            history.contact_x.append(float(surfaces[1].points[-1, 0]))
+        if on_step is not None:
+            on_step(it, history)
+        if fixed:
+            return surfaces, history
+        if move / length_scale < move_tolerance:
+            history.converged_residual = rms < tolerance
+            return surfaces, history
+        if not np.all(np.isfinite(move)):
+            break
+        move_mesh(fmesh, surfaces, new)
+        flow.update_bcs()
+        # the moved vertices themselves (exact mesh points, no rounding off the boundary)
+        surfaces = split_surface(surface_vertices(fmesh), fmesh)
+    rows = ", ".join(f"{r:.3g}/{m:.3g}" for r, m in zip(history.residual, history.move,
+                                                       strict=True))
+    raise FreeSurfaceError(f"free surface: not converged in {max_iterations} iterations "
+                           f"(largest vertex move < {move_tolerance:g}·L not reached); "
+                           f"kinematic residual/move history: {rows}")

@@ -1,0 +1,94 @@
+# SPDX-License-Identifier: MIT
+"""The three flow problems of the deposition package, assembled from geometry + Stokes + BCs.
+
+* :func:`channel_flow` — planar Poiseuille in a straight channel (checks V1–V3).
+* :func:`swell_flow` — planar extrudate swell from a slit die (check V5).
+* :func:`deposition_flow` — the nozzle, gap and bead on the moving substrate (spec 07 §1.3).
+
+All in mm, mm/s, Pa (see :mod:`fenicsvoid.deposition.stokes`).
+
+Boundary conditions (spec 07 §1.3): Γ1 the developed profile of the active law with the mean
+``U_in`` (tangential velocity 0); Γ2 no slip; Γ3 traction-free; Γ4 and Γ5 ``u = (V_s, 0)``.
+Checks: the channel outlet and the jet end have v = 0 and zero x-traction, the symmetry line
+v = 0 and zero shear traction.
+"""
+
+import numpy as np
+
+from fenicsvoid.deposition import geometry, stokes
+
+__all__ = ["channel_flow", "deposition_flow", "swell_flow"]
+
+
+def _inflow(law, mean, half_width, centre, axis):
+    """Developed inflow u(s) along −e_y (axis 1, nozzle) or +e_x (axis 0, channel/die)."""
+    profile = stokes.developed_profile(law, mean, half_width)
+
+    def value(x):
+        s = x[1 - axis] - centre
+        u = profile(s)
+        if axis == 0:
+            return np.vstack([u, 0.0 * u])
+        return np.vstack([0.0 * u, -u])
+
+    return value
+
+
+def channel_flow(fmesh, law, mean, **kwargs):
+    """Stokes problem in the straight channel of :func:`geometry.channel_mesh`."""
+    W = fmesh.params["width"]
+    bcs = [stokes.DirichletData(geometry.INLET, _inflow(law, mean, W / 2, 0.0, 0)),
+           stokes.DirichletData(geometry.WALL, (0.0, 0.0)),
+           stokes.DirichletData(geometry.OUTLET, 0.0, component=1)]
+    return stokes.StokesFlow(fmesh, law, bcs, rate_scale=stokes.rate_scale(mean, W), **kwargs)
+
+
+def swell_flow(fmesh, law, mean, **kwargs):
+    """Stokes problem of the half slit die + jet of :func:`geometry.swell_mesh`."""
+    H = fmesh.params["half_width"]
+    bcs = [stokes.DirichletData(geometry.INLET, _inflow(law, mean, H, 0.0, 0)),
+           stokes.DirichletData(geometry.WALL, (0.0, 0.0)),
+           stokes.DirichletData(geometry.SYMMETRY, 0.0, component=1),
+           stokes.DirichletData(geometry.OUTLET, 0.0, component=1)]
+    return stokes.StokesFlow(fmesh, law, bcs, rate_scale=stokes.rate_scale(mean, 2 * H),
+                             **kwargs)
+
+
+def deposition_flow(fmesh, law, inlet_speed, print_speed, *, zero_penetration=False,
+                    **kwargs):
+    """Stokes problem of the nozzle + gap + bead of :func:`geometry.deposition_mesh`.
+
+    Args:
+        fmesh: the deposition :class:`geometry.FlowMesh` (mm).
+        law: viscosity law (Pa·s).
+        inlet_speed: U_in, mm/s.
+        print_speed: V_s, mm/s.
+        zero_penetration: FS0 of spec §1.4: u·n = 0 with free slip on Γ3 instead of the
+            traction-free condition; needs the straight FS0 shape (level flow, h_b = H_g):
+            u_x = 0 on the left side x = −D/2, v = 0 on the top y = H_g.
+        **kwargs: passed to :class:`stokes.StokesFlow`.
+
+    Raises:
+        ValueError: ``zero_penetration`` without the level-flow FS0 shape.
+    """
+    W = fmesh.params["inlet_width"]
+    D = fmesh.params["capillary_width"]
+    bcs = [stokes.DirichletData(geometry.INLET, _inflow(law, inlet_speed, W / 2, 0.0, 1)),
+           stokes.DirichletData(geometry.WALL, (0.0, 0.0)),
+           stokes.DirichletData(geometry.SUBSTRATE, (print_speed, 0.0)),
+           stokes.DirichletData(geometry.EXIT, (print_speed, 0.0))]
+    if zero_penetration:
+        H, h_b = fmesh.params["gap"], fmesh.params["bead_height"]
+        if abs(h_b - H) > 1e-9 * H:
+            raise ValueError(f"zero_penetration: expected the level-flow FS0 shape (h_b = H_g = "
+                             f"{H} mm), found h_b = {h_b} mm")
+        bcs += [stokes.DirichletData(geometry.FREE, 0.0, component=0,
+                                     where=lambda x: x[0] < 0.0),
+                stokes.DirichletData(geometry.FREE, 0.0, component=1,
+                                     where=lambda x: x[0] > 0.0)]
+        # every normal velocity is given: the gauge is p = 0 at the foot of Γ5 (the
+        # stress-free plug of spec §1.3)
+        kwargs.setdefault("pressure_pin", (fmesh.params["exit_x"], 0.0))
+    # typical rate: the capillary wall rate 6 Q/D²
+    return stokes.StokesFlow(fmesh, law, bcs,
+                             rate_scale=stokes.rate_scale(inlet_speed * W / D, D), **kwargs)

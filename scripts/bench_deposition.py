@@ -1,0 +1,217 @@
+# SPDX-License-Identifier: MIT
+"""Benchmark of the macro deposition flow: speed against error on mesh ladders (spec 07 §7).
+
+Three ladders, each rung a scaling factor f of the default mesh sizes (f = 1: the defaults of
+:class:`fenicsvoid.deposition.geometry.MeshSizes`; smaller is finer):
+
+* ``poiseuille``: planar Poiseuille in a channel (V1/V2), Newtonian and power law n = 0.45:
+  max velocity error and pressure-gradient error against the closed forms;
+* ``swell``: planar extrudate swell (V5), Newtonian and n = 0.45, FS1: swell ratio, its error
+  against the finest rung and (Newtonian) against 1.1863 (Georgiou & Boudouvis 1999);
+* ``deposition``: the nozzle + gap + bead of spec 07 §9.5 (817 Pa·s; n = 0.45, m = 1.03e4),
+  FS1: bead height, pressure drop and swell ratio against the finest rung, mass-balance error,
+  kinematic residual, contact point.
+
+For every rung: DOFs, wall time (max over ranks, mesh generation included), SNES iterations and
+free-surface iterations. Writes ``DIR/bench_deposition.json`` and
+``DIR/bench_deposition.png`` (error against wall time), and, from the finest deposition rungs,
+``DIR/bench_deposition_profiles.png`` (Newtonian vs shear-thinning velocity profiles across the
+nozzle, spec 07 Fig. 7.1b).
+
+Run from the tree root: ``mpirun -n 2 .venv/bin/python scripts/bench_deposition.py [--out DIR]
+[--quick] [--ladders poiseuille swell deposition]``. ``--quick``: two rungs each (minutes).
+"""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from fenicsvoid import rheology  # noqa: E402
+from fenicsvoid.deposition import fields, free_surface, geometry, problems, scene, stokes  # noqa: E402
+
+COMM = MPI.COMM_WORLD
+SWELL_REF = 1.1863
+LAWS = {"newtonian": lambda: rheology.Newtonian(817.0),
+        "power_law": lambda: rheology.PowerLaw(817.0 * 100 ** 0.55, 0.45, 1e-2 * 24 / 5.08)}
+
+
+def _wall(start):
+    return COMM.allreduce(time.perf_counter() - start, op=MPI.MAX)
+
+
+def poiseuille(factors):
+    W, L, U = 2.0, 6.0, 1.0
+    rows = []
+    for model, n, m in (("newtonian", 1.0, 1.0), ("power_law", 0.45, 1.0e4)):
+        law = rheology.Newtonian(m) if n == 1 else rheology.PowerLaw(m, n, 1e-3 * 3.0)
+        for f in factors:
+            start = time.perf_counter()
+            fm = geometry.channel_mesh(COMM, L, W, 0.2 * f)
+            flow = problems.channel_flow(fm, law, U)
+            flow.solve()
+            u, p = flow.split()
+            y = np.linspace(-W / 2, W / 2, 41)
+            (uv,), _ = fields.evaluate_functions(fm.mesh, [u], np.column_stack([0 * y + L / 2, y]))
+            (pp,), _ = fields.evaluate_functions(fm.mesh, [p], np.array([[0.3 * L, 0.0],
+                                                                          [0.7 * L, 0.0]]))
+            grad = (pp[0, 0] - pp[1, 0]) / (0.4 * L)
+            exact = stokes.power_law_pressure_gradient(U, W / 2, n, m)
+            rows.append({"ladder": "poiseuille", "model": model, "factor": f, "dofs": flow.dofs,
+                         "wall_time": _wall(start), "snes_iterations": flow.snes_iterations,
+                         "velocity_error": float(np.abs(
+                             uv[:, 0] - stokes.power_law_poiseuille(y, U, W / 2, n)).max() / U),
+                         "pressure_gradient_error": abs(grad / exact - 1)})
+            _print(rows[-1])
+    return rows
+
+
+def swell(factors):
+    rows = []
+    for model in ("newtonian", "power_law"):
+        law = rheology.Newtonian(1.0) if model == "newtonian" else \
+            rheology.PowerLaw(1.0, 0.45, 3e-3)
+        for f in factors:
+            start = time.perf_counter()
+            sizes = geometry.MeshSizes(bulk=1 / 8, corner=1 / 60, surface=1 / 20,
+                                       growth=0.25).scaled(f)
+            fm = geometry.swell_mesh(COMM, 1.0, 5.0, 10.0, sizes)
+            flow = problems.swell_flow(fm, law, 1.0)
+            surf, hist = free_surface.iterate(flow, length_scale=1.0, relaxation=0.7,
+                                              max_iterations=60)
+            rows.append({"ladder": "swell", "model": model, "factor": f, "dofs": flow.dofs,
+                         "wall_time": _wall(start), "snes_iterations": flow.snes_iterations,
+                         "free_surface_iterations": len(hist.residual),
+                         "swell_ratio": float(surf[0].points[-1, 1]),
+                         "kinematic_residual": hist.residual[-1],
+                         "kinematic_residual_max": hist.residual_max[-1]})
+            if model == "newtonian":
+                rows[-1]["error_vs_literature"] = rows[-1]["swell_ratio"] / SWELL_REF - 1
+            _print(rows[-1])
+    _against_finest(rows, ("swell_ratio",))
+    return rows
+
+
+def deposition(factors, profiles):
+    rows = []
+    g = geometry.NozzleGeometry()
+    for model in ("newtonian", "power_law"):
+        for f in factors:
+            start = time.perf_counter()
+            fm = geometry.deposition_mesh(COMM, g, geometry.MeshSizes().scaled(f))
+            flow = problems.deposition_flow(fm, LAWS[model](), 24.0, 101.6)
+            surf, hist = free_surface.iterate(flow, length_scale=g.capillary_width,
+                                              relaxation=0.7, max_iterations=60)
+            wall = _wall(start)
+            sol = scene.Solution(fm, flow, g, surf, hist, 24.0, 101.6)
+            Q = 24.0 * g.inlet_width
+            h = float(surf[0].points[-1, 1])
+            p_in = flow.integrate(flow.pressure() * flow.ds(geometry.INLET)) / g.inlet_width
+            rows.append({"ladder": "deposition", "model": model, "factor": f,
+                         "dofs": flow.dofs, "wall_time": wall,
+                         "snes_iterations": flow.snes_iterations,
+                         "free_surface_iterations": len(hist.residual),
+                         "bead_height": h, "pressure_drop": p_in,
+                         "swell_ratio": float(surf[0].points[:, 1].max()) / g.bead_height,
+                         "mass_balance_error": abs(101.6 * h - Q) / Q,
+                         "contact_x": float(surf[1].points[-1, 0]),
+                         "kinematic_residual": hist.residual[-1],
+                         "kinematic_residual_max": hist.residual_max[-1]})
+            _print(rows[-1])
+            if f == min(factors):
+                profiles[model] = scene._sections(sol)
+            flow.destroy()
+    _against_finest(rows, ("bead_height", "pressure_drop", "swell_ratio"))
+    return rows
+
+
+def _against_finest(rows, keys):
+    for model in {r["model"] for r in rows}:
+        mine = [r for r in rows if r["model"] == model]
+        finest = min(mine, key=lambda r: r["factor"])
+        for r in mine:
+            for k in keys:
+                r[f"{k}_error"] = abs(r[k] / finest[k] - 1)
+
+
+def _print(row):
+    if COMM.rank == 0:
+        print("  ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}"
+                        for k, v in row.items()), flush=True)
+
+
+def _figures(rows, profiles, out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for ax, ladder, keys in ((axes[0], "poiseuille", ("velocity_error",
+                                                      "pressure_gradient_error")),
+                             (axes[1], "swell", ("swell_ratio_error", "error_vs_literature")),
+                             (axes[2], "deposition", ("bead_height_error",
+                                                      "pressure_drop_error",
+                                                      "mass_balance_error"))):
+        for model in ("newtonian", "power_law"):
+            mine = [r for r in rows if r["ladder"] == ladder and r["model"] == model]
+            for k in keys:
+                pts = [(r["wall_time"], abs(r[k])) for r in mine if k in r and r[k] > 0]
+                if pts:
+                    t, e = zip(*pts, strict=True)
+                    ax.loglog(t, e, "o-", label=f"{model}: {k}")
+        ax.set_title(ladder)
+        ax.set_xlabel("wall time (s, 2 ranks)")
+        ax.set_ylabel("relative error")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(out / "bench_deposition.png", dpi=130)
+    plt.close(fig)
+    if len(profiles) == 2:
+        from fenicsvoid.deposition import figures
+
+        g = geometry.NozzleGeometry()
+        import dataclasses
+
+        data = {"sections": profiles["power_law"], "nozzle": dataclasses.asdict(g),
+                "inlet_speed": 24.0, "model": "power law n = 0.45"}
+        figures.profile_figure(data, out / "bench_deposition_profiles.png",
+                               others=[("Newtonian", profiles["newtonian"])])
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="results/bench_deposition")
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--ladders", nargs="+", default=["poiseuille", "swell", "deposition"])
+    args = parser.parse_args()
+    out = Path(args.out)
+    if COMM.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    ladders = {"poiseuille": [2.0, 1.0] if args.quick else [2.0, 1.0, 0.5, 0.25],
+               "swell": [2.0, 1.5] if args.quick else [2.0, 1.5, 1.0, 0.7],
+               "deposition": [3.0, 2.0] if args.quick else [3.0, 2.0, 1.5, 1.0]}
+    rows, profiles = [], {}
+    for name in args.ladders:
+        if name == "poiseuille":
+            rows += poiseuille(ladders[name])
+        elif name == "swell":
+            rows += swell(ladders[name])
+        elif name == "deposition":
+            rows += deposition(ladders[name], profiles)
+    if COMM.rank == 0:
+        (out / "bench_deposition.json").write_text(json.dumps(rows, indent=2) + "\n")
+        _figures(rows, profiles, out)
+        print(f"bench_deposition: wrote {out}/bench_deposition.json and figures", flush=True)
+
+
+if __name__ == "__main__":
+    main()
