@@ -1,0 +1,125 @@
+# SPDX-License-Identifier: MIT
+"""Streamlines × initial angles over MPI sub-communicators (DESIGN "MPI", spec 07 §2.5).
+
+The streamlines are computed first, collectively on the macro flow's communicator (every rank
+holds all of them). The fibre ensemble then splits the communicator with ``comm.Split`` into
+``n_groups`` contiguous groups (default: one per rank); each group builds its own fibre
+problem (FEA: one mesh and one Newtonian factorisation per group, used for all its
+streamlines), takes the streamlines ``i ≡ group (mod n_groups)`` (round robin; all initial
+angles of a streamline stay in one group, vectorised), and the results of each group's rank 0
+are all-gathered and put back in streamline order. Every rank returns the same list, and the
+numbers do not depend on the number of groups: serial equals 2 ranks (the FEA of a group of one
+rank is the serial FEA; a group of several ranks distributes its mesh, which changes the
+results only at solver tolerance).
+
+Sub-communicators are not freed: dolfinx and PETSc objects built on them may outlive the call.
+"""
+
+import time
+
+from mpi4py import MPI
+
+from fenicsvoid.coupling import fibre_fem, jeffery2d
+
+__all__ = ["FIDELITIES", "fibre_ensemble", "map_streamlines", "split"]
+
+FIDELITIES = ("jeffery", "fea", "fea_gnf")
+"""Fibre models: the 2D Jeffery fast path, Newtonian FEA by superposition, shear-thinning FEA."""
+
+
+def split(comm, n_groups=None):
+    """Split ``comm`` into ``n_groups`` contiguous groups (default one per rank).
+
+    Returns:
+        ``(sub, color, n_groups)``.
+    """
+    n = comm.size if n_groups is None else int(n_groups)
+    if not 1 <= n <= comm.size:
+        raise ValueError(f"n_groups: expected 1 … {comm.size}, found {n_groups!r}")
+    color = comm.rank * n // comm.size
+    return comm.Split(color, comm.rank), color, n
+
+
+def map_streamlines(task, lines, comm, *, n_groups=None, setup=None):
+    """Run ``task(line, state, sub)`` for every streamline over sub-communicators (collective).
+
+    Args:
+        task: function of (streamline, per-group state, sub-communicator) → picklable result.
+        lines: list of streamlines (identical on every rank).
+        comm: the communicator to split.
+        n_groups: number of groups.
+        setup: ``setup(sub) -> state`` run once per group (e.g. the fibre FEA).
+
+    Returns:
+        list of results in streamline order, identical on every rank.
+    """
+    sub, color, n = split(comm, n_groups)
+    error = None
+    mine = {}
+    try:
+        state = setup(sub) if setup is not None else None
+        for i in range(color, len(lines), n):
+            mine[i] = task(lines[i], state, sub)
+    except Exception as exc:  # re-raised on every rank below
+        error = f"{type(exc).__name__}: {exc}"
+    errors = [e for e in comm.allgather(error) if e is not None]
+    if errors:
+        raise RuntimeError(f"fibre ensemble failed: {errors[0]}")
+    merged = {}
+    for part in comm.allgather(mine if sub.rank == 0 else {}):
+        merged.update(part)
+    return [merged[i] for i in range(len(lines))]
+
+
+def fibre_ensemble(lines, comm, *, fidelity="jeffery", theta0=None, viscosity=None, law=None,
+                   n_groups=None, stride=1, aspect_ratio=6.0, semi_major=42e-6,
+                   radius_factor=2.0, sizes=fibre_fem.DEFAULT_SIZES, options=None,
+                   labels=None):
+    """Fibre histories for streamlines × initial angles (collective over ``comm``).
+
+    Args:
+        lines: streamlines (:func:`fenicsvoid.coupling.streamlines.streamlines`).
+        comm: communicator to split.
+        fidelity: one of :data:`FIDELITIES`.
+        theta0: initial angles (rad), default the 13 of spec 07 §2.5.
+        viscosity: μ (Pa·s) for ``"jeffery"`` / ``"fea"`` (a law for Jeffery's local μ).
+        law: viscosity law for ``"fea_gnf"``.
+        n_groups: sub-communicators (default one per rank).
+        stride: RK4 step in sampling intervals.
+        aspect_ratio: fibre r_e.
+        semi_major: fibre half-length a (m).
+        radius_factor: FEA domain radius R/a (m = 4 ↔ R = 2a).
+        sizes: FEA mesh sizes (units of b).
+        options: PETSc options (FEA).
+        labels: only these streamline labels (e.g. the feature streamlines); default all.
+
+    Returns:
+        ``(histories, wall_time)``: list of :class:`fenicsvoid.coupling.frames.FibreHistory`
+        in the order of ``lines`` (filtered by ``labels``), and the wall time (s, max over ranks).
+    """
+    if fidelity not in FIDELITIES:
+        raise ValueError(f"fidelity: expected one of {FIDELITIES}, found {fidelity!r}")
+    if fidelity == "fea_gnf" and law is None:
+        raise ValueError("law: the shear-thinning FEA path needs a viscosity law")
+    if fidelity != "fea_gnf" and viscosity is None:
+        raise ValueError(f"viscosity: the {fidelity} path needs a viscosity")
+    chosen = [ln for ln in lines if labels is None or ln.label in labels]
+    start = time.perf_counter()
+
+    def setup(sub):
+        if fidelity == "jeffery":
+            return None
+        return fibre_fem.FibreFEA(sub, aspect_ratio=aspect_ratio, semi_major=semi_major,
+                                  radius_factor=radius_factor, sizes=sizes, options=options)
+
+    def task(line, fea, sub):
+        if fidelity == "jeffery":
+            return jeffery2d.along_streamline(line, theta0=theta0, viscosity=viscosity,
+                                              aspect_ratio=aspect_ratio, semi_major=semi_major,
+                                              stride=stride)
+        if fidelity == "fea":
+            return fea.along_streamline(line, theta0=theta0, viscosity=viscosity, stride=stride)
+        return fea.along_streamline_gnf(line, law, theta0=theta0, stride=stride)
+
+    out = map_streamlines(task, chosen, comm, n_groups=n_groups, setup=setup)
+    return out, comm.allreduce(time.perf_counter() - start, op=MPI.MAX)

@@ -1,0 +1,341 @@
+# SPDX-License-Identifier: MIT
+"""The multiscale chain on a macro flow: streamlines, fibres along them, bounds, risk (issue 6).
+
+:func:`run_on_flow` takes any object with the macro-flow interface (the deposition solver's
+``fenicsvoid.deposition.fields.MacroFlow`` or an analytic flow of
+:mod:`fenicsvoid.coupling.analytic_flows`) and :class:`MultiscaleOptions`; the ``multiscale``
+scene's :func:`run` solves the deposition flow of the case's ``[geometry]``, ``[fluid]``,
+``[solver]`` and ``[free_surface]`` tables (as ``scene = "deposition"`` does), builds the options
+from ``[multiscale]`` and calls it. Its summary holds the deposition results under
+``deposition``; the fibre models take the macro flow's Newtonian viscosity.
+
+Steps (spec 07 §2–4, §8):
+
+1. Streamlines (:func:`fenicsvoid.coupling.streamlines.streamlines`, ``strict=False``): N flux
+   seeds + ψc. A streamline that does not reach Γ5 (e.g. through a not yet converged free surface)
+   is reported in the notes and left out of the fibre stage.
+2. Effective domain (:func:`fenicsvoid.coupling.effective_domain.effective_domain`): C_I (Bay),
+   θ_FT (orientation Newton), θ_s(m) (FEA) → m; or a given ``domain_factor``.
+3. The Jeffery fast path on every streamline, every initial angle; the Newtonian FEA path
+   (domain factor m, R = m a/2) on the feature streamlines ψ4, ψc (paper ψ10), ψ(N−3) (paper ψ18),
+   both through :func:`fenicsvoid.coupling.ensemble.fibre_ensemble`.
+4. Bounds and risk (:mod:`fenicsvoid.coupling.pressure_bounds`).
+
+Choices the spec leaves open:
+
+* The per-streamline summary uses the FEA path where it was run (the feature streamlines) and
+  the Jeffery path elsewhere; ``model`` says which. ``global_p_fibre_min`` is over that set.
+* ``critical_pressure`` default 0 Pa (gauge): a fibre tip below atmospheric pressure.
+* Figures (rank 0, matplotlib Agg): the streamlines over the flow (coloured by p_ψ), ΔP_min /
+  ΔP_max bounds (mean, median, min–max band over angles) against arc length on the feature
+  streamlines (as Figs. 7.8–7.12), and the risk map (fraction of fibres below p_c at each node).
+"""
+
+import dataclasses
+import time
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fenicsvoid import output
+from fenicsvoid.coupling import effective_domain as ed
+from fenicsvoid.coupling import ensemble, fibre_fem, frames
+from fenicsvoid.coupling import pressure_bounds as pb
+from fenicsvoid.coupling import streamlines as sl
+
+__all__ = ["MultiscaleOptions", "Result", "options_from_case", "run", "run_on_flow"]
+
+UNITS = {"C_I": "", "domain_factor": "", "domain_factor_fit": "", "theta_FT": "rad",
+         "global_p_fibre_min": "Pa", "global_min_streamline": "", "global_min_x": "m",
+         "global_min_zone": "", "streamlines": "", "streamline_time": "s", "jeffery_time": "s",
+         "fea_time": "s", "fea_dofs": "", "critical_pressure": "Pa", "risk_fraction": ""}
+
+
+@dataclasses.dataclass(frozen=True)
+class MultiscaleOptions:
+    """Options of :func:`run_on_flow` (defaults: spec 07 §2, §3, §9.5).
+
+    Attributes:
+        n_streamlines: N flux seeds (22).
+        initial_angles: number of θ0 in [−π/2, π/2] (13).
+        viscosity: Newtonian μ of the fibre models, Pa·s (817).
+        domain_factor: the dissertation's m; None = computed by the effective-domain chain.
+        volume_fraction, aspect_ratio, semi_major: fibre ϑ_f, r_e, a (m).
+        feature_fea: run the Newtonian FEA path on the feature streamlines.
+        fea_sizes: FEA mesh sizes (units of b).
+        capillary_width: D (m) for window A of Loc. 1.
+        critical_pressure: p_c (Pa, gauge) of the void-nucleation risk.
+        rtol: streamline integration tolerance.
+    """
+
+    n_streamlines: int = 22
+    initial_angles: int = 13
+    viscosity: float = 817.0
+    domain_factor: float | None = None
+    volume_fraction: float = 0.084
+    aspect_ratio: float = 6.0
+    semi_major: float = 42e-6
+    feature_fea: bool = True
+    fea_sizes: object = fibre_fem.DEFAULT_SIZES
+    capillary_width: float = 3.17e-3
+    critical_pressure: float = 0.0
+    rtol: float = 1e-8
+
+    def __post_init__(self):
+        if not (isinstance(self.n_streamlines, int) and self.n_streamlines >= 4):
+            raise ValueError(f"n_streamlines: expected an integer ≥ 4 (ψ4 is a feature), found "
+                             f"{self.n_streamlines!r}")
+        if not (isinstance(self.initial_angles, int) and self.initial_angles >= 1):
+            raise ValueError(f"initial_angles: expected a positive integer, found "
+                             f"{self.initial_angles!r}")
+        if not self.viscosity > 0:
+            raise ValueError(f"viscosity: expected a positive viscosity (Pa·s), found "
+                             f"{self.viscosity!r}")
+        if self.domain_factor is not None and not self.domain_factor > 2:
+            raise ValueError(f"domain_factor: expected m > 2 (R = m a/2 > a), found "
+                             f"{self.domain_factor!r}")
+
+
+def _progress(comm, message):
+    if comm.rank == 0:
+        print(f"[multiscale] {message}", flush=True)
+
+
+def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True):
+    """Streamlines, fibres, bounds and risk on a macro flow (collective over ``comm``).
+
+    Args:
+        flow: macro flow (interface of :mod:`fenicsvoid.coupling.analytic_flows`).
+        comm: communicator of the fibre ensemble (the flow's own for the streamlines).
+        options: :class:`MultiscaleOptions`.
+        progress: print progress lines on rank 0.
+
+    Returns:
+        :class:`Result`.
+
+    Raises:
+        RuntimeError: no streamline reached the exit, or a solver failure (on every rank).
+    """
+    say = (lambda m: _progress(comm, m)) if progress else (lambda m: None)
+    o = options
+    notes = []
+    start = time.perf_counter()
+    lines = sl.streamlines(flow, o.n_streamlines, rtol=o.rtol, strict=False)
+    t_sl = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+    bad = [f"{ln.label}: {ln.status} at x = {ln.x[-1].tolist()}" for ln in lines
+           if ln.status != "exit"]
+    if bad:
+        notes.append("streamlines that did not reach the exit (left out of the fibre stage): "
+                     + "; ".join(bad))
+    done = [ln for ln in lines if ln.status == "exit"]
+    if not done:
+        raise RuntimeError(f"no streamline reached the exit x = {flow.exit_x}: {bad}")
+    say(f"{len(lines)} streamlines in {t_sl:.2f} s ({len(done)} reach Γ5)")
+
+    C_I = ed.interaction_coefficient(o.volume_fraction, o.aspect_ratio)
+    chain = None
+    if o.domain_factor is None:
+        chain = ed.effective_domain(comm, volume_fraction=o.volume_fraction,
+                                    aspect_ratio=o.aspect_ratio, sizes=o.fea_sizes)
+        m = chain["domain_factor"]
+        say(f"effective domain: C_I = {C_I:.5f}, m = {m:.3f} (Eq. 7.9: "
+            f"{chain['domain_factor_fit']:.3f})")
+    else:
+        m = float(o.domain_factor)
+        notes.append(f"domain factor m = {m} given (not computed)")
+    theta0 = frames.default_initial_angles(o.initial_angles)
+    jef, t_j = ensemble.fibre_ensemble(done, comm, viscosity=o.viscosity, theta0=theta0,
+                                       aspect_ratio=o.aspect_ratio, semi_major=o.semi_major)
+    say(f"Jeffery path: {len(done)} streamlines × {len(theta0)} angles in {t_j:.2f} s")
+    feature = sl.feature_labels(o.n_streamlines)
+    chosen = {ln.label: h for ln, h in zip(done, jef, strict=True)}
+    fea_hist, t_f, dofs = {}, 0.0, None
+    if o.feature_fea:
+        wanted = {lab for lab in feature.values() if lab in chosen}
+        fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea", viscosity=o.viscosity,
+                                           theta0=theta0, aspect_ratio=o.aspect_ratio,
+                                           semi_major=o.semi_major,
+                                           radius_factor=ed.RADIUS_PER_DOMAIN_FACTOR * m,
+                                           sizes=o.fea_sizes, labels=wanted)
+        fea_hist = {h.label: h for h in fea}
+        dofs = fea[0].info["dofs"] if fea else None
+        chosen.update(fea_hist)
+        say(f"FEA path (m = {m:.3f}): {sorted(wanted)} in {t_f:.2f} s, {dofs} dofs")
+    by_label = {ln.label: ln for ln in done}
+    rows = [pb.streamline_summary(chosen[ln.label], ln, capillary_width=o.capillary_width,
+                                  critical_pressure=o.critical_pressure) for ln in done]
+    k = int(np.argmin([r["p_fibre_min"] for r in rows]))
+    risk = [r["risk_fraction"] for r in rows]
+    results = {
+        "C_I": C_I, "domain_factor": m,
+        "domain_factor_fit": float(ed.domain_factor_fit(C_I)),
+        "theta_FT": None if chain is None else chain["theta_FT"],
+        "global_p_fibre_min": rows[k]["p_fibre_min"], "global_min_streamline": rows[k]["label"],
+        "global_min_x": rows[k]["x_at_min"], "global_min_zone": rows[k]["zone_at_min"],
+        "streamlines": rows, "streamline_time": t_sl, "jeffery_time": t_j, "fea_time": t_f,
+        "fea_dofs": dofs, "critical_pressure": o.critical_pressure,
+        "risk_fraction": float(np.mean(risk)),
+    }
+    figure = {"lines": done, "jeffery": jef, "fea": fea_hist, "feature": feature,
+              "by_label": by_label, "critical_pressure": o.critical_pressure,
+              "capillary_width": o.capillary_width}
+    return Result(results, {k: UNITS[k] for k in results}, notes, figure)
+
+
+def options_from_case(case):
+    """:class:`MultiscaleOptions` from a case's ``[multiscale]``, ``[fluid]`` and ``[geometry]``."""
+    m = case.multiscale
+    return MultiscaleOptions(
+        n_streamlines=m.n_streamlines, initial_angles=m.initial_angles,
+        viscosity=case.fluid.viscosity,
+        domain_factor=m.domain_factor if m.domain_factor > 0 else None,
+        volume_fraction=m.volume_fraction, aspect_ratio=m.aspect_ratio,
+        semi_major=m.semi_major, feature_fea=m.feature_fea,
+        capillary_width=case.geometry.capillary_width,
+        critical_pressure=m.critical_pressure, rtol=m.rtol)
+
+
+def run(case, comm):
+    """Run a ``scene = "multiscale"`` case (collective over ``comm``; rank 0 writes).
+
+    The macro flow is solved first (free surface included), then :func:`run_on_flow`.
+
+    Returns:
+        :class:`Result` with the deposition results under ``deposition``.
+
+    Raises:
+        RuntimeError: a macro solver, free-surface or fibre-model failure, on every rank.
+    """
+    from fenicsvoid.deposition import scene as deposition
+
+    start = time.perf_counter()
+    solution = deposition.solve(case, comm)
+    macro = deposition.summary_results(case, solution)
+    t_macro = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+    _progress(comm, f"macro flow: {macro['dofs']} dofs, {macro['free_surface_iterations']} "
+                    f"free-surface iterations, bead height {macro['bead_height'] * 1e3:.4f} mm, "
+                    f"{t_macro:.1f} s")
+    result = run_on_flow(deposition.macro_flow(solution), comm, options_from_case(case))
+    result.results["deposition"] = macro
+    result.results["macro_time"] = t_macro
+    result.units["deposition"] = "units as in the deposition scene (SI)"
+    result.units["macro_time"] = "s"
+    if macro["kinematic_residual_below_tolerance"] is False:
+        result.notes.append(f"macro free surface: kinematic residual "
+                            f"{macro['kinematic_residual']:.3g} above its tolerance at the fixed "
+                            "point of the surface iteration (see the deposition scene)")
+    result.results = output._plain(result.results)
+    return result
+
+
+@dataclasses.dataclass
+class Result:
+    """What :func:`run_on_flow` returns (the scene contract: results, units, notes, write)."""
+
+    results: dict
+    units: dict
+    notes: list
+    figure: dict
+
+    def write(self, folder):
+        """Streamline and feature-bound CSVs, figures and ``report.md`` (rank 0)."""
+        f = self.figure
+        cols = {k: [] for k in ("id", "t", "x", "y", "u", "v", "p", "gamma_dot", "xi", "s")}
+        for ln in f["lines"]:
+            cols["id"].append(np.full(len(ln.t), ln.id))
+            for key, val in (("t", ln.t), ("x", ln.x[:, 0]), ("y", ln.x[:, 1]),
+                             ("u", ln.u[:, 0]), ("v", ln.u[:, 1]), ("p", ln.p),
+                             ("gamma_dot", ln.gamma_dot), ("xi", ln.xi), ("s", ln.s)):
+                cols[key].append(val)
+        folder.write_csv("streamlines.csv", {k: np.concatenate(v) for k, v in cols.items()})
+        for paper, label in f["feature"].items():
+            hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
+                                               None)
+            if hist is None:
+                continue
+            ln = f["by_label"][label]
+            s = ln.s[hist.index]
+            folder.write_csv(f"bounds_{paper}.csv", {
+                "t": hist.t, "s": s, "x": hist.x[:, 0], "y": hist.x[:, 1],
+                "p_stream": hist.p_stream,
+                "dp_min_mean": hist.dp_min.mean(axis=0),
+                "dp_min_median": np.median(hist.dp_min, axis=0),
+                "dp_min_min": hist.dp_min.min(axis=0), "dp_max_max": hist.dp_max.max(axis=0),
+                "dp_max_mean": hist.dp_max.mean(axis=0)})
+        self._figures(folder)
+        self._report(folder)
+
+    def _figures(self, folder):
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        f = self.figure
+        fig, ax = plt.subplots(figsize=(7, 6))
+        for ln in f["lines"]:
+            sc = ax.scatter(ln.x[::5, 0] * 1e3, ln.x[::5, 1] * 1e3, c=ln.p[::5] * 1e-6, s=1,
+                            cmap="viridis")
+        fig.colorbar(sc, ax=ax, label=r"$p_\psi$ (MPa)")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title("streamlines")
+        fig.savefig(folder.file("streamlines.png"), dpi=120)
+        plt.close(fig)
+        fig, axes = plt.subplots(len(f["feature"]), 1, figsize=(7, 8), sharex=True)
+        for ax, (paper, label) in zip(np.atleast_1d(axes), f["feature"].items(), strict=True):
+            hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
+                                               None)
+            if hist is None:
+                continue
+            s = f["by_label"][label].s[hist.index] * 1e3
+            for dp, color in ((hist.dp_min, "C0"), (hist.dp_max, "C3")):
+                ax.fill_between(s, dp.min(axis=0) * 1e-6, dp.max(axis=0) * 1e-6, color=color,
+                                alpha=0.25, lw=0)
+                ax.plot(s, dp.mean(axis=0) * 1e-6, color=color, lw=1)
+                ax.plot(s, np.median(dp, axis=0) * 1e-6, color=color, lw=1, ls="--")
+            ax.set_ylabel(r"$\Delta P$ (MPa)")
+            ax.set_title(f"{paper} ({label}, {hist.model}): mean —, median - -, min–max band",
+                         fontsize=9)
+        np.atleast_1d(axes)[-1].set_xlabel("arc length (mm)")
+        fig.tight_layout()
+        fig.savefig(folder.file("pressure_bounds.png"), dpi=120)
+        plt.close(fig)
+        x, frac = pb.risk_map(f["jeffery"], f["lines"], f["critical_pressure"])
+        fig, ax = plt.subplots(figsize=(7, 6))
+        sc = ax.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=frac, s=1, vmin=0, vmax=1, cmap="magma")
+        fig.colorbar(sc, ax=ax, label=f"fraction of fibres with p_tip < {f['critical_pressure']:g}"
+                     " Pa")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title("void-nucleation risk (Jeffery path)")
+        fig.savefig(folder.file("risk_map.png"), dpi=120)
+        plt.close(fig)
+
+    def _report(self, folder):
+        r = self.results
+        lines = ["# Multiscale fibre pressure along nozzle streamlines", "",
+                 f"- C_I = {r['C_I']:.5f}, domain factor m = {r['domain_factor']:.3f} "
+                 f"(Eq. 7.9: {r['domain_factor_fit']:.3f})",
+                 f"- global fibre-surface minimum {r['global_p_fibre_min'] * 1e-6:.3f} MPa on "
+                 f"{r['global_min_streamline']} at x = {np.round(r['global_min_x'], 6).tolist()}"
+                 f" m ({r['global_min_zone']})",
+                 f"- mean risk fraction (p_tip < {r['critical_pressure']:g} Pa): "
+                 f"{r['risk_fraction']:.3f}", "",
+                 "| streamline | model | residence (s) | p_min (MPa) | zone | Loc.1 ΔP_min mean "
+                 "(MPa) | Loc.2 ΔP_min mean (MPa) |", "|---|---|---|---|---|---|---|"]
+        for row in r["streamlines"]:
+            def mean(loc, row=row):
+                v = row.get(loc)
+                return "—" if v is None else f"{v['dp_min']['mean'] * 1e-6:.3f}"
+            lines.append(f"| {row['label']} | {row['model']} | {row['residence_time']:.3f} | "
+                         f"{row['p_fibre_min'] * 1e-6:.3f} | {row['zone_at_min']} | "
+                         f"{mean('loc1')} | {mean('loc2')} |")
+        lines += ["", "![streamlines](streamlines.png)", "",
+                  "![pressure bounds](pressure_bounds.png)", "", "![risk](risk_map.png)", ""]
+        lines += [f"- note: {n}" for n in self.notes]
+        folder.file("report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+

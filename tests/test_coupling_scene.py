@@ -1,0 +1,81 @@
+# SPDX-License-Identifier: MIT
+"""The multiscale chain on an analytic deposition-like flow (spec 07 V10 smoke test, issue 6)."""
+
+import tempfile
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from fenicsvoid import output
+from fenicsvoid.coupling import analytic_flows as af
+from fenicsvoid.coupling import pressure_bounds as pb
+from fenicsvoid.coupling import scene
+from fenicsvoid.fibre import geometry
+
+COARSE = geometry.MeshSizes(tip=0.05, surface=0.2, far=1.0, growth=0.3)
+
+
+@pytest.fixture(scope="module")
+def result():
+    # stagnation flow turning a downward inflow at y = 9 mm onto +x (Zones 1 and 2 crossed)
+    flow = af.LinearFlow.stagnation(24e-3 / 9e-3, ((0.3e-3, 9e-3), (5.38e-3, 9e-3)), 16.585e-3,
+                                    capillary_entrance_y=7.54e-3, nozzle_exit_y=1.2e-3,
+                                    bounds=((0.0, 1.0), (0.0, 1.0)), pressure=2e5,
+                                    print_speed=0.1016)
+    opts = scene.MultiscaleOptions(n_streamlines=6, initial_angles=5, domain_factor=4.0,
+                                   fea_sizes=COARSE, critical_pressure=1.9e5)
+    return scene.run_on_flow(flow, MPI.COMM_WORLD, opts, progress=False)
+
+
+def test_summary_contract(result):
+    r = result.results
+    assert set(r) <= set(result.units)
+    assert r["C_I"] == pytest.approx(0.012834, abs=5e-7)
+    rows = r["streamlines"]
+    assert [row["label"] for row in rows] == [f"psi{i}" for i in range(1, 7)] + ["psi_c"]
+    assert r["global_p_fibre_min"] == min(row["p_fibre_min"] for row in rows)
+    for row in rows:
+        assert {"id", "residence_time", "p_fibre_min", "p_fibre_max", "x_at_min",
+                "zone_at_min"} <= set(row)
+        assert row["p_fibre_min"] < 2e5 < row["p_fibre_max"]   # around the gauge p_ψ
+        assert 0.0 <= row["risk_fraction"] <= 1.0
+    # the overall minimum at a tip (spec 07 §4, L4408) — except for θ0 = ±π/2: in this pure
+    # extension u = (εx, −εy) those fibres sit on the unstable fixed point θ = π/2 (θ' = −κε sin 2θ)
+    # and their minimum stays on the flanks, which face the stretching direction
+    f = result.figure
+    for h in f["jeffery"] + list(f["fea"].values()):
+        for e in pb.extremes(h, f["by_label"][h.label]):
+            assert e["tip_min"] == (abs(e["theta0"]) < 0.5 * np.pi - 1e-12)
+    models = {row["label"]: row["model"] for row in rows}
+    assert models["psi4"] == models["psi_c"] == "fea" and models["psi1"] == "jeffery"
+
+
+def test_confinement_exacerbates_pressure(result):
+    """FEA at m = 4 vs the dilute Jeffery path: larger |ΔP_min| (dissertation L4586)."""
+    f = result.figure
+    jef = {h.label: h for h in f["jeffery"]}
+    for label, h in f["fea"].items():
+        assert h.dp_min.min() < jef[label].dp_min.min() < 0
+
+
+def test_write(result):
+    if MPI.COMM_WORLD.rank != 0:
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        with output.ResultsFolder(Path(tmp) / "out") as folder:
+            result.write(folder)
+        names = {p.name for p in (Path(tmp) / "out").iterdir()}
+        assert {"streamlines.csv", "bounds_psi4.csv", "streamlines.png", "pressure_bounds.png",
+                "risk_map.png", "report.md"} <= names
+        data = np.genfromtxt(Path(tmp) / "out" / "bounds_psi10.csv", delimiter=",", names=True)
+        assert np.all(data["dp_min_min"] <= data["dp_min_mean"])
+
+
+def test_options_errors():
+    with pytest.raises(ValueError, match="n_streamlines"):
+        scene.MultiscaleOptions(n_streamlines=2)
+    with pytest.raises(ValueError, match="domain_factor"):
+        scene.MultiscaleOptions(domain_factor=1.5)
