@@ -6,7 +6,7 @@ PYTHON := /usr/bin/python3
 VENV := .venv
 VPY := $(VENV)/bin/python
 NP ?= 2
-DEMO_CASE ?= cases/jeffery_sua.toml
+DEMO_CASE ?= cases/lsam_multiscale.toml
 DEMO_OUT ?= results/demo
 APT_PACKAGES := python3-dolfinx-real python3-dolfinx-mpc python3-petsc4py-real python3-mpi4py \
   python3-gmsh python3-meshio python3-skimage python3-scipy python3-matplotlib python3-tifffile \
@@ -61,7 +61,7 @@ $(STAMP): pyproject.toml | system-packages
 	@touch $(STAMP)
 
 demo: install
-	$(VENV)/bin/fenicsvoid run $(DEMO_CASE) --out $(DEMO_OUT)
+	mpirun -n $(NP) $(VENV)/bin/fenicsvoid run $(DEMO_CASE) --out $(DEMO_OUT)
 
 test: install
 	@$(VPY) -c "import dolfinx, sys; print('dolfinx', dolfinx.__version__, 'python', sys.version.split()[0])"
@@ -69,7 +69,7 @@ test: install
 
 # Benchmarks: speed against error, JSON + PNG in results/bench_<scene>/ (BENCH_ARGS=--quick for
 # a short run where a script offers it).
-BENCHES := jeffery orientation fibre microct
+BENCHES := jeffery orientation fibre microct deposition multiscale rve
 bench: $(addprefix bench-,$(BENCHES))
 
 bench-%: install

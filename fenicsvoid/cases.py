@@ -113,6 +113,12 @@ def _convert(value, kind, key):
                 or not all(isinstance(r, list) and len(r) == 3 for r in value)):
             raise _Invalid(key, "an array of [a, b, c] triples", _describe(value))
         return tuple(tuple(_number(v, key) for v in row) for row in value)
+    if isinstance(kind, type) and dataclasses.is_dataclass(kind):  # a sub-table (rve materials)
+        try:
+            return _build(kind, value, file="", table=key)
+        except CaseError as err:
+            raise _Invalid(err.key.replace(f"[{key}] ", f"{key}.").replace(f"[{key}]", key),
+                           err.expected, err.found) from None
     if kind == "mat3":
         if (not isinstance(value, list) or len(value) != 3
                 or not all(isinstance(r, list) and len(r) == 3 for r in value)):
@@ -670,6 +676,408 @@ class MicroctSegmentationTable(microct_parameters.PipelineParameters):
             raise _library_error(err) from None
 
 
+# RVE scene tables
+# ``scene = "rve"`` (issue 7, spec 04): a voxel RVE from a labels file or the generator, one
+# ``[materials.NAME]`` sub-table per phase, the FE solver and the Mori–Tanaka comparison.
+
+
+_RVE_PHASES = ("matrix", "fibre", "void")
+"""Phase names of the rve scene (the micro-CT hand-over's label map, spec 03 §2)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RveMicrostructureTable:
+    """``[microstructure]`` of the rve scene: the voxel labels and the Mori–Tanaka inputs.
+
+    ``voxels`` is an integer ``.npy`` in axis order x, y, z (relative to the case file); empty
+    means "use ``[generator]``". ``labels`` maps label values to phase names. ``orientation`` and
+    ``aspect_ratio`` feed Mori–Tanaka; when not given they come from the hand-over's
+    ``microstructure.json`` next to the labels, or from the generated fibres.
+    ``subvolumes = n`` also solves the n³ sub-cubes for the RVE-size dispersion (spec 04 §2.12).
+    """
+
+    voxels: str = ""
+    voxel_size: float = _field(1.4e-6, unit="m")
+    labels: tuple = _field((("0", "matrix"), ("1", "fibre"), ("2", "void")), kind="options")
+    void_free: bool = False
+    mori_tanaka: bool = True
+    closure: str = "HYB1"
+    orientation: tuple | None = _field(None, kind="mat3", unit="-")
+    aspect_ratio: float = _field(0.0, unit="-")
+    aspect_ratio_shape: float = _field(0.0, unit="-")
+    subvolumes: int = _field(1, unit="-")
+
+    def __post_init__(self):
+        if not (math.isfinite(self.voxel_size) and self.voxel_size > 0):
+            raise _Invalid("voxel_size", "a positive voxel size (m)", self.voxel_size)
+        seen = {}
+        for key, name in self.labels:
+            if not (isinstance(key, str) and key.lstrip("-").isdigit()):
+                raise _Invalid("labels", "integer label values as keys, e.g. { 0 = \"matrix\" }",
+                               f"key '{key}'")
+            if name not in _RVE_PHASES:
+                raise _Invalid(f"labels.{key}", f"one of {', '.join(_RVE_PHASES)}", f"'{name}'")
+            seen[int(key)] = name
+        if "matrix" not in seen.values():
+            raise _Invalid("labels", "a label mapped to \"matrix\"", _describe(dict(self.labels)))
+        if self.orientation is not None:
+            a = np.array(self.orientation)
+            if (np.abs(a - a.T).max() > 1e-10 or abs(np.trace(a) - 1) > 1e-6
+                    or np.linalg.eigvalsh(a).min() < -1e-10):
+                raise _Invalid("orientation", "a symmetric positive semi-definite tensor with "
+                               "trace 1", [list(r) for r in self.orientation])
+        if self.aspect_ratio < 0 or self.aspect_ratio_shape < 0:
+            raise _Invalid("aspect_ratio", "a non-negative aspect ratio (0 = from the data)",
+                           self.aspect_ratio)
+        if self.subvolumes < 1:
+            raise _Invalid("subvolumes", "an integer ≥ 1", self.subvolumes)
+
+    @property
+    def label_map(self):
+        """{label value: phase name}."""
+        return {int(k): v for k, v in self.labels}
+
+
+@dataclasses.dataclass(frozen=True)
+class RveGeneratorTable:
+    """``[generator]`` of the rve scene: a periodic RSA microstructure (lengths in m).
+
+    Keys as :class:`fenicsvoid.homogenization.generator.GeneratorParameters`, with the fibre and
+    void diameters and the longest fibre in metres (converted with ``[microstructure]
+    voxel_size``). ``shape = []`` (default) means "no generator".
+    """
+
+    shape: tuple | None = _field(None, kind="vector", unit="voxel")
+    fibre_fraction: float = _field(0.0665, unit="-")
+    fibre_diameter: float = _field(7.0e-6, unit="m")
+    aspect_ratio: float = _field(10.0, unit="-")
+    aspect_ratio_shape: float = _field(0.0, unit="-")
+    max_length: float = _field(0.0, unit="m")
+    orientation: tuple = _field(((1 / 3, 0.0, 0.0), (0.0, 1 / 3, 0.0), (0.0, 0.0, 1 / 3)),
+                                kind="mat3", unit="-")
+    void_fraction: float = _field(0.0, unit="-")
+    void_diameter: float = _field(8.4e-6, unit="m")
+    void_aspect_ratio: float = _field(1.0, unit="-")
+    void_tip_fraction: float = _field(0.0, unit="-")
+    seed: int = _field(0, unit="-")
+    max_attempts: int = _field(20000, unit="-")
+
+    def __post_init__(self):
+        if self.shape is not None and (len(self.shape) != 3
+                                       or any(v != int(v) or v < 3 for v in self.shape)):
+            raise _Invalid("shape", "three integers ≥ 3 [nx, ny, nz]", list(self.shape))
+        if self.shape is not None:
+            object.__setattr__(self, "shape", tuple(int(v) for v in self.shape))
+        try:
+            self.parameters(1.0)
+        except ValueError as err:
+            raise _library_error(err) from None
+
+    def parameters(self, voxel_size):
+        """The :class:`GeneratorParameters` for a voxel edge (m)."""
+        from fenicsvoid.homogenization.generator import GeneratorParameters
+
+        return GeneratorParameters(
+            shape=self.shape or (32, 32, 32), fibre_fraction=self.fibre_fraction,
+            fibre_diameter=self.fibre_diameter / voxel_size, aspect_ratio=self.aspect_ratio,
+            aspect_ratio_shape=self.aspect_ratio_shape, max_length=self.max_length / voxel_size,
+            orientation=self.orientation, void_fraction=self.void_fraction,
+            void_diameter=self.void_diameter / voxel_size,
+            void_aspect_ratio=self.void_aspect_ratio, void_tip_fraction=self.void_tip_fraction,
+            seed=self.seed, max_attempts=self.max_attempts)
+
+
+@dataclasses.dataclass(frozen=True)
+class RvePhaseTable:
+    """``[materials.NAME]``: one phase. Isotropic (E, nu) or, with ``axis``, transversely isotropic.
+
+    For ``axis = "x" | "y" | "z"`` the stiffness is (E along the axis, E_transverse, G_axial,
+    nu, nu_transverse) and ``cte``/``conductivity`` are the axial values with their
+    ``*_transverse`` counterparts. The void phase needs no keys: it is the soft phase of spec 04
+    §2.4 option A (``[solver] void_stiffness_ratio``), with density 0.
+    """
+
+    E: float = _field(0.0, unit="Pa")
+    nu: float = _field(0.3, unit="-")
+    axis: str = ""
+    E_transverse: float = _field(0.0, unit="Pa")
+    G_axial: float = _field(0.0, unit="Pa")
+    nu_transverse: float = _field(0.3, unit="-")
+    cte: float = _field(0.0, unit="1/K")
+    cte_transverse: float | None = _field(None, kind=float, unit="1/K")
+    conductivity: float = _field(0.0, unit="W/m/K")
+    conductivity_transverse: float | None = _field(None, kind=float, unit="W/m/K")
+    density: float = _field(0.0, unit="kg/m^3")
+    specific_heat: float = _field(0.0, unit="J/kg/K")
+
+    def __post_init__(self):
+        if self.axis not in ("", "x", "y", "z"):
+            raise _Invalid("axis", "'', 'x', 'y' or 'z'", f"'{self.axis}'")
+        if self.E < 0 or not -1.0 < self.nu < 0.5:
+            raise _Invalid("E", "E ≥ 0 (Pa) and -1 < nu < 0.5", f"E = {self.E}, nu = {self.nu}")
+        if self.axis and not (self.E > 0 and self.E_transverse > 0 and self.G_axial > 0):
+            raise _Invalid("E_transverse", "E, E_transverse and G_axial > 0 with an axis",
+                           f"{self.E}, {self.E_transverse}, {self.G_axial}")
+        for name in ("conductivity", "density", "specific_heat"):
+            if getattr(self, name) < 0:
+                raise _Invalid(name, "a non-negative value", getattr(self, name))
+
+
+@dataclasses.dataclass(frozen=True)
+class RveMaterialsTable:
+    """``[materials]``: one sub-table per phase (defaults: Table 4.1, T300 fibre / ABS matrix)."""
+
+    matrix: RvePhaseTable = _field(RvePhaseTable(E=2.55e9, nu=0.35, cte=90.1e-6,
+                                                 conductivity=0.175, density=1050.0,
+                                                 specific_heat=1865.0), kind=RvePhaseTable)
+    fibre: RvePhaseTable = _field(RvePhaseTable(E=230e9, nu=0.20, cte=-0.61e-6,
+                                                conductivity=3.06, density=1760.0,
+                                                specific_heat=777.0), kind=RvePhaseTable)
+    void: RvePhaseTable = _field(RvePhaseTable(), kind=RvePhaseTable)
+
+    def __post_init__(self):
+        for name in ("matrix", "fibre"):
+            phase = getattr(self, name)
+            if not (phase.E > 0 and phase.conductivity > 0):
+                raise _Invalid(f"{name}.E", "a solid phase with E > 0 and conductivity > 0",
+                               f"E = {phase.E}, conductivity = {phase.conductivity}")
+
+
+@dataclasses.dataclass(frozen=True)
+class RveSolverTable:
+    """``[solver]`` of the rve scene (spec 04 §2.4, §2.13, §7)."""
+
+    method: str = "auto"
+    rtol: float = _field(1e-6, unit="-")
+    cell: str = "hexahedron"
+    degree: int = _field(1, unit="-")
+    void_stiffness_ratio: float = _field(1e-4, unit="-")
+    strain: float = _field(0.25, unit="-")
+    delta_T: float = _field(65.0, unit="K")
+    petsc_options: tuple = _field((), kind="options")
+
+    def __post_init__(self):
+        if self.method not in ("auto", "lu", "cg"):
+            raise _Invalid("method", "'auto', 'lu' or 'cg'", f"'{self.method}'")
+        if not 0 < self.rtol < 1:
+            raise _Invalid("rtol", "a relative tolerance in (0, 1)", self.rtol)
+        if self.cell not in ("hexahedron", "tetrahedron"):
+            raise _Invalid("cell", "'hexahedron' or 'tetrahedron'", f"'{self.cell}'")
+        if self.degree not in (1, 2):
+            raise _Invalid("degree", "1 or 2", self.degree)
+        if not 0 < self.void_stiffness_ratio < 1:
+            raise _Invalid("void_stiffness_ratio", "a ratio r in (0, 1) (E_void = r E_matrix)",
+                           self.void_stiffness_ratio)
+        if self.strain == 0 or self.delta_T == 0:
+            raise _Invalid("strain", "non-zero strain and delta_T",
+                           f"strain = {self.strain}, delta_T = {self.delta_T}")
+
+
+def load_rve_labels(case):
+    """The voxel labels of an rve case's ``[microstructure] voxels`` file.
+
+    Args:
+        case: a :class:`Case` with ``scene = "rve"`` and a ``voxels`` path (relative to the case).
+
+    Returns:
+        (nx, ny, nz) integer array, axis order x, y, z.
+
+    Raises:
+        CaseError: unreadable file, not a 3-D integer array, a side below 3 voxels, or labels
+            missing from ``[microstructure] labels``.
+    """
+    path = Path(case.microstructure.voxels)
+    if not path.is_absolute():
+        path = Path(case.path).resolve().parent / path
+    key = "[microstructure] voxels"
+    try:
+        labels = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        raise CaseError(case.path, key, "a readable .npy file of integer labels",
+                        f"{path}: {err}") from None
+    if labels.ndim != 3 or not np.issubdtype(labels.dtype, np.integer) or min(labels.shape) < 3:
+        raise CaseError(case.path, key, "a 3-D integer array (x, y, z) with sides ≥ 3",
+                        f"shape {labels.shape}, dtype {labels.dtype}")
+    unknown = sorted(set(np.unique(labels).tolist()) - set(case.microstructure.label_map))
+    if unknown:
+        raise CaseError(case.path, "[microstructure] labels", "every label value of the voxels "
+                        "mapped to a phase", f"unmapped values {unknown[:10]}")
+    return labels
+
+
+def _rve_checks(case):
+    """Cross-table rules of the rve scene."""
+    micro, gen = case.microstructure, case.generator
+    if bool(micro.voxels) == (gen.shape is not None):
+        raise CaseError(case.path, "[microstructure] voxels", "either a voxels file or a "
+                        "[generator] table with shape (one of the two)",
+                        f"voxels = '{micro.voxels}', generator shape = {gen.shape}")
+    shape = load_rve_labels(case).shape if micro.voxels else gen.shape
+    if min(shape) // micro.subvolumes < 3:
+        raise CaseError(case.path, "[microstructure] subvolumes", "sub-cubes of at least 3 "
+                        f"voxels per side for a {list(shape)} RVE", micro.subvolumes)
+
+
+# Deposition scene tables
+
+
+@dataclasses.dataclass(frozen=True)
+class DepositionGeometryTable:
+    """``[geometry]`` of the deposition scene: nozzle, gap, bead and process speeds (SI).
+
+    Defaults: spec 07 §9.5, preset L (level flow). ``bead_height = 0`` takes the far-field bead
+    thickness from the mass balance ``h_b = U_in W_in / V_s``; a given ``bead_height`` must
+    satisfy it to 1e-6 (relative), else the case is refused with the numbers.
+    """
+
+    capillary_width: float = _field(3.17e-3, unit="m")
+    gap: float = _field(1.20e-3, unit="m")
+    inlet_width: float = _field(5.08e-3, unit="m")
+    inlet_length: float = _field(10.16e-3, unit="m")
+    contraction_angle: float = _field(30.0, unit="deg")
+    capillary_length: float = _field(6.34e-3, unit="m")
+    bead_length: float = _field(15.0e-3, unit="m")
+    bead_height: float = _field(0.0, unit="m")
+    inlet_speed: float = _field(0.024, unit="m/s")
+    print_speed: float = _field(0.1016, unit="m/s")
+
+    def __post_init__(self):
+        for key in ("capillary_width", "gap", "inlet_width", "inlet_length", "capillary_length",
+                    "bead_length", "inlet_speed", "print_speed"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise _Invalid(key, "a positive number (SI)", value)
+        if not 0 < self.contraction_angle < 90:
+            raise _Invalid("contraction_angle", "a half-angle in (0, 90) degrees",
+                           self.contraction_angle)
+        if not self.inlet_width >= self.capillary_width:
+            raise _Invalid("inlet_width", f"≥ capillary_width = {self.capillary_width} m",
+                           self.inlet_width)
+        if not (math.isfinite(self.bead_height) and self.bead_height >= 0):
+            raise _Invalid("bead_height", "a bead thickness ≥ 0 m (0 = from the mass balance)",
+                           self.bead_height)
+        q_in = self.inlet_speed * self.inlet_width
+        if self.bead_height > 0:
+            q_out = self.print_speed * self.bead_height
+            if abs(q_out - q_in) > 1e-6 * q_in:
+                raise _Invalid("bead_height", "the mass balance U_in·W_in = V_s·h_b (spec 07 "
+                               f"§1.2): h_b = {q_in / self.print_speed:.6g} m for U_in = "
+                               f"{self.inlet_speed:g} m/s, W_in = {self.inlet_width:g} m, V_s = "
+                               f"{self.print_speed:g} m/s",
+                               f"h_b = {self.bead_height:g} m, i.e. V_s·h_b = {q_out:.6g} m²/s "
+                               f"≠ U_in·W_in = {q_in:.6g} m²/s")
+        else:
+            object.__setattr__(self, "bead_height", q_in / self.print_speed)
+
+
+@dataclasses.dataclass(frozen=True)
+class DepositionSolverTable:
+    """``[solver]`` of the deposition scene: mesh sizes (m; 0 = default) and PETSc options.
+
+    Defaults (:class:`fenicsvoid.deposition.geometry.MeshSizes`): h_bulk = D/40,
+    h_corner = D/200 at the lips, h_contact = h_corner/3 at the contact point,
+    h_surface = D/80 along Γ3, growth 0.25. ``petsc``/``snes`` are option tables for
+    ``fenicsvoid_deposition_stokes_`` and ``fenicsvoid_deposition_snes_``.
+    """
+
+    h_bulk: float = _field(0.0, unit="m")
+    h_corner: float = _field(0.0, unit="m")
+    h_contact: float = _field(0.0, unit="m")
+    h_surface: float = _field(0.0, unit="m")
+    growth: float = _field(0.0, unit="-")
+    quadrature_degree: int = 4
+    continuation_step: float = _field(0.2, unit="-")
+    petsc: tuple = _field((), kind="options")
+    snes: tuple = _field((), kind="options")
+
+    def __post_init__(self):
+        for key in ("h_bulk", "h_corner", "h_contact", "h_surface", "growth"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0):
+                raise _Invalid(key, "a non-negative number (0 = default)", value)
+        if not 1 <= self.quadrature_degree <= 12:
+            raise _Invalid("quadrature_degree", "an integer in [1, 12]", self.quadrature_degree)
+        if not 0 < self.continuation_step <= 1:
+            raise _Invalid("continuation_step", "a step in (0, 1]", self.continuation_step)
+
+
+@dataclasses.dataclass(frozen=True)
+class DepositionFreeSurfaceTable:
+    """``[free_surface]`` of the deposition scene (spec 07 §1.4).
+
+    ``mode = "computed"`` runs the kinematic iteration FS1; ``"fixed"`` solves once on the FS0
+    shape (level flow only) with u·n = 0 and free slip on Γ3 (zero penetration).
+    ``move_tolerance`` and ``max_step`` are in units of D.
+    """
+
+    mode: str = "computed"
+    relaxation: float = _field(0.5, unit="-")
+    tolerance: float = _field(1e-3, unit="-")
+    move_tolerance: float = _field(1e-4, unit="D")
+    max_step: float = _field(0.05, unit="D")
+    max_iterations: int = 60
+
+    def __post_init__(self):
+        if self.mode not in ("computed", "fixed"):
+            raise _Invalid("mode", "'computed' or 'fixed'", f"'{self.mode}'")
+        if not 0 < self.relaxation <= 1:
+            raise _Invalid("relaxation", "β in (0, 1]", self.relaxation)
+        for key in ("tolerance", "move_tolerance", "max_step"):
+            if not getattr(self, key) > 0:
+                raise _Invalid(key, "a positive number", getattr(self, key))
+        if self.max_iterations < 1:
+            raise _Invalid("max_iterations", "an integer ≥ 1", self.max_iterations)
+
+
+# Multiscale scene tables
+# ``scene = "multiscale"`` (issue 6, spec 07 §2–4): the deposition tables for the macro flow plus
+# ``[multiscale]`` for the streamlines, the fibre models and the void-nucleation risk.
+
+
+@dataclasses.dataclass(frozen=True)
+class MultiscaleTable:
+    """``[multiscale]``: streamlines, fibres along them and the risk map (spec 07 §2–4, §8).
+
+    ``domain_factor = 0`` computes the dissertation's m from the effective-domain chain (C_I
+    from Bay's correlation, the Folgar–Tucker in-plane angle, the FEA stall angle); a positive
+    value is used as given. ``critical_pressure`` is the gauge pressure (Pa) below which a
+    fibre tip may nucleate a void; the default −101325 Pa is absolute zero (the melt in
+    tension), a user would give e.g. the vapour pressure of dissolved moisture minus the
+    ambient pressure.
+    """
+
+    n_streamlines: int = _field(22, unit="-")
+    initial_angles: int = _field(13, unit="-")
+    domain_factor: float = _field(0.0, unit="-")
+    volume_fraction: float = _field(0.084, unit="-")
+    aspect_ratio: float = _field(6.0, unit="-")
+    semi_major: float = _field(42e-6, unit="m")
+    feature_fea: bool = True
+    critical_pressure: float = _field(-101325.0, unit="Pa")
+    rtol: float = _field(1e-8, unit="-")
+
+    def __post_init__(self):
+        if self.n_streamlines < 4:
+            raise _Invalid("n_streamlines", "an integer ≥ 4 (ψ4 is a feature streamline)",
+                           self.n_streamlines)
+        if self.initial_angles < 1:
+            raise _Invalid("initial_angles", "an integer ≥ 1", self.initial_angles)
+        if self.domain_factor != 0 and not self.domain_factor > 1:
+            raise _Invalid("domain_factor", "0 (computed) or m > 1", self.domain_factor)
+        if not 0 < self.volume_fraction < 0.5:
+            raise _Invalid("volume_fraction", "a fibre volume fraction in (0, 0.5)",
+                           self.volume_fraction)
+        if not self.aspect_ratio > 1:
+            raise _Invalid("aspect_ratio", "r_e > 1 (a prolate fibre)", self.aspect_ratio)
+        if not (self.semi_major > 0 and math.isfinite(self.semi_major)):
+            raise _Invalid("semi_major", "a positive half-length a (m)", self.semi_major)
+        if not math.isfinite(self.critical_pressure):
+            raise _Invalid("critical_pressure", "a finite gauge pressure (Pa)",
+                           self.critical_pressure)
+        if not 0 < self.rtol < 1e-2:
+            raise _Invalid("rtol", "a relative tolerance in (0, 1e-2)", self.rtol)
+
+
 SCENE_TABLES = {
     "jeffery": {"flow": FlowTable, "particle": ParticleTable, "fluid": FluidTable,
                 "time": TimeTable, "jeffery": JefferyTable, "output": OutputTable},
@@ -679,6 +1087,14 @@ SCENE_TABLES = {
                     "time": OrientationTimeTable, "output": OutputTable},
     "microct": {"volume": MicroctVolumeTable, "synthetic": MicroctSyntheticTable,
                 "segmentation": MicroctSegmentationTable, "output": OutputTable},
+    "rve": {"microstructure": RveMicrostructureTable, "generator": RveGeneratorTable,
+            "materials": RveMaterialsTable, "solver": RveSolverTable, "output": OutputTable},
+    "deposition": {"geometry": DepositionGeometryTable, "fluid": FibreFluidTable,
+                   "solver": DepositionSolverTable, "free_surface": DepositionFreeSurfaceTable,
+                   "output": OutputTable},
+    "multiscale": {"geometry": DepositionGeometryTable, "fluid": FibreFluidTable,
+                   "solver": DepositionSolverTable, "free_surface": DepositionFreeSurfaceTable,
+                   "multiscale": MultiscaleTable, "output": OutputTable},
 }
 """Tables each runnable scene reads; a table not listed is an error."""
 
@@ -736,6 +1152,13 @@ def load_gradient_file(case):
 
 def _scene_checks(case):
     """Cross-table rules of each scene."""
+    if case.scene == "multiscale" and case.fluid.model != "newtonian":
+        raise CaseError(case.path, "[fluid] model", "'newtonian' (the multiscale chain of this "
+                        "version drives the fibre models with a Newtonian macro flow; run "
+                        "scene = 'deposition' for a shear-thinning melt)", f"'{case.fluid.model}'")
+    if case.scene == "rve":
+        _rve_checks(case)
+        return
     if case.scene == "microct":
         if case.volume.path and case.synthetic != MicroctSyntheticTable():
             raise CaseError(case.path, "[synthetic]", "either [volume] path or [synthetic], "

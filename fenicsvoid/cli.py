@@ -8,6 +8,7 @@ Under ``mpirun`` every rank runs the scene (dolfinx scenes are collective); rank
 
 import argparse
 import importlib
+import inspect
 import sys
 import time
 from pathlib import Path
@@ -19,7 +20,10 @@ from fenicsvoid import cases, output
 SCENE_MODULES = {"jeffery": "fenicsvoid.jeffery.scene",
                  "orientation": "fenicsvoid.orientation.scene",
                  "fibre": "fenicsvoid.fibre.scene",
-                 "microct": "fenicsvoid.microct.scene"}
+                 "microct": "fenicsvoid.microct.scene",
+                 "rve": "fenicsvoid.homogenization.scene",
+                 "deposition": "fenicsvoid.deposition.scene",
+                 "multiscale": "fenicsvoid.coupling.scene"}
 """Scene name → module exposing ``run(case, comm) -> Result``."""
 
 
@@ -50,7 +54,9 @@ def run_case(case, out, comm):
     """
     scene = importlib.import_module(SCENE_MODULES[case.scene])
     start = time.perf_counter()
-    result = scene.run(case, comm)
+    # a scene whose run() takes ``out`` keeps its scratch files next to the results folder
+    extra = {"out": out} if "out" in inspect.signature(scene.run).parameters else {}
+    result = scene.run(case, comm, **extra)
     wall = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
     doc = output.summary(case, result.results, result.units, wall_time=wall, notes=result.notes)
     error = None

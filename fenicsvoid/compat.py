@@ -13,6 +13,14 @@ Differences handled:
 * ``gmshio.model_to_mesh``: a tuple on 0.5/0.9, a ``MeshData`` later.
 * gmsh (4.8 with 0.5, 4.13 with 0.9): the Distance field's ``NumPointsPerCurve`` became
   ``Sampling``.
+* dofmaps (RVE): 0.5 ``V.dofmap.list`` is an ``AdjacencyList`` (``.array``), 0.9 a 2-D array
+  (:func:`cell_dofs`); the element degree is ``ufl_element().degree()`` or a property.
+* dolfinx_mpc 0.5.0 / 0.9: ``backsubstitution`` takes the PETSc vector / the Function
+  (:func:`mpc_backsubstitution`); the rest of the MPC API used by the RVE is the same.
+* point location (deposition): 0.5 ``geometry.BoundingBoxTree`` + ``compute_collisions``,
+  0.9 ``geometry.bb_tree`` + ``compute_collisions_points`` (:func:`colliding_cells`).
+* interpolation points of an element: a method on 0.5, a property on 0.9
+  (:func:`interpolation_expression`).
 """
 
 import functools
@@ -151,3 +159,84 @@ def skeletonize_3d(mask):
     if version < (0, 22):
         return morphology.skeletonize_3d(np.ascontiguousarray(mask, dtype=bool)) > 0
     return morphology.skeletonize(np.ascontiguousarray(mask, dtype=bool)) > 0
+
+
+# ---- RVE homogenization (issue 7): dofmaps, element degree, dolfinx_mpc 0.5.0 / 0.9 ----------
+
+
+def cell_dofs(V):
+    """The dofmap as an array (n_local_cells, dofs_per_cell) of local (block) dof indices.
+
+    0.5: ``V.dofmap.list`` is an ``AdjacencyList_int32`` (``.array`` flat); 0.9: a 2-D array.
+    """
+    import numpy as np
+
+    _require()
+    dofs = V.dofmap.list
+    flat = np.asarray(dofs.array if hasattr(dofs, "array") else dofs)
+    return flat.reshape(-1, V.dofmap.dof_layout.num_dofs)
+
+
+def element_degree(V):
+    """Polynomial degree of a Lagrange space (0.5 ``ufl_element().degree()``; 0.9 basix)."""
+    _require()
+    degree = V.ufl_element().degree
+    return int(degree() if callable(degree) else degree)
+
+
+def mpc_backsubstitution(mpc, u):
+    """Set the slave dofs of Function ``u`` from its masters (dolfinx_mpc, mandatory after a solve).
+
+    dolfinx_mpc 0.5.0 takes the PETSc vector; 0.9 takes the Function (and scatters forward).
+    """
+    if _require() >= (0, 8, 0):
+        mpc.backsubstitution(u)
+    else:
+        mpc.backsubstitution(u.vector)
+    u.x.scatter_forward()
+
+
+def colliding_cells(mesh, points):
+    """For each point, one local cell containing it, or −1 (this rank's part of the mesh).
+
+    0.5: ``geometry.BoundingBoxTree`` + ``compute_collisions``; 0.9: ``bb_tree`` +
+    ``compute_collisions_points``; both then ``compute_colliding_cells`` (exact test).
+
+    Args:
+        mesh: a dolfinx mesh.
+        points: (n, 3) float array.
+
+    Returns:
+        (n,) int32 array of local cell indices (owned or ghost), −1 where not found.
+    """
+    import numpy as np
+    from dolfinx import geometry
+
+    version = _require()
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    tdim = mesh.topology.dim
+    if version >= (0, 8, 0):
+        tree = geometry.bb_tree(mesh, tdim)
+        candidates = geometry.compute_collisions_points(tree, points)
+    else:
+        tree = geometry.BoundingBoxTree(mesh, tdim)
+        candidates = geometry.compute_collisions(tree, points)
+    colliding = geometry.compute_colliding_cells(mesh, candidates, points)
+    cells = np.full(len(points), -1, dtype=np.int32)
+    for k in range(len(points)):
+        links = colliding.links(k)
+        if len(links):
+            cells[k] = links[0]
+    return cells
+
+
+def interpolation_expression(expr, space):
+    """A ``fem.Expression`` of a UFL expression at the interpolation points of ``space``.
+
+    0.5: ``V.element.interpolation_points()`` is a method; 0.9: a property.
+    """
+    _require()
+    from dolfinx import fem
+
+    points = space.element.interpolation_points
+    return fem.Expression(expr, points() if callable(points) else points)
