@@ -3,7 +3,9 @@
 
 For a macro flow (default: the analytic plane stagnation flow ``u = (εx, −εy)`` that turns a
 downward inflow onto the substrate direction, scaled to the deposition numbers — Γ1 of width
-5.08 mm at y = 9 mm, ε = 24 mm/s / 9 mm; or ``--flow poiseuille``; or ``--flow module:function``,
+5.08 mm at y = 9 mm, ε = 24 mm/s / 9 mm; or ``--flow poiseuille``; or ``--flow deposition``, the
+main job's macro flow (``cases/lsam_multiscale.toml``, free surface computed); or
+``--flow module:function``,
 a function ``f(comm)`` returning any object with the macro-flow interface, e.g. the deposition
 solver's flow) the benchmark measures
 
@@ -54,9 +56,16 @@ def make_flow(name, comm):
                                         comm=comm)
     if name == "poiseuille":
         return af.PoiseuilleChannel(5.08e-3, 0.024, 20e-3, viscosity=MU, comm=comm)
+    if name == "deposition":       # the main job's macro flow (computed free surface)
+        from fenicsvoid import cases
+        from fenicsvoid.deposition import scene as deposition
+
+        case = cases.load_case(Path(__file__).resolve().parent.parent / "cases"
+                               / "lsam_multiscale.toml")
+        return deposition.macro_flow(deposition.solve(case, comm))
     module, _, func = name.partition(":")
     if not func:
-        raise SystemExit(f"--flow: expected stagnation, poiseuille or module:function, "
+        raise SystemExit(f"--flow: expected stagnation, poiseuille, deposition or module:function, "
                          f"found {name!r}")
     return getattr(importlib.import_module(module), func)(comm)
 
