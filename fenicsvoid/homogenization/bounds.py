@@ -84,8 +84,7 @@ def wiener_bounds(fractions, conductivities):
     k = np.asarray(conductivities, float)
     f = _fractions(fractions, k.size)
     upper = float(f @ k)
-    lower = 0.0 if np.any((k == 0) & (f > 0)) else float(1.0 / (f @ (1.0 / np.where(k > 0, k, 1))))
-    return lower, upper
+    return _harmonic_shift(f, k, 0.0), upper   # the harmonic mean ⟨1/κ⟩⁻¹
 
 
 def _harmonic_shift(f, x, s):

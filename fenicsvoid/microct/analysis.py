@@ -114,9 +114,9 @@ def characterise(labels, *, spacing, axes="zyx", params=None, grey=None, fibres=
     voids = features.classify_voids(labels, tips, params=params,
                                     fibre_mask=fibres.fibre_id > 0)
     tables = _tables(labels, h, axes, params, fibres, tips, voids)
-    mask = labels == 1
-    n_fibre = int(mask.sum())
+    n_fibre = int(tables["phase_voxels"][1])
     if params.structure_rho > 0 and n_fibre:
+        mask = labels == 1
         image = grey if grey is not None else mask
         a_st = metrics.structure_tensor_orientation(image, mask, sigma=params.structure_sigma,
                                                     rho=params.structure_rho)
