@@ -176,6 +176,41 @@ def test_v16_fibre_cut_by_a_two_voxel_gap_is_stitched():
     assert fs.fibres[0].length == pytest.approx(80.0, abs=2.0)
 
 
+def _line(x, y, z0, z1):
+    z = np.arange(z0, z1 + 1, dtype=float)
+    return np.column_stack([np.full_like(z, x), np.full_like(z, y), z])
+
+
+def test_parallel_ridges_of_one_fibre_are_merged_before_stitching():
+    """Frangi on a noisy cluster (scikit-image 0.25) left one fibre as a long ridge, two
+    parallel 3-point ridges 2 voxels apart beyond its end and a collinear piece past them.
+    Stitching alone joins the two twins side by side (their 2-voxel gap is the shortest)
+    and the chain splits into two fibres; merged first, the twins are one piece and the
+    chain is one fibre spanning all of them."""
+    d_f = P.fibre_diameter_voxels(H)                       # 5 voxels
+    pieces = [_line(20, 20, 30, 80), _line(19, 20, 26, 28), _line(21, 20, 26, 28),
+              _line(21, 20, 12, 23)]
+    frags = [features.Fragment(c, 1) for c in pieces]
+    merged, merges = features._merge_overlaps(frags, P, d_f)
+    assert merges == 1 and len(merged) == 3
+    parent, joins, find = features._stitch(merged, P, d_f)
+    assert len({find(i) for i in range(3)}) == 1 and len(joins) == 2
+    _, joins_alone, find_alone = features._stitch(frags, P, d_f)
+    assert len({find_alone(i) for i in range(4)}) == 2    # the defect the merge removes
+
+
+def test_fibres_in_line_contact_and_end_to_end_pieces_are_not_merged():
+    """Two parallel fibres in line contact (axes d_f apart) stay two; collinear pieces that
+    do not overlap by more than a voxel are left to the stitching (they have a gap)."""
+    d_f = P.fibre_diameter_voxels(H)
+    side = [features.Fragment(_line(20, 20, 10, 60), 1), features.Fragment(_line(25, 20, 20, 70), 1)]
+    assert features._merge_overlaps(side, P, d_f)[1] == 0
+    ends = [features.Fragment(_line(20, 20, 10, 40), 1), features.Fragment(_line(20, 21, 41, 70), 1)]
+    assert features._merge_overlaps(ends, P, d_f)[1] == 0
+    other = [features.Fragment(_line(20, 20, 10, 60), 1), features.Fragment(_line(21, 20, 20, 40), 2)]
+    assert features._merge_overlaps(other, P, d_f)[1] == 0   # another component
+
+
 # ----------------------------------------------------------------------------- tips
 
 
@@ -233,9 +268,10 @@ def test_v13_grey_tip_scene_within_one_point_of_its_labels():
     analysed, so the fibre specks do not dilute it (they cost 2 points before).
 
     The count-based ϑ_ft moves by 1/n for every fibre detected differently (2.2 points for the
-    46 fibres here), so it is held to one fibre, not one point: on skimage 0.25 (Debian 13) one
-    fibre of this scene leaves Frangi as two overlapping collinear fragments that stitching does
-    not join (47 fibres, ϑ_ft_count −1.8 points; skimage 0.19: 46, exact) — an open defect.
+    46 fibres here): the fibre count must be exact for it to hold to one point. On scikit-image
+    0.25 one fibre of this scene leaves Frangi as parallel twin ridges beyond a long one, which
+    stitching alone split into two fibres (47, ϑ_ft_count −1.8 points) until overlapping
+    collinear fragments were merged first (46 on 0.19 and 0.25).
     """
     params = PipelineParameters(min_fibre_voxels=10, min_void_voxels=3)
     bead = synthetic.synthetic_bead(size=96, seed=13, noise=0.05, dtype="float32",
@@ -245,11 +281,9 @@ def test_v13_grey_tip_scene_within_one_point_of_its_labels():
     got = analysis.characterise(seg.labels, spacing=H, params=params).metrics
     ref = analysis.characterise(bead.labels, spacing=H, params=params).metrics
     assert got["void_count_by_class"]["tip"] > 10 and got["theta_vm"] > 0.01  # all classes
-    for key in KEYS[:-1]:
+    for key in KEYS:
         assert got[key] == pytest.approx(ref[key], abs=0.01), key
-    assert abs(got["fibre_count"] - ref["fibre_count"]) <= 1
-    assert got["theta_ft_count"] == pytest.approx(ref["theta_ft_count"],
-                                                  abs=1.0 / ref["fibre_count"] + 1e-12)
+    assert got["fibre_count"] == ref["fibre_count"]
 
 
 def test_interior_margin_keeps_every_fibre_end_inside():

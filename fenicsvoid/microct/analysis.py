@@ -155,7 +155,8 @@ def _tables(labels, h, axes, params, fibres, tips, voids):
             "segments": segments,
             "tips": {"count": int(tips.fibre.size), "valid": int(tips.valid.sum()),
                      "touched": int(voids.tip_touched.sum()), "whole": int(tips.whole.sum())},
-            "clusters": int(fibres.clusters), "stitches": int(fibres.stitches)}
+            "clusters": int(fibres.clusters), "stitches": int(fibres.stitches),
+            "merges": int(fibres.merges)}
 
 
 def pool(tables_list):
@@ -166,8 +167,8 @@ def pool(tables_list):
         out[group] = {k: np.concatenate([t[group][k] for t in tables_list])
                       for k in tables_list[0][group]}
     out["tips"] = {k: sum(t["tips"][k] for t in tables_list) for k in tables_list[0]["tips"]}
-    for k in ("clusters", "stitches"):
-        out[k] = sum(t[k] for t in tables_list)
+    for k in ("clusters", "stitches", "merges"):
+        out[k] = sum(t.get(k, 0) for t in tables_list)
     if all("structure" in t for t in tables_list):
         out["structure"] = {k: sum(t["structure"][k] for t in tables_list)
                             for k in ("tensor_sum", "voxels")}
@@ -271,6 +272,7 @@ def metrics_from_tables(tables):
         "tips": dict(tables["tips"]),
         "fibre_clusters": tables["clusters"],
         "fibre_stitches": tables["stitches"],
+        "fibre_merges": tables.get("merges", 0),
         "pz2_mean": _mean(pz2),
     }
     st = tables.get("structure")

@@ -27,6 +27,15 @@ Choices the spec leaves open (spec 03 §6 A4, A5, A13):
   are removed and the rest labelled (26-connectivity); segments shorter than ``min_branch``
   voxels are dropped. A component left without a segment (a blob, or an empty Lee skeleton)
   is one fragment: points at unit steps along the principal axis of its voxels.
+* **Overlapping duplicates** (before S5 e): Frangi on a noisy cluster can leave one fibre as
+  two parallel ridges a voxel or two apart, or as collinear pieces that overlap along the
+  axis (seen with scikit-image 0.25). Two fragments of one component are one piece of fibre
+  when their directions differ by at most ``stitch_angle``, every point of the shorter one
+  lies within ``stitch_offset``·d_f of the longer one's axis (inside its tube: two fibres in
+  line contact are d_f apart), and their projections on that axis overlap by more than one
+  voxel (less is an end-to-end gap for the stitching). They are merged into one fragment:
+  the longer one's points plus the shorter one's points beyond its extent; repeated until no
+  pair qualifies.
 * **Stitching** (S5 e), over all fragments of the volume (a fibre cut by a gap spans two
   components): fragment ends within ``stitch_gap``·d_f are candidates when their directions
   differ by at most ``stitch_angle`` and each end lies within ``stitch_offset``·d_f of the
@@ -229,12 +238,14 @@ class FibreSet:
         fibres: list of :class:`Fibre`.
         clusters: number of components that went through Frangi.
         stitches: number of joins made.
+        merges: number of overlapping collinear fragments merged before stitching.
     """
 
     fibre_id: np.ndarray
     fibres: list
     clusters: int = 0
     stitches: int = 0
+    merges: int = 0
 
 
 def _line_voxels(a, b):
@@ -364,6 +375,53 @@ def _component_fragments(comp_mask, grey, params, d_f):
     return segs, True
 
 
+def _merge_overlaps(fragments, params, d_f):
+    """Merge overlapping collinear fragments of one component (see the module notes).
+
+    Returns:
+        ``(fragments, merges)``: the new list (order of first appearance kept) and the number
+        of merges made.
+    """
+    cos_max = math.cos(math.radians(params.stitch_angle))
+    offset_max = params.stitch_offset * d_f
+    by_component = {}
+    for f in fragments:
+        by_component.setdefault(f.component, []).append(f)
+    out, merges = [], 0
+    for comp_frags in by_component.values():
+        frags = list(comp_frags)
+        merged = True
+        while merged and len(frags) > 1:
+            merged = False
+            extent = [np.ptp((f.coords - f.centre) @ f.direction) for f in frags]
+            order = np.argsort(extent)[::-1]
+            for ii, i in enumerate(order):
+                long_ = frags[i]
+                t_long = (long_.coords - long_.centre) @ long_.direction
+                for j in order[ii + 1:]:
+                    short = frags[j]
+                    if abs(long_.direction @ short.direction) < cos_max:
+                        continue
+                    r = short.coords - long_.centre
+                    t = r @ long_.direction
+                    lateral = np.linalg.norm(r - t[:, None] * long_.direction, axis=1)
+                    if lateral.max() > offset_max:
+                        continue
+                    if min(t.max(), t_long.max()) - max(t.min(), t_long.min()) <= 1.0:
+                        continue
+                    beyond = (t < t_long.min()) | (t > t_long.max())
+                    coords = np.vstack([long_.coords, short.coords[beyond]])
+                    frags[i] = Fragment(coords, long_.component)
+                    del frags[j]
+                    merges += 1
+                    merged = True
+                    break
+                if merged:
+                    break
+        out.extend(frags)
+    return out, merges
+
+
 def _stitch(fragments, params, d_f):
     """Greedy joins of fragment ends (S5 e); returns union-find parents and joins."""
     n = len(fragments)
@@ -465,6 +523,7 @@ def detect_fibres(labels, *, spacing, params=None, grey=None):
         if not segs:
             segs = [axis_points(np.argwhere(crop))]
         fragments.extend(Fragment(s + offset, c) for s in segs)
+    fragments, merges = _merge_overlaps(fragments, params, d_f)
     parent, joins, find = _stitch(fragments, params, d_f)
     groups = {}
     for i in range(len(fragments)):
@@ -499,7 +558,7 @@ def detect_fibres(labels, *, spacing, params=None, grey=None):
                             fragments=len(members)))
     fibre_id = assign_fibre_voxels(comp, fibres, slices)
     finish_fibres(fibre_id, fibres)
-    return FibreSet(fibre_id, fibres, clusters=clusters, stitches=len(joins))
+    return FibreSet(fibre_id, fibres, clusters=clusters, stitches=len(joins), merges=merges)
 
 
 def _segments(skeleton, params, d_f):

@@ -49,7 +49,7 @@ ROI_KEYS = CONTRACT + (
     "orientation_tensor_4", "principal_direction", "segment_count", "fibre_length_mean",
     "fibre_diameter_mean", "fibre_aspect_ratio_weighted_mean", "aspect_ratio_distribution",
     "d_vf_fits", "phi_vf_fit", "tips", "fibre_clusters", "fibre_stitches",
-    "orientation_tensor_structure")
+    "orientation_tensor_structure", "fibre_merges")
 
 UNITS = {
     "volume_fractions": "", "void_count": "", "void_equivalent_diameter_mean": "m",
@@ -64,7 +64,7 @@ UNITS = {
     "fibre_length_mean": "m", "fibre_diameter_mean": "m",
     "fibre_aspect_ratio_weighted_mean": "", "aspect_ratio_distribution": "",
     "d_vf_fits": "µm (scale), ln µm (mu)", "phi_vf_fit": "", "tips": "", "fibre_clusters": "",
-    "fibre_stitches": "", "orientation_tensor_structure": "",
+    "fibre_stitches": "", "fibre_merges": "", "orientation_tensor_structure": "",
     "rois": "per ROI, units as the top-level keys", "rve": "per ROI and division m",
     "segmentation": "grey units", "voxel_size": "m", "shape": "voxel", "axes": "",
     "truth": "units as the top-level keys", "errors": "units as the top-level keys",
