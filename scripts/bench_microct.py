@@ -48,18 +48,44 @@ def run(size, seed=0):
            "orientation_error_max": float(np.abs(np.asarray(m["orientation_tensor"])
                                                  - bead.orientation_tensor).max()),
            "truth": {k: float(truth[k]) for k in KEYS}}
-    try:
-        import porespy  # noqa: F401
-
-        t0 = time.perf_counter()
-        from porespy.metrics import regionprops_3D
-        from skimage.measure import regionprops
-
-        regionprops_3D(regionprops(ch.voids.void_label))
-        row["porespy_regionprops_s"] = time.perf_counter() - t0
-    except ImportError:
-        row["porespy_regionprops_s"] = None
+    row.update(_porespy_side_by_side(ch.voids.void_label))
     return row
+
+
+def _porespy_side_by_side(void_label):
+    """PoreSpy's ``regionprops_3D`` and ours on the same void labels: time and agreement.
+
+    Both give every void's voxel volume (equal by construction) and a marching-cubes
+    sphericity; the difference is the surface-area recipe (ours: level 0.5 on the zero-padded
+    crop, :func:`fenicsvoid.microct.metrics.marching_cubes_area`).
+    """
+    try:
+        from porespy.metrics import regionprops_3D
+    except ImportError:
+        return {"porespy_regionprops_s": None}
+    from fenicsvoid.microct import metrics
+
+    t0 = time.perf_counter()
+    ours = metrics.component_table(void_label, spacing=1.0, marching_cubes=True)
+    t_ours = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    props = regionprops_3D(void_label)
+    theirs = {"volume": np.array([r.volume for r in props], float),
+              "sphericity": np.array([r.sphericity for r in props], float)}
+    t_ps = time.perf_counter() - t0
+    # Voids of a few voxels have Φ_mc > 1 in both recipes (the surface encloses less than the
+    # voxel volume V of Eq. 3.4): compare on voids of at least 5³ voxels.
+    ok = (np.isfinite(theirs["sphericity"]) & np.isfinite(ours["sphericity_mc"])
+          & (ours["voxels"] >= 125))
+    rel = np.abs(theirs["sphericity"][ok] / ours["sphericity_mc"][ok] - 1.0)
+    return {"porespy_regionprops_s": t_ps, "ours_component_table_mc_s": t_ours,
+            "porespy_voids": len(props), "compared_voids_125_voxels_or_more": int(ok.sum()),
+            "porespy_volume_max_abs_diff_voxels": float(np.abs(theirs["volume"]
+                                                              - ours["voxels"]).max()),
+            "porespy_sphericity_mean": float(np.mean(theirs["sphericity"][ok])),
+            "ours_sphericity_mc_mean": float(np.mean(ours["sphericity_mc"][ok])),
+            "sphericity_rel_diff_median": float(np.median(rel)) if rel.size else None,
+            "sphericity_rel_diff_max": float(rel.max()) if rel.size else None}
 
 
 def main(argv=None):
@@ -88,6 +114,15 @@ def main(argv=None):
                                                    row["errors"].items())
               + f", |Δa|max {row['orientation_error_max']:.4f}, fractions "
               + ", ".join(f"{k} {v:+.2e}" for k, v in row["fraction_errors"].items()), flush=True)
+        if row.get("porespy_regionprops_s") is not None:
+            print(f"       PoreSpy regionprops_3D {row['porespy_regionprops_s']:.1f} s vs ours "
+                  f"{row['ours_component_table_mc_s']:.1f} s on {row['porespy_voids']} voids; "
+                  f"volumes differ by {row['porespy_volume_max_abs_diff_voxels']:.0f} voxels; "
+                  f"on the {row['compared_voids_125_voxels_or_more']} voids ≥ 5³ voxels: "
+                  f"sphericity mean {row['porespy_sphericity_mean']:.4f} vs ours (marching cubes) "
+                  f"{row['ours_sphericity_mc_mean']:.4f}, relative difference median "
+                  f"{row['sphericity_rel_diff_median']:.3g}, max {row['sphericity_rel_diff_max']:.3g}",
+                  flush=True)
     (out / "bench_microct.json").write_text(json.dumps(rows, indent=2) + "\n")
     import matplotlib
 

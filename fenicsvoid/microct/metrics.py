@@ -13,7 +13,11 @@ Choices the spec leaves open:
   Φ = (π/6)^(1/3) (spec 03 §4.4 [DERIVED]).
 * **Marching-cubes sphericity** (not the dissertation's): ``skimage.measure.marching_cubes`` on
   the zero-padded binary crop at level 0.5 and ``mesh_surface_area``; about 0.91–0.92 on binary
-  balls of radius ≥ 5 (spec 03 V20), so it is not a "true" sphericity either.
+  balls of radius ≥ 5 (spec 03 V20), so it is not a "true" sphericity either. With the voxel
+  volume V of Eq. 3.4 it exceeds 1 on voids of a few voxels (the level-0.5 surface encloses
+  less than V: a single voxel gives an octahedron), so its mean over a population of small
+  voids can be above 1. PoreSpy's ``regionprops_3D`` smooths the mask with a ball before
+  marching cubes and gives another scale again (``scripts/bench_microct.py`` compares them).
 * **Fits** (§4.5): Gamma, Weibull and lognormal with ``floc = 0`` by maximum likelihood
   (scipy.stats); the best has the largest log-likelihood (same parameter count ⇒ same as AIC).
   Parameters are stored by name (shape, scale, mu, sigma), never as α/β (A6). Fewer than 3
