@@ -121,7 +121,8 @@ def main(argv=None):
                   f"on the {row['compared_voids_125_voxels_or_more']} voids ≥ 5³ voxels: "
                   f"sphericity mean {row['porespy_sphericity_mean']:.4f} vs ours (marching cubes) "
                   f"{row['ours_sphericity_mc_mean']:.4f}, relative difference median "
-                  f"{row['sphericity_rel_diff_median']:.3g}, max {row['sphericity_rel_diff_max']:.3g}",
+                  f"{row['sphericity_rel_diff_median']:.3g}, "
+                  f"max {row['sphericity_rel_diff_max']:.3g}",
                   flush=True)
     (out / "bench_microct.json").write_text(json.dumps(rows, indent=2) + "\n")
     import matplotlib

@@ -203,11 +203,12 @@ def test_fibres_in_line_contact_and_end_to_end_pieces_are_not_merged():
     """Two parallel fibres in line contact (axes d_f apart) stay two; collinear pieces that
     do not overlap by more than a voxel are left to the stitching (they have a gap)."""
     d_f = P.fibre_diameter_voxels(H)
-    side = [features.Fragment(_line(20, 20, 10, 60), 1), features.Fragment(_line(25, 20, 20, 70), 1)]
-    assert features._merge_overlaps(side, P, d_f)[1] == 0
-    ends = [features.Fragment(_line(20, 20, 10, 40), 1), features.Fragment(_line(20, 21, 41, 70), 1)]
-    assert features._merge_overlaps(ends, P, d_f)[1] == 0
-    other = [features.Fragment(_line(20, 20, 10, 60), 1), features.Fragment(_line(21, 20, 20, 40), 2)]
+    def frags(a, b, component_b=1):
+        return [features.Fragment(_line(*a), 1), features.Fragment(_line(*b), component_b)]
+
+    assert features._merge_overlaps(frags((20, 20, 10, 60), (25, 20, 20, 70)), P, d_f)[1] == 0
+    assert features._merge_overlaps(frags((20, 20, 10, 40), (20, 21, 41, 70)), P, d_f)[1] == 0
+    other = frags((20, 20, 10, 60), (21, 20, 20, 40), component_b=2)
     assert features._merge_overlaps(other, P, d_f)[1] == 0   # another component
 
 
