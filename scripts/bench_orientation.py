@@ -30,8 +30,10 @@ shear/elongation flow (γ̇/ε̇ = 10, per point ε̇ ∈ [0, 0.1] so that the N
    Speed-ups are per point: ``(t_baseline/N_baseline)/(t_newton/N_newton)``, with the Newton time
    at the baseline's own N and at the largest N.
 3. **Exact vs finite-difference Jacobian** (N = 1e4): time and iterations.
-4. **Success rate** from 1,000 random physical initial guesses per configuration × flow, first
-   attempt and with retries; failures are listed in the JSON.
+4. **Success rate** from 1,000 random physical initial guesses (uniform eigenvalues on the
+   simplex, uniform random frames) per model × closure × flow (``--success-configs``, any of the
+   configurations above; ``--success-flows`` SS, mixed, UA), first attempt and with retries,
+   iterations, the guess that succeeded and CPU time; every failure is listed in the JSON.
 5. ``--million``: 1e6 points of FT + IBOF, peak resident memory and time.
 
 The machine's load average is recorded: the numbers are wall and CPU times of a shared machine.
@@ -74,7 +76,12 @@ def make(config):
 
 
 def flows(kind, n):
+    """n velocity gradients: SS (v1 = γ̇x2), mixed (SS + ε̇(x2e2 − x1e1), ε̇ ∈ [0, 0.1]) or UA
+    (uniaxial elongation along x1, ε̇ = 1: a root with Λ2 = Λ3)."""
     L = np.zeros((n, 3, 3))
+    if kind == "UA":
+        L[:] = np.diag([1.0, -0.5, -0.5])
+        return L
     L[:, 0, 1] = 1.0
     if kind == "mixed":
         eps = np.linspace(0.0, 0.1, n) if n > 1 else np.array([0.1])
@@ -284,39 +291,54 @@ def bench_jacobian(n):
     return rows
 
 
-def bench_success(n_guesses, seed=0):
+def bench_success(n_guesses, seed=0, configs=tuple(CONFIGS), kinds=("SS", "mixed")):
     rng = np.random.default_rng(seed)
     lam = rng.dirichlet(np.ones(3), size=n_guesses)
     q, _ = np.linalg.qr(rng.normal(size=(n_guesses, 3, 3)))
     a0 = np.einsum("nij,nj,nkj->nik", q, lam, q)
     a0 = 0.5 * (a0 + np.swapaxes(a0, -1, -2))
     rows = []
-    for cname in CONFIGS:
+    for cname in configs:
         model = make(cname)
-        for kind in ("SS", "mixed"):
+        for kind in kinds:
             L = flows(kind, 1)[0]
+            c0, t0 = time.process_time(), time.perf_counter()
             first = newton.steady_state(model, L, a0, retries=False, stability=False)
-            final = newton.steady_state(model, L, a0, stability=False)
+            final = newton.steady_state(model, L, a0)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             ref = newton.steady_state(model, L).a[0]
             same = np.abs(final.a - ref).max(axis=(1, 2)) < 1e-8
             bad = np.flatnonzero(~final.converged)
+            ok = first.converged
             rows.append({"config": cname, "flow": kind, "guesses": n_guesses,
+                         "seconds_both_runs": wall, "cpu_s_both_runs": cpu,
                          "first_attempt_success": float(first.converged.mean()),
                          "final_success": float(final.converged.mean()),
                          "same_root_fraction": float(same.mean()),
-                         "iterations_mean": float(first.iterations[first.converged].mean()),
-                         "iterations_max": int(first.iterations[first.converged].max()),
+                         "iterations_mean": (float(first.iterations[ok].mean()) if ok.any()
+                                             else None),
+                         "iterations_max": int(first.iterations[ok].max()) if ok.any() else None,
+                         "iterations_with_retries_mean": float(final.total_iterations.mean()),
+                         "guess_used": {g: int(c) for g, c in zip(
+                             *np.unique(final.guess[final.converged], return_counts=True),
+                             strict=True)},
                          "first_attempt_failures": {s: int(c) for s, c in zip(
                              *np.unique(first.status[~first.converged], return_counts=True),
                              strict=True)},
                          "failures": [{"guess": int(i), "status": final.status[i],
-                                       "reason": final.reason[i]} for i in bad]})
-            print(f"{cname:8s} {kind:5s} random guesses: first attempt "
-                  f"{100 * rows[-1]['first_attempt_success']:.1f} %, with retries "
-                  f"{100 * rows[-1]['final_success']:.1f} %, same root "
-                  f"{100 * rows[-1]['same_root_fraction']:.1f} %, iterations mean "
-                  f"{rows[-1]['iterations_mean']:.1f} max {rows[-1]['iterations_max']}",
-                  flush=True)
+                                       "reason": final.reason[i]} for i in bad],
+                         "other_roots": [{"guess": int(i), "a": final.a[i].tolist(),
+                                          "growth_rate": float(final.growth_rate[i])}
+                                         for i in np.flatnonzero(final.converged & ~same)]})
+            r = rows[-1]
+            its = (f"iterations mean {r['iterations_mean']:.1f} max {r['iterations_max']}"
+                   if ok.any() else "no first-attempt success")
+            print(f"{cname:14s} {kind:5s} {n_guesses} random guesses: first attempt "
+                  f"{100 * r['first_attempt_success']:.1f} %, with retries "
+                  f"{100 * r['final_success']:.1f} %, same root "
+                  f"{100 * r['same_root_fraction']:.1f} %, {its}; {cpu:.2f} s CPU "
+                  f"({wall:.2f} s wall); first-attempt failures {r['first_attempt_failures']}, "
+                  f"final failures {len(r['failures'])}", flush=True)
     return rows
 
 
@@ -369,7 +391,8 @@ def figure(speed, baselines, success, path):
     ax2.bar(x - 0.2, [100 * r["first_attempt_success"] for r in success], 0.4,
             label="first attempt")
     ax2.bar(x + 0.2, [100 * r["final_success"] for r in success], 0.4, label="with retries")
-    ax2.set_xticks(x, labels, fontsize=8)
+    ax2.set_xticks(x, labels, fontsize=8 if len(success) <= 6 else 5,
+                   rotation=0 if len(success) <= 6 else 90)
     ax2.set_ylabel("success from random guesses (%)")
     ax2.set_ylim(0, 105)
     ax2.legend(loc="lower right")
@@ -393,6 +416,11 @@ def main(argv=None):
     parser.add_argument("--no-table", action="store_true", help="skip the model × closure table")
     parser.add_argument("--jacobian-n", type=int, default=None, help="0 skips the section")
     parser.add_argument("--guesses", type=int, default=None, help="0 skips the section")
+    parser.add_argument("--success-configs", nargs="*", default=list(CONFIGS),
+                        choices=list(CONFIGS) + list(TABLE),
+                        help="model × closure pairs of the random-guess study")
+    parser.add_argument("--success-flows", nargs="*", default=["SS", "mixed"],
+                        choices=["SS", "mixed", "UA"], help="flows of the random-guess study")
     parser.add_argument("--tag", default="", help="suffix of the JSON/PNG file names")
     args = parser.parse_args(argv)
     comm = Comm(args.mpi)
@@ -454,7 +482,8 @@ def main(argv=None):
     jn = args.jacobian_n if args.jacobian_n is not None else (1000 if args.quick else 10_000)
     ng = args.guesses if args.guesses is not None else (200 if args.quick else 1000)
     jac = bench_jacobian(jn) if jn else []
-    success = bench_success(ng) if ng else []
+    success = bench_success(ng, configs=args.success_configs,
+                            kinds=args.success_flows) if ng else []
     million = bench_million() if args.million else None
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

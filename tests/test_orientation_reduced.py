@@ -13,14 +13,19 @@ compared with that computation to rounding:
   round-off ~ε/h with h = 1e-6 are both ≲1e-9);
 * ``batched_solve`` against LAPACK: error ≤ 1e-13·cond (backward-stable elimination);
 * ``steady_state`` with and without the reduced system: the same status, iterations and roots to
-  1e-12 (identical arithmetic up to the order of summation).
+  1e-12 (identical arithmetic up to the order of summation);
+* the component-wise rows of ``A4:Z`` and ``dA4[E_s]:Z`` (closures in ``(δ, a, a²)``) against
+  ``Closure.contract``: relative 1e-12, for any block size;
+* the closed-form eigenvalues against LAPACK: 1e-12 (``O(ε p/gap)`` with the relative gap ≥ 1e-3
+  there, LAPACK itself below it); the closed-form eigenvectors reconstruct a to 1e-12;
+* the RSC system with one shared eigen-decomposition: bit-identical to the closure's own.
 """
 
 import numpy as np
 import pytest
 
+from fenicsvoid.orientation import _abasis, eigen, models, newton
 from fenicsvoid.orientation import closures as cl
-from fenicsvoid.orientation import models, newton
 from fenicsvoid.orientation.reduced import ReducedFT, ReducedRSC
 
 REL = 1e-12
@@ -243,3 +248,69 @@ def test_batched_solve_reports_singular_systems_by_a_zero_determinant():
     assert det[0] == 0.0 and det[1] == 0.0 and det[2] == 8.0
     np.testing.assert_allclose(x[2], [0.5, 0.25], rtol=0, atol=1e-15)
     assert not np.all(np.isfinite(x[0])) and not np.all(np.isfinite(x[1]))
+
+
+A_BASIS = [(n, 3) for n in CANONICAL if getattr(cl.closure(n), "_a_basis", False)] + [
+    (n, 2) for n in PLANAR]
+
+
+@pytest.mark.parametrize(("name", "dim"), A_BASIS, ids=[f"{n}-{d}d" for n, d in A_BASIS])
+def test_component_rows_equal_the_contraction(name, dim, monkeypatch):
+    rng = np.random.default_rng(12)
+    clo = cl.closure(name, dim=dim)
+    assert _abasis.supports(clo)
+    n = 50
+    a = _states(rng, n, dim)
+    Z = _sym(rng, (n,), dim)
+    Z[:, 0, -1] = Z[:, -1, 0] = 0.25  # an entry shared by every point is folded as a constant
+    E = newton.basis(dim)
+    i, j = newton._indices(dim)
+    rows = tuple(zip(i, j, strict=True))
+    x = newton.to_unknowns(a)
+    for Zc in (Z, Z[0]):
+        ref = clo.contract(a, Zc, E)
+        for block in (16, _abasis.BLOCK):  # results do not depend on the block size
+            monkeypatch.setattr(_abasis, "BLOCK", block)
+            az, daz = _abasis.contract_rows(clo, x, Zc, E, rows, True)
+            assert _rel(az, ref.az[:, i, j]) < REL
+            assert _rel(daz, np.moveaxis(ref.daz[:, :, i, j], 0, -1)) < REL
+            only, none = _abasis.contract_rows(clo, x, Zc, E, rows, False)
+            assert none is None
+            assert _rel(only, az) < REL
+    with pytest.raises(ValueError, match="finite"):
+        _abasis.contract_rows(clo, np.full_like(x, np.nan), Z, E, rows, True)
+    assert not _abasis.supports(cl.closure("ORF"))
+
+
+def test_closed_form_eigenvalues_and_vectors_equal_lapack():
+    rng = np.random.default_rng(13)
+    a = _states(rng, 400, 3, min_gap=0.0)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    for k, lam in enumerate(([0.8, 0.1, 0.1], [0.45, 0.45, 0.1], [1.0, 0.0, 0.0],
+                             [1 / 3, 1 / 3, 1 / 3], [0.5, 0.5 - 1e-9, 1e-9])):
+        a[k] = q @ np.diag(lam) @ q.T
+    ref = np.linalg.eigvalsh(a)[:, ::-1]
+    lam = eigen.fast_eigvalsh(a)
+    assert np.abs(lam - ref).max() < 1e-12
+    lam2, phi = eigen.fast_eigh(a)
+    assert np.abs(lam2 - ref).max() < 1e-12
+    assert np.abs(np.einsum("nik,nk,njk->nij", phi, lam2, phi) - a).max() < 1e-12
+    assert np.abs(np.einsum("nki,nkj->nij", phi, phi) - np.eye(3)).max() < 1e-12
+    # repeated eigenvalues: LAPACK's eigenvectors, as eigen.sorted_eigh
+    _, phi_ref = eigen.sorted_eigh(a[:5])
+    np.testing.assert_array_equal(phi[:5], phi_ref)
+    a2 = _states(rng, 50, 2, min_gap=0.0)
+    assert np.abs(eigen.fast_eigvalsh(a2) - np.linalg.eigvalsh(a2)[:, ::-1]).max() < 1e-15
+
+
+@pytest.mark.parametrize("cname", ["ORF", "VST", "IBOF"])
+def test_rsc_shares_one_eigen_decomposition_bit_for_bit(cname):
+    rng = np.random.default_rng(14)
+    clo = cl.closure(cname)
+    a = _states(rng, 30, 3)
+    D = _sym(rng, (30,), 3)
+    E = newton.basis(3)
+    own = clo.contract(a, D, E)
+    shared = clo.contract(a, D, E, eig=eigen.sorted_eigh(a))
+    np.testing.assert_array_equal(own.az, shared.az)
+    np.testing.assert_array_equal(own.daz, shared.daz)

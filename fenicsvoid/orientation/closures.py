@@ -557,7 +557,7 @@ class Closure(abc.ABC):
             a4.reshape(a_batch + shape), da4.reshape(out_batch + shape), fallback.reshape(a_batch)
         )
 
-    def contract(self, a, Z, E=None):
+    def contract(self, a, Z, E=None, *, eig=None):
         """``A4:Z`` and ``dA4[E]:Z`` without forming the fourth-order tensors (spec 06 §2, §3).
 
         The orientation models use the closure only in contractions with a symmetric second-order
@@ -576,6 +576,9 @@ class Closure(abc.ABC):
             Z: Symmetric tensors, shape ``(n, d, d)`` or ``(d, d)`` (shared).
             E: None, or symmetric directions ``(k, d, d)`` (shared by all points) or
                 ``(k, n, d, d)``.
+            eig: optional ``(lam (n, d), phi (n, d, d))`` of :func:`sorted_eigh` at a, for the
+                eigen-based closures (a caller that needs the spectrum itself, e.g. the RSC
+                model, computes it once); ignored by the others.
 
         Returns:
             :class:`ClosureContraction` (``az`` (n, d, d), ``daz`` (k, n, d, d) or None).
@@ -612,7 +615,8 @@ class Closure(abc.ABC):
             s = slice(s0, min(s0 + _CONTRACT_CHUNK, n))
             z = Zs if Zs.shape[-1] == 1 else Zs[..., s]
             e = None if Es is None else (Es if Es.shape[-1] == 1 else Es[..., s])
-            out = self._contract_soa(a[s], z, e)
+            out = self._contract_soa(a[s], z, e,
+                                     None if eig is None else (eig[0][s], eig[1][s]))
             az[..., s] = out.az
             if daz is not None:
                 daz[..., s] = out.daz
@@ -621,18 +625,19 @@ class Closure(abc.ABC):
             np.moveaxis(az, -1, 0), None if daz is None else np.moveaxis(daz, -1, 1), fallback
         )
 
-    def _contract_soa(self, a, Z, E):
+    def _contract_soa(self, a, Z, E, eig=None):
         """:meth:`contract` on one block, component-major.
 
         Args:
             a: checked tensors ``(n, d, d)`` (point-major).
             Z: ``(d, d, n)`` or ``(d, d, 1)``.
             E: None, ``(k, d, d, n)`` or ``(k, d, d, 1)``.
+            eig: None, or the block's ``(lam, phi)`` (eigen-based closures only).
 
         Returns:
             :class:`ClosureContraction` with ``az (d, d, n)``, ``daz (k, d, d, n)`` (or None).
         """
-        parts = self._parts(a)
+        parts = self._parts(a, eig=eig) if eig is not None and self.eigen_based else self._parts(a)
         shared = None
         if E is None or E.shape[-1] == 1:
             shared = self._contract_shared(parts, Z, None if E is None else E[..., 0])
@@ -1132,12 +1137,12 @@ class BetaFormClosure(Closure):
 _IBOF_TERMS = _tables.binomial_terms(5)  # exponents of II^(i−j) III^j, k = j + i(i+1)/2
 
 
-def _ibof_dependent(b3, b4, b6, ii, iii):
-    """β1, β2, β5 (Eq. 6.107) and their partials holding β3, β4, β6 fixed.
+def _ibof_dependent_terms(b3, b4, b6, ii, iii):
+    """β1, β2, β5 (Eq. 6.107) and their partials holding β3, β4, β6 fixed, unstacked.
 
     Returns:
-        ``(β1, β2, β5)`` and the partials ``∂/∂β3, ∂/∂β4, ∂/∂β6, ∂/∂II, ∂/∂III`` of each, as
-        arrays stacked ``(..., 3)`` and ``(..., 3, 5)``.
+        ``([β1, β2, β5], [d1, d2, d5])``: each ``d`` lists the partials ``∂/∂β3, ∂/∂β4, ∂/∂β6,
+        ∂/∂II, ∂/∂III`` (arrays, or floats where constant).
     """
     g1 = 1 / 7 + 4 / 7 * ii + 8 / 3 * iii
     g2 = 1 / 5 - 8 / 15 * ii - 14 / 15 * iii
@@ -1149,7 +1154,6 @@ def _ibof_dependent(b3, b4, b6, ii, iii):
     beta2 = 6 / 7 * (1 - 1 / 5 * b3 * h1 + 7 / 5 * b4 * h2 - b6 * h3)
     k6 = 1 - 4 / 3 * ii
     beta5 = -4 / 5 * b3 - 7 / 5 * b4 - 6 / 5 * b6 * k6
-    zero = np.zeros_like(ii)
     # Eq. 6.108 with the spec's erratum: +8/15 β4 in ∂β1/∂II.
     d1 = [
         3 / 5 * 1 / 5 * g1,
@@ -1165,10 +1169,23 @@ def _ibof_dependent(b3, b4, b6, ii, iii):
         -6 / 7 * 1 / 5 * (4 * b3 + 7 * b4 + b6 * (4 - 16 * ii)),
         -6 / 7 * 2 / 3 * b6,
     ]
-    d5 = [zero - 4 / 5, zero - 7 / 5, -6 / 5 * k6, 8 / 5 * b6, zero]
+    d5 = [-4 / 5, -7 / 5, -6 / 5 * k6, 8 / 5 * b6, 0.0]
+    return [beta1, beta2, beta5], [d1, d2, d5]
+
+
+def _ibof_dependent(b3, b4, b6, ii, iii):
+    """β1, β2, β5 (Eq. 6.107) and their partials holding β3, β4, β6 fixed.
+
+    Returns:
+        ``(β1, β2, β5)`` and the partials ``∂/∂β3, ∂/∂β4, ∂/∂β6, ∂/∂II, ∂/∂III`` of each, as
+        arrays stacked ``(..., 3)`` and ``(..., 3, 5)``.
+    """
+    (beta1, beta2, beta5), rows = _ibof_dependent_terms(b3, b4, b6, ii, iii)
+    zero = np.zeros_like(ii)
     values = np.stack([beta1, beta2, beta5], axis=-1)
     partials = np.stack(
-        [np.stack(np.broadcast_arrays(*row), axis=-1) for row in (d1, d2, d5)], axis=-2
+        [np.stack(np.broadcast_arrays(*[v + zero for v in row]), axis=-1) for row in rows],
+        axis=-2,
     )
     return values, partials
 
@@ -1319,8 +1336,8 @@ class OrthotropicClosure(Closure):
             )
         return f / g, (f1 * g - f * g1) / g**2, (f2 * g - f * g2) / g**2  # Eq. 6.97
 
-    def _parts(self, a):
-        lam, phi = sorted_eigh(a)
+    def _parts(self, a, eig=None):
+        lam, phi = sorted_eigh(a) if eig is None else eig
         abar, d1, d2 = self._principal(lam[..., 0], lam[..., 1])
         shear = (lam - abar) @ _BETA_INV.T  # Ā44, Ā55, Ā66
         # partials of (Ā11..Ā66) w.r.t. (Λ1, Λ2, Λ3): (..., 6, 3)

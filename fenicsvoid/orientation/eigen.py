@@ -157,3 +157,125 @@ def eigen_derivatives(lam, phi, E, *, gap_tol=GAP_TOL):
     omega = et * inv
     dphi = np.matmul(phi, omega)
     return EigenDerivative(dlam, omega, dphi, degenerate)
+
+
+#: Relative eigenvalue gap below which :func:`fast_eigvalsh`/:func:`fast_eigh` hand a point to
+#: LAPACK. Above it the closed-form eigenvalues are accurate to ~1e-13 and the cross-product
+#: eigenvectors to ~1e-13/gap ≤ 1e-10 (enough for initial guesses, not for derivatives).
+FAST_EIGH_GAP = 1e-3
+# ... and the spread Λ1 − Λ3 below which a is isotropic to rounding (a − (tr a/3)I is then noise).
+_FAST_EIGH_SPREAD = 1e-8
+
+
+def fast_eigvalsh(a):
+    """Eigenvalues of symmetric 3×3 or 2×2 tensors in closed form, descending, vectorised.
+
+    3×3: the trigonometric solution of the characteristic cubic (Smith 1961): with
+    ``q = tr a/3``, ``p = sqrt((a − qI):(a − qI)/6)``, ``r = det((a − qI)/p)/2`` and
+    ``ϕ = arccos(r)/3``, ``Λ1 = q + 2p cos ϕ``, ``Λ3 = q + 2p cos(ϕ + 2π/3)``,
+    ``Λ2 = 3q − Λ1 − Λ3`` (``p = 0`` gives ``Λ = q``). Through the characteristic polynomial a
+    pair of nearly equal eigenvalues is only found to ``O(sqrt(ε) p)``, so points whose relative
+    gap ``min(Λ_k − Λ_{k+1})/(Λ1 − Λ3)`` is below :data:`FAST_EIGH_GAP`, or whose spread
+    ``Λ1 − Λ3`` is below 1e-8 max|Λ| (few in practice), are recomputed by
+    ``np.linalg.eigvalsh``; elsewhere the error is ``≲ ε p/gap ≤ 1e-12 p``.
+    2×2: ``q ± sqrt(((a11 − a22)/2)² + a12²)`` (exact to rounding). numpy's ``eigvalsh`` calls
+    LAPACK once per matrix, which costs more than a Newton iteration at 1e5 points.
+
+    Args:
+        a: symmetric tensors (..., d, d), d = 2 or 3 (the lower triangle and diagonal are read).
+
+    Returns:
+        eigenvalues (..., d), ``Λ1 ≥ Λ2 ≥ …``.
+
+    References:
+        O. K. Smith, Commun. ACM 4 (1961) 168, doi:10.1145/355578.366316.
+    """
+    a = np.asarray(a, dtype=float)
+    d = a.shape[-1]
+    if d == 2:
+        q = 0.5 * (a[..., 0, 0] + a[..., 1, 1])
+        h = np.hypot(0.5 * (a[..., 0, 0] - a[..., 1, 1]), a[..., 1, 0])
+        return np.stack([q + h, q - h], axis=-1)
+    if d != 3:
+        raise ValueError(f"fast_eigvalsh: expected 2×2 or 3×3 tensors, found shape {a.shape}")
+    a00, a11, a22 = a[..., 0, 0], a[..., 1, 1], a[..., 2, 2]
+    a01, a02, a12 = a[..., 1, 0], a[..., 2, 0], a[..., 2, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lam = _cubic_eigenvalues(a00, a11, a22, a01, a02, a12)
+        spread = lam[..., 0] - lam[..., 2]
+        gap = np.minimum(lam[..., 0] - lam[..., 1], lam[..., 1] - lam[..., 2])
+        slow = ~(gap > FAST_EIGH_GAP * spread) | ~(spread > _FAST_EIGH_SPREAD * np.abs(lam).max(-1))
+    if np.any(slow):
+        lam[slow] = np.linalg.eigvalsh(a[slow])[..., ::-1]
+    return lam
+
+
+def _cubic_eigenvalues(a00, a11, a22, a01, a02, a12):
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0
+    p = np.sqrt(p2)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+           + a02 * (a01 * a12 - b11 * a02))
+    live = p > 0.0
+    ps = np.where(live, p, 1.0)
+    r = np.clip(np.where(live, 0.5 * det / ps**3, 0.0), -1.0, 1.0)
+    phi = np.arccos(r) / 3.0
+    l1 = q + 2.0 * p * np.cos(phi)
+    l3 = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    l2 = 3.0 * q - l1 - l3
+    return np.stack([l1, l2, l3], axis=-1)
+
+
+def _null_vector(a, lam):
+    """Unit null vector of ``a − λI`` (3×3, simple λ): the largest cross product of two rows."""
+    m = np.array(a, dtype=float, copy=True)
+    idx = np.arange(3)
+    m[..., idx, idx] -= lam[..., None]
+    best = None
+    norm = None
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        c = np.cross(m[..., i, :], m[..., j, :])
+        n = np.einsum("...i,...i->...", c, c)
+        if best is None:
+            best, norm = c, n
+        else:
+            take = n > norm
+            best = np.where(take[..., None], c, best)
+            norm = np.where(take, n, norm)
+    return best / np.sqrt(np.where(norm > 0.0, norm, 1.0))[..., None]
+
+
+def fast_eigh(a):
+    """Sorted eigenvalues and unit eigenvectors of symmetric 3×3 tensors, vectorised.
+
+    Eigenvalues by :func:`fast_eigvalsh`; the eigenvectors of the largest and smallest eigenvalue
+    are the largest cross product of two rows of ``a − ΛI`` and the middle one their cross
+    product. Points whose smallest eigenvalue gap is below :data:`FAST_EIGH_GAP` times the
+    spread ``Λ1 − Λ3`` (or that are isotropic) go to ``np.linalg.eigh`` instead, so repeated
+    eigenvalues get LAPACK's eigenvectors exactly as :func:`sorted_eigh` would give them. Signs
+    may differ from LAPACK's elsewhere (every use in this package is even in each φ_k).
+
+    Args:
+        a: symmetric tensors (N, 3, 3).
+
+    Returns:
+        ``(lam (N, 3), phi (N, 3, 3))`` as :func:`sorted_eigh` (``phi[:, :, k] = φ_k``).
+    """
+    a = np.asarray(a, dtype=float)
+    a00, a11, a22 = a[..., 0, 0], a[..., 1, 1], a[..., 2, 2]
+    a01, a02, a12 = a[..., 1, 0], a[..., 2, 0], a[..., 2, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lam = _cubic_eigenvalues(a00, a11, a22, a01, a02, a12)
+        spread = lam[..., 0] - lam[..., 2]
+        gap = np.minimum(lam[..., 0] - lam[..., 1], lam[..., 1] - lam[..., 2])
+        slow = ~(gap > FAST_EIGH_GAP * spread) | ~(spread > _FAST_EIGH_SPREAD * np.abs(lam).max(-1))
+        v1 = _null_vector(a, lam[..., 0])
+        v3 = _null_vector(a, lam[..., 2])
+        v2 = np.cross(v3, v1)
+        v2 /= np.linalg.norm(v2, axis=-1, keepdims=True)
+    phi = np.stack([v1, v2, v3], axis=-1)
+    if np.any(slow):
+        ls, ps = sorted_eigh(a[slow])
+        lam[slow], phi[slow] = ls, ps
+    return lam, phi

@@ -49,7 +49,14 @@ Choices the spec leaves open (recorded here):
 * ``L = 0``: R ≡ 0, every a is a steady state; the (perturbed) initial guess is returned as
   converged after 0 iterations, with the reason ``"flow at rest: every a is a steady state"``.
 * Points are processed in chunks of ``chunk`` (default 8192) to bound the memory of the
-  closure derivative (k·N·d⁴ numbers).
+  closure derivative (k·N·d⁴ numbers); inside a chunk the component-wise closure path works on
+  blocks of :data:`fenicsvoid.orientation._abasis.BLOCK` points. While every point of a chunk is
+  still active, the iteration works on the arrays themselves (no per-iteration copies).
+* Eigenvalues for the degeneracy screen of the guesses, the physicality check and the
+  stretching frame of :func:`table_6_16_guess` are computed in closed form
+  (:func:`fenicsvoid.orientation.eigen.fast_eigvalsh`/``fast_eigh``; LAPACK at nearly repeated
+  eigenvalues, where the degenerate guesses then get LAPACK's eigenvectors as before): one
+  LAPACK call per point cost more than a Newton iteration at 1e5 points.
 * ``jacobian = "fd"`` builds J by central differences of R with the step of spec 06 §10 item 2,
   ``h_s = 1e-6·max(|x_s|, 1e-3)`` (for the speed/accuracy benchmark).
 * Multiple roots exist (HL2, spec 06 §8): the root reached depends on the guess; ``guess`` says
@@ -62,6 +69,7 @@ import dataclasses
 
 import numpy as np
 
+from fenicsvoid.orientation import eigen
 from fenicsvoid.orientation.models import OrientationModel, spectrum
 from fenicsvoid.orientation.reduced import ReducedFT
 
@@ -171,12 +179,15 @@ def off_degeneracy(a, *, gap=_DEGENERATE_GUESS_GAP, weight=_BLEND):
     """
     a = np.array(a, dtype=float, copy=True)
     d = a.shape[-1]
-    sp = spectrum(a, gap_tolerance=gap)
-    if np.any(sp.degenerate):
-        t = np.array([0.5, 0.3, 0.2]) if d == 3 else np.array([0.6, 0.4])
-        phi = sp.vectors[sp.degenerate]
-        a[sp.degenerate] = (1.0 - weight) * a[sp.degenerate] + weight * (phi * t) @ np.swapaxes(
-            phi, -1, -2)
+    lam = eigen.fast_eigvalsh(a)  # screen; the few degenerate points get LAPACK's eigenvectors
+    near = np.flatnonzero(np.min(lam[..., :-1] - lam[..., 1:], axis=-1) < 10.0 * gap)
+    if near.size:
+        sp = spectrum(a[near], gap_tolerance=gap)
+        deg = near[sp.degenerate]
+        if deg.size:
+            t = np.array([0.5, 0.3, 0.2]) if d == 3 else np.array([0.6, 0.4])
+            phi = sp.vectors[sp.degenerate]
+            a[deg] = (1.0 - weight) * a[deg] + weight * (phi * t) @ np.swapaxes(phi, -1, -2)
     return a
 
 
@@ -202,8 +213,11 @@ def table_6_16_guess(L, dim=3):
     if L.ndim == 2:
         L = L[None]
     D = 0.5 * (L + np.swapaxes(L, -1, -2))
-    rates, q = np.linalg.eigh(D)
-    rates, q = rates[..., ::-1], q[..., ::-1]
+    if dim == 3:  # closed form, LAPACK at repeated rates (eigen.fast_eigh)
+        rates, q = eigen.fast_eigh(D)
+    else:
+        rates, q = np.linalg.eigh(D)
+        rates, q = rates[..., ::-1], q[..., ::-1]
     if dim == 2:
         w = np.broadcast_to(np.array([0.7, 0.3]), rates.shape).copy()
     else:
@@ -395,16 +409,20 @@ class _Evaluator:
     through ``model.rate``/``model.linearise``. Both give the same R and exact J.
     """
 
-    def __init__(self, model, L, jacobian, reduced=True):
+    def __init__(self, model, L, jacobian, reduced=True, size=None):
         self.model, self.L, self.jacobian = model, L, jacobian
         self.E = basis(model.dim)
         self.system = ReducedFT.build(model, L) if reduced else None
+        self.size = size
+
+    def _all(self, idx):  # idx (sorted, unique) is every point: no copies of per-point data
+        return idx is None or (self.size is not None and idx.size == self.size)
 
     def _sys(self, idx):
-        return self.system if idx is None else self.system.take(idx)
+        return self.system if self._all(idx) else self.system.take(idx)
 
     def _L(self, idx):
-        return self.L if idx is None else _take(self.L, idx)
+        return self.L if self._all(idx) else _take(self.L, idx)
 
     def raw_residual(self, idx, x):
         if self.system is not None:
@@ -541,7 +559,7 @@ def _take(L, index):
 
 
 def _physical(x, dim):
-    lam = np.linalg.eigvalsh(from_unknowns(x, dim))
+    lam = eigen.fast_eigvalsh(from_unknowns(x, dim))
     return (lam.min(axis=-1) >= -PHYSICAL_TOLERANCE) & (lam.max(axis=-1) <= 1 + PHYSICAL_TOLERANCE)
 
 
@@ -549,7 +567,7 @@ def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian, reduced=True)
     """Damped Newton for a batch; returns per-point arrays (see :func:`steady_state`)."""
     dim = model.dim
     M, n = x0.shape
-    ev = _Evaluator(model, L, jacobian, reduced)
+    ev = _Evaluator(model, L, jacobian, reduced, size=M)
     scale = _flow_scale(L)
     scale = np.broadcast_to(scale, (M,)) if np.ndim(scale) == 0 else scale
     x = x0.copy()
@@ -567,26 +585,29 @@ def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian, reduced=True)
     history[0] = rn
     have_J = np.ones(M, dtype=bool)
     status[rest] = "converged"
+    done = rest.copy()  # status set (kept beside the strings: comparing them costs per point)
     for it in range(max_iter + 1):
-        active = status == ""
+        active = ~done
         conv = active & (rn <= tol * scale)
         status[conv] = "converged"
         div = active & ~np.isfinite(rn)
         status[div] = "diverged"
-        active = status == ""
+        done |= conv | div
+        active = ~done
         if it == max_iter or not np.any(active):
             status[active] = "maxiter"
             break
         idx = np.flatnonzero(active)
+        sel = slice(None) if idx.size == M else idx  # every point active: views, not copies
         need = idx[~have_J[idx]]
         if need.size:
             Rn, Jn, fb = ev.linearise(need, x[need])
             R[need], J[need] = Rn, Jn
             fallback[need] |= fb
-        dx, bad = _solve(J[idx], R[idx])
-        singular[idx] = bad
+        dx, bad = _solve(J[sel], R[sel])
+        singular[sel] = bad
         t = np.ones(idx.size)
-        x_new = x[idx] + dx
+        x_new = x[sel] + dx
         R_new, J_new, fb_new = ev.linearise(idx, x_new)
         rn_new = np.linalg.norm(R_new, axis=-1)
         rn_new[~np.isfinite(rn_new)] = np.inf
@@ -604,17 +625,22 @@ def _newton(model, L, x0, *, tol, max_iter, line_search, jacobian, reduced=True)
                 fresh[r] = False
                 reject[r] = ~(rn_r < (1.0 - 1e-4 * t[r]) * rn[idx[r]])
             ls_fail[idx[reject]] += 1
-        step = np.abs(x_new - x[idx]).max(axis=-1)
-        x[idx] = x_new
-        R[idx] = R_new
-        J[idx[fresh]] = J_new[fresh]
-        fallback[idx[fresh]] |= fb_new[fresh]
-        have_J[idx] = fresh
-        rn[idx] = rn_new
-        iters[idx] += 1
-        history[it + 1, idx] = rn_new
+        step = np.abs(x_new - x[sel]).max(axis=-1)
+        if idx.size == M and fresh.all():  # the new arrays replace the old ones
+            x, R, J = x_new, R_new, J_new
+            fallback |= fb_new
+        else:
+            x[idx] = x_new
+            R[idx] = R_new
+            J[idx[fresh]] = J_new[fresh]
+            fallback[idx[fresh]] |= fb_new[fresh]
+        have_J[sel] = fresh
+        rn[sel] = rn_new
+        iters[sel] += 1
+        history[it + 1, sel] = rn_new
         stag = (step < 1e-14) & ~(rn_new <= tol * scale[idx]) & np.isfinite(rn_new)
         status[idx[stag]] = "stagnated"
+        done[idx[stag]] = True
     failed = status != "converged"
     status[failed & singular & (status != "diverged")] = "singular"
     conv = status == "converged"

@@ -18,6 +18,13 @@ along the n basis directions, ``A4:D`` and ``dA4[E_s]:D``, which
 RSC (Eqs. 6.19–6.26) is :class:`ReducedRSC`: the same affine part with ``C_I → kC_I`` plus the
 eigen-projected correction, differentiated in the principal frame (its docstring).
 
+For closures in the basis ``(δ, a, a²)`` (β-form and IBOF) the rows of ``A4:D`` and
+``dA4[E_s]:D`` come from :func:`fenicsvoid.orientation._abasis.contract_rows`, entry by entry on
+one-dimensional arrays over blocks of points (no (N, 3, 3) temporaries; the zero entries of the
+constant E_s and of a shared flow drop out); the others use ``Closure.contract``. RSC computes the
+eigen-decomposition of a once per evaluation and hands it to the closure (``eig=``), so an
+eigen-based closure does not repeat it.
+
 These are the same R and exact J as ``model.rate``/``model.linearise`` (to rounding; the tests
 compare both, and J with central differences); other models use the general path. Choices left
 open: the closure's finite-difference fallback at repeated eigenvalues is passed through, flagged
@@ -31,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fenicsvoid.orientation import eigen
+from fenicsvoid.orientation import _abasis, eigen
 from fenicsvoid.orientation.models import FD_STEP, RSC, SRF, FolgarTucker, Jeffery, OrientationModel
 
 
@@ -49,6 +56,28 @@ def _basis(dim):
             E[s, p, q] = 1.0
             E[s, -1, -1] = -1.0
     return E
+
+
+def _affine_parts(model, L, rate, C_I):
+    """``(J_lin, r_lin)`` of the affine part at flows L (…, d, d) with scalar rates ``rate``."""
+    dim = model.dim
+    D = 0.5 * (L + np.swapaxes(L, -1, -2))
+    W = 0.5 * (L - np.swapaxes(L, -1, -2))
+    rate = np.asarray(rate, dtype=float)
+    kappa, alpha = model.kappa, model.alpha
+    E = _basis(dim)
+    i, j = _indices(dim)
+    # W·E_s − E_s·W + κ(D·E_s + E_s·D), (…, s, d, d), by products with constant E_s
+    WE = np.moveaxis(np.tensordot(W, E, axes=([-1], [1])), -2, -3)  # (…, s, i, k)
+    DE = np.moveaxis(np.tensordot(D, E, axes=([-1], [1])), -2, -3)
+    lin = WE + np.swapaxes(WE, -1, -2) + kappa * (DE + np.swapaxes(DE, -1, -2))  # (WE)ᵀ = −EW
+    lin = lin - (2.0 * alpha * C_I) * rate[..., None, None, None] * E
+    J_lin = np.swapaxes(lin[..., i, j], -1, -2)  # (…, n rows, n columns)
+    a_c = np.zeros((dim, dim))
+    a_c[-1, -1] = 1.0
+    F_c = (W @ a_c - a_c @ W + kappa * (D @ a_c + a_c @ D)
+           + (2.0 * C_I) * rate[..., None, None] * (np.eye(dim) - alpha * a_c))
+    return J_lin, F_c[..., i, j]
 
 
 class ReducedFT:
@@ -71,6 +100,8 @@ class ReducedFT:
         self.closure, self.kappa, self.factor, self.dim = closure, kappa, factor, dim
         self.D, self.J_lin, self.r_lin = D, J_lin, r_lin
         self.E = _basis(dim)
+        self._rows = tuple(zip(*_indices(dim), strict=True))
+        self._fast = _abasis.supports(closure)
 
     @classmethod
     def build(cls, model, L):
@@ -97,23 +128,19 @@ class ReducedFT:
         dim = model.dim
         L = np.asarray(L, dtype=float)
         D = 0.5 * (L + np.swapaxes(L, -1, -2))
-        W = 0.5 * (L - np.swapaxes(L, -1, -2))
         rate = np.sqrt(2.0 * np.einsum("...ij,...ij->...", D, D))
-        kappa, alpha = model.kappa, model.alpha
-        E = _basis(dim)
-        i, j = _indices(dim)
-        # W·E_s − E_s·W + κ(D·E_s + E_s·D), (…, s, d, d), by products with constant E_s
-        WE = np.moveaxis(np.tensordot(W, E, axes=([-1], [1])), -2, -3)  # (…, s, i, k)
-        DE = np.moveaxis(np.tensordot(D, E, axes=([-1], [1])), -2, -3)
-        lin = WE + np.swapaxes(WE, -1, -2) + kappa * (DE + np.swapaxes(DE, -1, -2))  # (WE)ᵀ = −EW
-        lin = lin - (2.0 * alpha * C_I) * rate[..., None, None, None] * E
-        J_lin = np.swapaxes(lin[..., i, j], -1, -2)  # (…, n rows, n columns)
-        a_c = np.zeros((dim, dim))
-        a_c[-1, -1] = 1.0
-        F_c = (W @ a_c - a_c @ W + kappa * (D @ a_c + a_c @ D)
-               + (2.0 * C_I) * rate[..., None, None] * (np.eye(dim) - alpha * a_c))
+        if L.ndim == 3:  # per point: J_lin and r_lin are linear in (L, γ̇), one table each
+            J_t, r_t = _affine_parts(model, np.eye(dim * dim).reshape(-1, dim, dim), 0.0, C_I)
+            J_g, r_g = _affine_parts(model, np.zeros((1, dim, dim)), 1.0, C_I)
+            n = r_g.shape[-1]
+            L9 = L.reshape(L.shape[0], dim * dim)
+            J_lin = (L9 @ J_t.reshape(dim * dim, n * n)).reshape(-1, n, n)
+            J_lin += rate[:, None, None] * J_g
+            r_lin = L9 @ r_t + rate[:, None] * r_g
+        else:
+            J_lin, r_lin = _affine_parts(model, L, rate, C_I)
         factor = float(getattr(model, "k", 1.0)) if type(model) is SRF else 1.0
-        out = cls(model.closure, kappa, factor, dim, D, J_lin, F_c[..., i, j])
+        out = cls(model.closure, model.kappa, factor, dim, D, J_lin, r_lin)
         out.model = model
         return out
 
@@ -140,12 +167,27 @@ class ReducedFT:
 
     def residual(self, x):
         """R(x), shape (M, n), 1/s."""
+        if self._fast:
+            az, _ = _abasis.contract_rows(self.closure, x, self.D, self.E, self._rows, False)
+            R = self._affine(x)
+            R -= (2.0 * self.kappa) * az
+            return R if self.factor == 1.0 else self.factor * R
         i, j = _indices(self.dim)
         az = self.closure.contract(self._a(x), self.D).az
         return self.factor * (self._affine(x) - 2.0 * self.kappa * az[:, i, j])
 
     def linearise(self, x):
         """(R (M, n), exact J (M, n, n), fallback (M,)) at unknowns x (M, n)."""
+        if self._fast:  # closures in (δ, a, a²): component-wise, no fallback
+            az, daz = _abasis.contract_rows(self.closure, x, self.D, self.E, self._rows, True)
+            R = self._affine(x)
+            R -= (2.0 * self.kappa) * az
+            daz *= -2.0 * self.kappa
+            daz += self.J_lin
+            if self.factor != 1.0:
+                R *= self.factor
+                daz *= self.factor
+            return R, daz, np.zeros(x.shape[0], dtype=bool)
         i, j = _indices(self.dim)
         out = self.closure.contract(self._a(x), self.D, self.E)
         R = self.factor * (self._affine(x) - 2.0 * self.kappa * out.az[:, i, j])
@@ -185,9 +227,9 @@ class ReducedRSC(ReducedFT):
             return None
         return cls._affine_system(model, L, model.k * model.C_I)
 
-    def _correction(self, a, az, with_derivative, daz=None):
+    def _correction(self, a, az, with_derivative, daz=None, eig=None):
         """(P = Φ diag(w) Φᵀ (d, d, n), dP (k, d, d, n) or None, degenerate (n,))."""
-        lam, phi = eigen.sorted_eigh(a)
+        lam, phi = eigen.sorted_eigh(a) if eig is None else eig
         inv, _ = eigen.inverse_gaps(lam, gap_tol=self.model.gap_tolerance)
         degenerate = eigen.eigenvalue_gap(lam) < self.model.gap_tolerance
         P = _soa(phi)  # P[i, m] = Φ_im
@@ -222,8 +264,9 @@ class ReducedRSC(ReducedFT):
         """R(x), shape (M, n), 1/s."""
         i, j = _indices(self.dim)
         a = self._a(x)
-        az = self.closure.contract(a, self.D).az
-        Pw, _, _ = self._correction(a, az, False)
+        eig = eigen.sorted_eigh(a)  # one decomposition for the closure and the correction
+        az = self.closure.contract(a, self.D, eig=eig).az
+        Pw, _, _ = self._correction(a, az, False, eig=eig)
         c = 2.0 * self.kappa * (1.0 - self.model.k)
         return self._affine(x) - 2.0 * self.kappa * az[:, i, j] - c * np.moveaxis(Pw, -1, 0)[
             :, i, j]
@@ -232,9 +275,10 @@ class ReducedRSC(ReducedFT):
         """(R (M, n), exact J (M, n, n), fallback (M,)) at unknowns x (M, n)."""
         i, j = _indices(self.dim)
         a = self._a(x)
-        out = self.closure.contract(a, self.D, self.E)
+        eig = eigen.sorted_eigh(a)  # one decomposition for the closure and the correction
+        out = self.closure.contract(a, self.D, self.E, eig=eig)
         daz = np.ascontiguousarray(np.moveaxis(out.daz, 1, -1))  # (k, d, d, n)
-        Pw, dP, degenerate = self._correction(a, out.az, True, daz)
+        Pw, dP, degenerate = self._correction(a, out.az, True, daz, eig=eig)
         c = 2.0 * self.kappa * (1.0 - self.model.k)
         R = (self._affine(x) - 2.0 * self.kappa * out.az[:, i, j]
              - c * np.moveaxis(Pw, -1, 0)[:, i, j])
