@@ -1008,6 +1008,11 @@ class DepositionFreeSurfaceTable:
     ``mode = "computed"`` runs the kinematic iteration FS1; ``"fixed"`` solves once on the FS0
     shape (level flow only) with u·n = 0 and free slip on Γ3 (zero penetration).
     ``move_tolerance`` and ``max_step`` are in units of D.
+    ``contact_slip_cells``: length of the Navier-slip patch on Γ4 next to the left contact
+    point, in contact-point cells (h_contact; 0 = no slip up to the contact point);
+    ``contact_friction``: its friction β in units of μ_ref/(patch length) (0 = free slip).
+    ``exclude_radius`` (units of D): the kinematic residual is also reported outside disks of
+    that radius around the lips and the contact point (spec 07 §1.7).
     """
 
     mode: str = "computed"
@@ -1016,6 +1021,9 @@ class DepositionFreeSurfaceTable:
     move_tolerance: float = _field(1e-4, unit="D")
     max_step: float = _field(0.05, unit="D")
     max_iterations: int = 60
+    contact_slip_cells: float = _field(2.0, unit="h_contact")
+    contact_friction: float = _field(0.0, unit="-")
+    exclude_radius: float = _field(0.05, unit="D")
 
     def __post_init__(self):
         if self.mode not in ("computed", "fixed"):
@@ -1027,6 +1035,9 @@ class DepositionFreeSurfaceTable:
                 raise _Invalid(key, "a positive number", getattr(self, key))
         if self.max_iterations < 1:
             raise _Invalid("max_iterations", "an integer ≥ 1", self.max_iterations)
+        for key in ("contact_slip_cells", "contact_friction", "exclude_radius"):
+            if not getattr(self, key) >= 0:
+                raise _Invalid(key, "a number ≥ 0", getattr(self, key))
 
 
 # Multiscale scene tables

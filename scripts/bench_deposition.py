@@ -7,12 +7,19 @@ Three ladders, each rung a scaling factor f of the default mesh sizes (f = 1: th
 * ``poiseuille``: planar Poiseuille in a channel (V1/V2), Newtonian and power law n = 0.45:
   max velocity error and pressure-gradient error against the closed forms;
 * ``swell``: planar extrudate swell (V5), Newtonian and n = 0.45, FS1: swell ratio, its error
-  against the finest rung and (Newtonian) against 1.1863 (Georgiou & Boudouvis 1999);
+  against the finest rung and (Newtonian) against ≈ 1.19 (Tanner 2000; see
+  tests/test_deposition_swell.py for the sources and why no four-digit value is used);
 * ``deposition``: the nozzle + gap + bead of spec 07 §9.5 (817 Pa·s; n = 0.45, m = 1.03e4),
-  FS1: bead height, pressure drop and swell ratio against the finest rung, mass-balance error,
-  kinematic residual, contact point.
+  FS1 with the scene's 2-cell free-slip patch at the contact point: bead height, pressure drop
+  (and its sections, :mod:`fenicsvoid.deposition.pressure`) and swell ratio against the finest
+  rung, mass-balance error, free-surface leak, kinematic residual (with and without the D/20
+  disks around the singular points), contact point. Newtonian ladder f = 3, 2, 1.5, 1;
+  power law at f = 3, 2 (the timing target; ``--quick``: Newtonian 3, 2 and power law 3).
+  Prints the issue-5 targets (Newtonian < 60 s at a rung within 0.5 % of the finest bead
+  height, shear-thinning < 3 min) with wall and CPU seconds.
 
-For every rung: DOFs, wall time (max over ranks, mesh generation included), SNES iterations and
+For every rung: DOFs, wall time (max over ranks, mesh generation included; deposition also CPU
+time), SNES iterations and
 free-surface iterations. Writes ``DIR/bench_deposition.json`` and
 ``DIR/bench_deposition.png`` (error against wall time), and, from the finest deposition rungs,
 ``DIR/bench_deposition_profiles.png`` (Newtonian vs shear-thinning velocity profiles across the
@@ -35,16 +42,21 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from fenicsvoid import rheology  # noqa: E402
-from fenicsvoid.deposition import fields, free_surface, geometry, problems, scene, stokes  # noqa: E402
+from fenicsvoid.deposition import fields, free_surface, geometry, pressure, problems, scene, stokes  # noqa: E402, E501
 
 COMM = MPI.COMM_WORLD
-SWELL_REF = 1.1863
+SWELL_REF = 1.19
 LAWS = {"newtonian": lambda: rheology.Newtonian(817.0),
         "power_law": lambda: rheology.PowerLaw(817.0 * 100 ** 0.55, 0.45, 1e-2 * 24 / 5.08)}
 
 
 def _wall(start):
     return COMM.allreduce(time.perf_counter() - start, op=MPI.MAX)
+
+
+def _cpu(start):
+    """CPU seconds of this process since ``start`` (process_time), max over ranks."""
+    return COMM.allreduce(time.process_time() - start, op=MPI.MAX)
 
 
 def poiseuille(factors):
@@ -99,23 +111,33 @@ def swell(factors):
     return rows
 
 
-def deposition(factors, profiles):
+def deposition(ladders, profiles):
     rows = []
     g = geometry.NozzleGeometry()
-    for model in ("newtonian", "power_law"):
+    Q = 24.0 * g.inlet_width
+    for model, factors in ladders.items():
         for f in factors:
-            start = time.perf_counter()
-            fm = geometry.deposition_mesh(COMM, g, geometry.MeshSizes().scaled(f))
-            flow = problems.deposition_flow(fm, LAWS[model](), 24.0, 101.6)
+            start, cpu = time.perf_counter(), time.process_time()
+            sizes = geometry.MeshSizes().scaled(f)
+            fm = geometry.deposition_mesh(COMM, g, sizes)
+            # the scene's contact treatment: a free-slip patch of 2 contact cells on Γ4
+            flow = problems.deposition_flow(fm, LAWS[model](), 24.0, 101.6,
+                                            contact_slip=(2 * sizes.corner / 3, 0.0))
             surf, hist = free_surface.iterate(flow, length_scale=g.capillary_width,
                                               relaxation=0.7, max_iterations=60)
-            wall = _wall(start)
+            wall, cpu = _wall(start), _cpu(cpu)
             sol = scene.Solution(fm, flow, g, surf, hist, 24.0, 101.6)
-            Q = 24.0 * g.inlet_width
             h = float(surf[0].points[-1, 1])
             p_in = flow.integrate(flow.pressure() * flow.ds(geometry.INLET)) / g.inlet_width
+            budget = pressure.budget(flow, g, flow.law, Q)
             rows.append({"ladder": "deposition", "model": model, "factor": f,
-                         "dofs": flow.dofs, "wall_time": wall,
+                         "dofs": flow.dofs, "wall_time": wall, "cpu_time": cpu,
+                         "continuations": flow.continuations,
+                         "free_surface_leak": flow.boundary_flux(geometry.FREE) / Q,
+                         "kinematic_residual_outside_corners": hist.residual_outside[-1],
+                         "kinematic_residual_max_outside_corners":
+                             hist.residual_max_outside[-1],
+                         **{f"pressure_drop_{k}": v[0] for k, v in budget.items()},
                          "snes_iterations": flow.snes_iterations,
                          "free_surface_iterations": len(hist.residual),
                          "bead_height": h, "pressure_drop": p_in,
@@ -129,7 +151,24 @@ def deposition(factors, profiles):
                 profiles[model] = scene._sections(sol)
             flow.destroy()
     _against_finest(rows, ("bead_height", "pressure_drop", "swell_ratio"))
+    _print_targets(rows)
     return rows
+
+
+def _print_targets(rows):
+    """The issue-5 targets: Newtonian < 60 s at a rung within 0.5 % (bead height) of the
+    finest; shear-thinning < 3 min (wall on 2 ranks; CPU next to it)."""
+    for model, limit, need in (("newtonian", 60.0, 5e-3), ("power_law", 180.0, None)):
+        mine = [r for r in rows if r["model"] == model]
+        ok = [r for r in mine if need is None or (r["bead_height_error"] < need
+                                                  and r["factor"] != min(
+                                                      q["factor"] for q in mine))]
+        if COMM.rank == 0 and ok:
+            best = min(ok, key=lambda r: r["wall_time"])
+            print(f"target {model}: fastest qualifying rung f = {best['factor']}: wall "
+                  f"{best['wall_time']:.1f} s (cpu {best['cpu_time']:.1f} s) against "
+                  f"{limit:.0f} s; bead-height error {best['bead_height_error']:.2e}",
+                  flush=True)
 
 
 def _against_finest(rows, keys):
@@ -198,7 +237,9 @@ def main():
         out.mkdir(parents=True, exist_ok=True)
     ladders = {"poiseuille": [2.0, 1.0] if args.quick else [2.0, 1.0, 0.5, 0.25],
                "swell": [2.0, 1.5] if args.quick else [2.0, 1.5, 1.0, 0.7],
-               "deposition": [3.0, 2.0] if args.quick else [3.0, 2.0, 1.5, 1.0]}
+               "deposition": {"newtonian": [3.0, 2.0] if args.quick
+                              else [3.0, 2.0, 1.5, 1.0],
+                              "power_law": [3.0] if args.quick else [3.0, 2.0]}}
     rows, profiles = [], {}
     for name in args.ladders:
         if name == "poiseuille":

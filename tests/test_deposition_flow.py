@@ -98,3 +98,57 @@ def free_surface_side(name, points):
     from fenicsvoid.deposition import free_surface
 
     return free_surface.Surface(name, points)
+
+
+def test_pressure_drop_budget(fs0):
+    """Where the nozzle's pressure drop goes (:mod:`fenicsvoid.deposition.pressure`).
+
+    The lubrication estimate of spec 07 §9.3 (inlet 0.093 + contraction 0.031 + capillary
+    0.238 ≈ 0.36 MPa) covers the nozzle down to its exit plane only and puts p = 0 there. The
+    FE pressure at the exit plane is not 0: it is the gap's share, the pressure that turns the
+    melt through 90° onto the substrate and drags it out under the right lip. A lubrication
+    model of the gap (substrate at V_s, the lips' plane a stationary lid, the flux fed in
+    uniformly over the width D and leaving as the plug V_s H_g at the right lip) gives the
+    mean exit-plane pressure ``μ V_s D / H_g²`` = 0.18 MPa; the FE value is 1.3 times that
+    (the lid is in truth the moving melt). The sections themselves carry their lubrication
+    gradients where the flow is developed; the capillary's extra ≈ 10 % comes from its two
+    ends (the substrate's disturbance reaches about one D up the capillary).
+    """
+    from fenicsvoid.deposition import pressure
+
+    g, fmesh, flow = fs0
+    mu, Q = 817.0, U_IN * g.inlet_width
+    law = rheology.Newtonian(mu)
+    lub = pressure.lubrication_drops(g, law, Q)
+    for name, spec in (("inlet", 0.093e6), ("contraction", 0.031e6), ("capillary", 0.238e6)):
+        assert abs(lub[name] - spec) <= 0.5e3, name       # spec digits (kPa rounding)
+    assert sum(lub.values()) == pytest.approx(0.36e6, abs=5e3)
+    budget = pressure.budget(flow, g, law, Q)
+    p_in = flow.integrate(flow.pressure() * flow.ds(geometry.INLET)) / g.inlet_width
+    # the sections add up to the reported pressure drop (the Γ1 mean)
+    assert sum(fe for fe, _ in budget.values()) == pytest.approx(p_in, rel=1e-3)
+    # developed flow: the FE axial gradients equal 12 μ Q / w³ in the middle of the straight
+    # inlet and of the capillary
+    _, p = flow.split()
+    for y0, y1, w in ((g.contraction_top_y + 0.4 * g.inlet_length,
+                       g.contraction_top_y + 0.6 * g.inlet_length, g.inlet_width),
+                      (g.gap + 0.55 * g.capillary_length, g.gap + 0.7 * g.capillary_length,
+                       g.capillary_width)):
+        (pv,), found = fields.evaluate_functions(fmesh.mesh, [p], np.array([[0.0, y0],
+                                                                            [0.0, y1]]))
+        assert found.all()
+        assert (pv[1, 0] - pv[0, 0]) / (y1 - y0) == pytest.approx(
+            12 * mu * Q / w ** 3, rel=1e-2)
+    # section drops: the inlet within 5 % (the contraction's upstream influence), the
+    # capillary above its lubrication value by its end effects but within 15 %
+    fe_in, lub_in = budget["inlet"]
+    assert fe_in == pytest.approx(lub_in, rel=5e-2)
+    fe_cap, lub_cap = budget["capillary"]
+    assert lub_cap < fe_cap < 1.15 * lub_cap
+    # the gap's share is the exit-plane pressure, of the order of the gap lubrication model
+    fe_gap, _ = budget["gap"]
+    model = mu * V_S * g.capillary_width / g.gap ** 2
+    assert 1.0 < fe_gap / model < 1.5
+    # and it is what separates the FE total from the 0.36 MPa nozzle estimate: without it the
+    # FE sections are within 12 % of the lubrication sum
+    assert p_in - fe_gap == pytest.approx(sum(lub.values()), rel=0.12)

@@ -84,3 +84,34 @@ def test_power_law_poiseuille_converges():
     assert errors[1] < 1e-3 * U
     exact = stokes.power_law_pressure_gradient(U, W / 2, n, m)
     assert grads[1] == pytest.approx(exact, rel=1e-3)   # measured 2.7e-4 on h = 0.2
+
+
+def test_navier_slip_poiseuille_exact():
+    """Navier slip on both walls (the contact-point patch's condition, spec 07 §1.4): with the
+    wall stress τ_w = β u_w the developed flow is ``u = G (h² − s²)/(2μ) + G h/β`` with
+    ``U = G h²/(3μ) + G h/β`` — a parabola, so P2/P1 reproduces it to round-off."""
+    mu, beta = 817.0, 817.0 / 0.25          # Pa·s, Pa·s/mm: slip length μ/β = 0.25 mm
+    h = W / 2
+    G = U / (h ** 2 / (3 * mu) + h / beta)   # |dp/dx|, Pa/mm
+
+    def exact(s):
+        return G * (h ** 2 - s ** 2) / (2 * mu) + G * h / beta
+
+    fmesh = geometry.channel_mesh(MPI.COMM_WORLD, L, W, 0.4)
+    bcs = [stokes.DirichletData(geometry.INLET,
+                                lambda x: np.vstack([exact(x[1]), 0.0 * x[1]])),
+           stokes.DirichletData(geometry.WALL, 0.0, component=1),
+           stokes.DirichletData(geometry.OUTLET, 0.0, component=1)]
+    flow = stokes.StokesFlow(fmesh, rheology.Newtonian(mu), bcs,
+                             slip=[stokes.NavierSlip(geometry.WALL, beta)])
+    flow.solve()
+    u, p = flow.split()
+    y = np.linspace(-h, h, 17)
+    (uv,), found = fields.evaluate_functions(fmesh.mesh, [u],
+                                             np.column_stack([np.full_like(y, 0.63 * L), y]))
+    assert found.all()
+    assert np.abs(uv[:, 0] - exact(y)).max() < 1e-10 * U
+    assert exact(h) == pytest.approx(3 / 7 * U, rel=1e-12)   # a real slip velocity
+    (pp,), _ = fields.evaluate_functions(fmesh.mesh, [p], np.array([[0.2 * L, 0.3],
+                                                                      [0.8 * L, -0.2]]))
+    assert (pp[0, 0] - pp[1, 0]) / (0.6 * L) == pytest.approx(G, rel=1e-9)

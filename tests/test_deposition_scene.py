@@ -67,12 +67,25 @@ def test_computed_free_surface_run(tmp_path):
     for key in CONTRACT:
         assert key in doc and key in doc["units"], key
     # the computed bead height at Γ5 equals Q/V_s up to the contact-line leakage, which is
-    # O(h_contact) (free_surface docstring): measured 0.37 % on the case file's mesh
-    # (h_contact = D/300) and 0.48 % on this one (D/200, ≈ 2.4e4 dofs); 2 % bounds it
+    # O(h_contact) (free_surface docstring): with the default 2-cell Navier-slip patch at the
+    # contact point measured 0.33 % on the case file's mesh (h_contact = D/300) and 0.39 % on
+    # this one (D/200, ≈ 2.3e4 dofs); 2 % bounds it
     assert doc["mass_balance_error"] < 2e-2
     assert doc["bead_height"] == pytest.approx(1.2e-3, rel=2e-2)
     assert abs(doc["free_surface_leak"]) == pytest.approx(doc["mass_balance_error"], abs=1e-6)
     assert doc["free_surface_iterations"] > 1
+    # the contact point's Navier-slip patch: 2 contact cells (h_contact = h_corner/3)
+    assert doc["contact_slip_length"] == pytest.approx(2 * COARSE["h_corner"] / 3, rel=1e-12)
+    # the kinematic residual lives at the singular points (spec 07 §1.7): without the D/20
+    # disks around the lips and the contact point the RMS drops by an order of magnitude
+    # (measured 1.33e-2 → 1.68e-3 here; 1.05e-2 → 6.4e-4 on the case file's mesh, below the
+    # 1e-3 tolerance)
+    assert doc["kinematic_residual_outside_corners"] < 0.2 * doc["kinematic_residual"]
+    assert doc["kinematic_residual_outside_corners"] < 2e-3
+    assert doc["kinematic_residual_max_outside_corners"] < doc["kinematic_residual_max"]
+    # the pressure budget adds up (fenicsvoid.deposition.pressure)
+    parts = sum(doc[f"pressure_drop_{k}"] for k in ("inlet", "contraction", "capillary", "gap"))
+    assert parts == pytest.approx(doc["pressure_drop"], rel=1e-3)
     # the top surface bulges above the bead only mildly (level-flow preset): measured 1.03
     assert 1.0 <= doc["swell_ratio"] < 1.1
     assert doc["pressure_drop"] > 0

@@ -1,10 +1,14 @@
 # SPDX-License-Identifier: MIT
 """Planar Newtonian extrudate swell (spec 07 §7 V5) by the kinematic iteration FS1, 2 ranks.
 
-Reference: the creeping planar Newtonian swell ratio h_jet/H = 1.186–1.19 without surface
-tension or gravity (Georgiou & Boudouvis, Int. J. Numer. Meth. Fluids 29 (1999) 363,
-doi:10.1002/(SICI)1097-0363(19990215)29:3<363::AID-FLD791>3.0.CO;2-D, singular FE: 1.1863;
-Tanner, Engineering Rheology (2000): 1.19; Claus et al., arXiv:1408.5167 (2015): spectral/hp).
+Reference: creeping planar Newtonian extrudate swell without surface tension or gravity swells
+to h_jet/H ≈ 1.19 (Tanner, Engineering Rheology, 2nd ed. 2000). Numerical studies of the same
+problem report values close to it — e.g. the singular-FE method of Georgiou & Boudouvis, Int. J.
+Numer. Meth. Fluids 29 (1999) 363 (the dissertation cites it for the method, its ref. [346],
+L6148–6152, without a number) and the spectral/hp ALE study of Claus, Cantwell & Phillips,
+arXiv:1408.5167 — but their digits were not checked here. A four-digit value (1.1863) quoted
+for Georgiou & Boudouvis in earlier notes could not be verified against the
+paper and is not used: the test holds the spec's ±1 % around 1.19.
 """
 
 from mpi4py import MPI
@@ -16,7 +20,7 @@ from fenicsvoid import rheology
 from fenicsvoid.deposition import fields, free_surface, geometry, problems
 
 H, U = 1.0, 1.0          # half width (mm), mean die velocity (mm/s)
-SWELL_REFERENCE = 1.186  # Georgiou & Boudouvis 1999 (module docstring)
+SWELL_REFERENCE = 1.19  # ≈ literature value (module docstring)
 
 
 def _swell(law, factor):
@@ -37,8 +41,8 @@ def newtonian():
 def test_newtonian_swell_ratio(newtonian):
     """FS1 converges to a streamline surface with the literature swell ratio.
 
-    Measured (lip H/40, surface H/13, 8.9e3 dofs): 1.1883, +0.17 % from 1.1863; on the 1.5×
-    finer mesh 1.1870 (+0.06 %; scripts/bench_deposition.py). The spec asks ±1 % (V5).
+    Measured (lip H/40, surface H/13, 8.9e3 dofs): 1.1883 (−0.14 % from 1.19); on the 1.5×
+    finer mesh 1.1870 (scripts/bench_deposition.py). The spec asks ±1 % (V5).
     """
     flow, top, history = newtonian
     ratio = top.points[-1, 1] / H

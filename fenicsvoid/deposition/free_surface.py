@@ -26,20 +26,35 @@ Choices the spec leaves open:
   ``sqrt(Σ (u·n)² ℓ / Σ |u|² ℓ)`` over the surface vertices (ℓ: the vertex's share of the
   surface length; lips and the contact point excluded) is recorded and compared with
   ``tolerance`` (1e-3) in ``History.converged_residual``, which the scene reports. It is a
-  discretisation measure, not an iteration error: at the fixed point it decreases with the mesh
-  size (planar die swell, surface size H/20: RMS 1.4e-4), and the spec's vertex-wise
-  ``max |u·n|/|u|`` (``residual_max``) levels off at ≈ 1.4e-2 at the vertex next to the lip
-  (stick–slip singularity, spec §1.7) while the surface no longer moves (moves < 1e-12). The
-  normal at a vertex is that of the chord through its two neighbours.
+  discretisation measure, not an iteration error: at the fixed point the vertices lie on the
+  ψ contour and what remains comes from the vertices next to the singular points — the lips
+  (stick–slip, spec §1.7) and the contact point, where the vertex-wise ``max |u·n|/|u|``
+  (``residual_max``) stays at a few 1e-2 while the surface no longer moves. The same two
+  measures without the vertices within ``exclude_radius`` (D/20) of the lips and the contact
+  point are recorded as ``residual_outside`` / ``residual_max_outside`` (spec §1.7: report
+  the singular points, do not hide them). The normal at a vertex is that of the quadratic
+  through it and its two neighbours: the chord through the neighbours is only first order on
+  the graded surface spacing and alone put ≈ 1 % into the residual of the left side.
+  Measured (deposition, Newtonian, main-job mesh 48.6k dofs, slip patch of 2 cells): RMS
+  1.05e-2 with, 6.4e-4 without the D/20 disks; max 3.9e-2 with, 1.7e-3 without (the
+  latter at the vertex 0.18 mm above the contact point).
 * Under-relaxation β = 0.5 (spec: 0.3–0.7) and a cap on each move of ``max_step``·D (0.05):
   robust against the large linearised steps next to the lips, where u → 0.
 * The contact point of the left side with the moving substrate (a moving-contact-line
   singularity, spec §1.4) is placed where the chord from the last free vertex along that
-  vertex's velocity meets y = 0 (a streamline extrapolation; the substrate velocity at the
-  contact itself is V_s e_x and says nothing). Free vertices of the left side whose
+  vertex's velocity meets y = 0 (a streamline extrapolation). With no slip up to the contact
+  the melt there moves at V_s, so u·n = 0 would need a surface tangent to the substrate
+  (a 180° contact angle) that a polyline with horizontal spines cannot represent; the flux
+  through the last surface facet, ≈ V_s × the height of the last free vertex, is the whole
+  mass-balance error (0.37 % of Q on the main-job mesh). The scene therefore puts a short
+  Navier-slip patch on Γ4 next to the contact point (spec §1.4; default 2 contact cells, free
+  slip, :mod:`fenicsvoid.deposition.problems`); sensitivity on the main-job mesh (patch 0 /
+  2 / 10 cells): leak 0.375 / 0.330 / 0.259 % of Q, bead height 1.2045 / 1.2040 / 1.2031 mm,
+  pressure drop 618.1 / 617.7 / 617.2 kPa, contact x −1.406 / −1.413 / −1.434 mm. The leak
+  falls with the patch and with h_contact; it does not vanish because the patch is shorter
+  than the region where the substrate drags the surface. Free vertices of the left side whose
   |v| < 0.05 |u| (surface nearly parallel to the horizontal spine) move with their upper
-  neighbour. No Navier-slip patch is
-  used (the spec allows one; not implemented).
+  neighbour.
 * The top side's end on Γ5 is free; its height must come out ≈ h_b (reported).
 """
 
@@ -77,10 +92,17 @@ class Surface:
         return 1 if self.name == "top" else 0
 
     def normals(self):
-        """Unit normals (k, 2) at the vertices (chord of the neighbours)."""
+        """Unit normals (k, 2) at the vertices.
+
+        The normal of the quadratic through each vertex and its two neighbours (chord-length
+        parameter; second order on non-uniform spacing); of the end chords at the ends.
+        """
         P = self.points
         t = np.zeros_like(P)
-        t[1:-1] = P[2:] - P[:-2]
+        h1 = np.linalg.norm(P[1:-1] - P[:-2], axis=1)[:, None]
+        h2 = np.linalg.norm(P[2:] - P[1:-1], axis=1)[:, None]
+        t[1:-1] = (h2 ** 2 * (P[1:-1] - P[:-2]) + h1 ** 2 * (P[2:] - P[1:-1])) \
+            / (h1 * h2 * (h1 + h2))
         t[0], t[-1] = P[1] - P[0], P[-1] - P[-2]
         t /= np.linalg.norm(t, axis=1)[:, None]
         return np.column_stack([-t[:, 1], t[:, 0]])
@@ -178,11 +200,13 @@ def stream_function(flow, pin):
     return out
 
 
-def kinematic_residual(surface, u):
+def kinematic_residual(surface, u, corners=None, radius=0.0):
     """The kinematic residuals of one side: vertex-wise maximum and length-weighted RMS.
 
     Largest |u·n|/|u| over the vertices with |u| > 1e-6 max|u| (lips and the contact point
-    excluded), and ``sqrt(Σ (u·n)² ℓ / Σ |u|² ℓ)`` (module docstring).
+    excluded), and ``sqrt(Σ (u·n)² ℓ / Σ |u|² ℓ)`` (module docstring). With ``corners``
+    ((k, 2) points) and ``radius`` > 0, the vertices closer than ``radius`` to a corner are
+    left out too (spec 07 §1.7: the measure outside the singular points).
     """
     n = surface.normals()
     speed = np.linalg.norm(u, axis=1)
@@ -191,6 +215,9 @@ def kinematic_residual(surface, u):
     ok[0] = False
     if surface.name == "left":
         ok[-1] = False  # the contact point: u = V_s e_x, the chord angle is the contact angle
+    if corners is not None and radius > 0:
+        dist = np.linalg.norm(surface.points[:, None, :] - np.asarray(corners)[None], axis=2)
+        ok &= dist.min(axis=1) >= radius
     P = surface.points
     ell = np.zeros(len(P))
     seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
@@ -238,7 +265,10 @@ class History:
     move: list = dataclasses.field(default_factory=list)
     end_height: list = dataclasses.field(default_factory=list)
     contact_x: list = dataclasses.field(default_factory=list)
+    residual_max_outside: list = dataclasses.field(default_factory=list)
+    residual_outside: list = dataclasses.field(default_factory=list)
     converged_residual: bool | None = None
+    converged_residual_outside: bool | None = None
 
     def as_columns(self):
         """Columns for a CSV (iteration, residual, rms, move, end height, contact x)."""
@@ -248,11 +278,15 @@ class History:
                 "end_height": self.end_height}
         if self.contact_x:
             cols["contact_x"] = self.contact_x
+        if self.residual_outside:
+            cols["kinematic_residual_outside_corners"] = self.residual_outside
+            cols["kinematic_residual_max_outside_corners"] = self.residual_max_outside
         return cols
 
 
 def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_tolerance=1e-4,
-            max_step=0.05, max_iterations=40, pin=None, fixed=False, on_step=None):
+            max_step=0.05, max_iterations=40, pin=None, fixed=False, on_step=None,
+            exclude_radius=0.05):
     """Kinematic free-surface iteration FS1 (or one FS0 solve with ``fixed=True``).
 
     Args:
@@ -266,6 +300,9 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
         pin: the point where ψ = 0 (default: the first side's lip).
         fixed: solve once on the current shape (FS0) and only report the residual.
         on_step: callback(iteration, history) after each step.
+        exclude_radius: radius (units of ``length_scale``) of the disks around the lips and
+            the contact point outside which the residual is also recorded
+            (``History.residual_outside``); 0: not recorded.
 
     Returns:
         ``(surfaces, history)``: the converged sides (:class:`Surface`) and the :class:`History`.
@@ -283,6 +320,9 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
         psi = stream_function(flow, pin)
         u_fn = flow.w.sub(0).collapse()
         new, worst, rms, move = [], 0.0, 0.0, 0.0
+        worst_out, rms_out = 0.0, 0.0
+        corners = np.vstack([fmesh.corners[:-1] if len(surfaces) > 1 else fmesh.corners]
+                            + [sd.points[-1:] for sd in surfaces[1:]])
         for s in surfaces:
             (pv, uv), found = fields.evaluate_functions(fmesh.mesh, [psi, u_fn], s.points)
             if not found.all():
@@ -290,6 +330,9 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
                                    f"{s.points[~found].tolist()}")
             res, r2 = kinematic_residual(s, uv)
             worst, rms = max(worst, res), max(rms, r2)
+            if exclude_radius > 0:
+                res, r2 = kinematic_residual(s, uv, corners, exclude_radius * length_scale)
+                worst_out, rms_out = max(worst_out, res), max(rms_out, r2)
             psi_v, target = pv[:, 0], pv[0, 0]
             if s.name == "top":
                 speed = uv[:, 0]
@@ -317,6 +360,9 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
             new.append(Surface(s.name, points))
         history.residual_max.append(worst)
         history.residual.append(rms)
+        if exclude_radius > 0:
+            history.residual_max_outside.append(worst_out)
+            history.residual_outside.append(rms_out)
         history.move.append(move / length_scale)
         history.end_height.append(float(surfaces[0].points[-1, 1]))
         if len(surfaces) > 1:
@@ -327,6 +373,8 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
             return surfaces, history
         if move / length_scale < move_tolerance:
             history.converged_residual = rms < tolerance
+            if exclude_radius > 0:
+                history.converged_residual_outside = worst_out < tolerance
             return surfaces, history
         if not np.all(np.isfinite(move)):
             break

@@ -55,7 +55,7 @@ def swell_flow(fmesh, law, mean, **kwargs):
 
 
 def deposition_flow(fmesh, law, inlet_speed, print_speed, *, zero_penetration=False,
-                    **kwargs):
+                    contact_slip=None, **kwargs):
     """Stokes problem of the nozzle + gap + bead of :func:`geometry.deposition_mesh`.
 
     Args:
@@ -66,6 +66,10 @@ def deposition_flow(fmesh, law, inlet_speed, print_speed, *, zero_penetration=Fa
         zero_penetration: FS0 of spec §1.4: u·n = 0 with free slip on Γ3 instead of the
             traction-free condition; needs the straight FS0 shape (level flow, h_b = H_g):
             u_x = 0 on the left side x = −D/2, v = 0 on the top y = H_g.
+        contact_slip: None (no slip up to the contact point) or ``(length, friction)``: a
+            Navier-slip patch on Γ4 of that length (mm) next to the left contact point, with
+            v = 0 and the tangential traction ``−β (u_x − V_s)``, β = friction (Pa·s/mm;
+            0 = free slip) (spec 07 §1.4 FS1: the moving-contact-line treatment).
         **kwargs: passed to :class:`stokes.StokesFlow`.
 
     Raises:
@@ -75,8 +79,21 @@ def deposition_flow(fmesh, law, inlet_speed, print_speed, *, zero_penetration=Fa
     D = fmesh.params["capillary_width"]
     bcs = [stokes.DirichletData(geometry.INLET, _inflow(law, inlet_speed, W / 2, 0.0, 1)),
            stokes.DirichletData(geometry.WALL, (0.0, 0.0)),
-           stokes.DirichletData(geometry.SUBSTRATE, (print_speed, 0.0)),
            stokes.DirichletData(geometry.EXIT, (print_speed, 0.0))]
+    if contact_slip is None or contact_slip[0] <= 0:
+        bcs.append(stokes.DirichletData(geometry.SUBSTRATE, (print_speed, 0.0)))
+    else:
+        length, friction = contact_slip
+        x_end = float(fmesh.corners[2, 0]) + length
+
+        def patch(x, x_end=x_end):
+            return x[0] < x_end
+
+        bcs += [stokes.DirichletData(geometry.SUBSTRATE, (print_speed, 0.0),
+                                     where=lambda x, x_end=x_end: x[0] >= x_end),
+                stokes.DirichletData(geometry.SUBSTRATE, 0.0, component=1, where=patch)]
+        kwargs["slip"] = [stokes.NavierSlip(geometry.SUBSTRATE, friction, (print_speed, 0.0),
+                                            where=patch)]
     if zero_penetration:
         H, h_b = fmesh.params["gap"], fmesh.params["bead_height"]
         if abs(h_b - H) > 1e-9 * H:
@@ -90,5 +107,7 @@ def deposition_flow(fmesh, law, inlet_speed, print_speed, *, zero_penetration=Fa
         # stress-free plug of spec §1.3)
         kwargs.setdefault("pressure_pin", (fmesh.params["exit_x"], 0.0))
     # typical rate: the capillary wall rate 6 Q/D²
-    return stokes.StokesFlow(fmesh, law, bcs,
+    flow = stokes.StokesFlow(fmesh, law, bcs,
                              rate_scale=stokes.rate_scale(inlet_speed * W / D, D), **kwargs)
+    flow.slip_length = 0.0 if contact_slip is None else float(max(contact_slip[0], 0.0))
+    return flow

@@ -16,7 +16,14 @@ Choices the spec leaves open:
   thickness h_b (1 for a level bead without a bulge). The planar die-swell check (V5) uses
   h_jet/H instead (:mod:`fenicsvoid.deposition.problems`).
 * ``pressure_drop`` = mean pressure over Γ1 minus the atmospheric gauge (0; ``[fluid]
-  reference_pressure`` is added to every reported pressure).
+  reference_pressure`` is added to every reported pressure). ``pressure_drop_<section>``
+  splits it into inlet, contraction, capillary and gap (the exit-plane pressure) with the
+  lubrication estimates next to them (:mod:`fenicsvoid.deposition.pressure`).
+* ``kinematic_residual_outside_corners`` (RMS) and ``kinematic_residual_max_outside_corners``:
+  the kinematic residual without the vertices within ``[free_surface] exclude_radius`` (D/20)
+  of the lips and the contact point (spec 07 §1.7); the spec's tolerance applies to the max.
+* ``contact_slip_length``: the Navier-slip patch on Γ4 next to the contact point (spec 07
+  §1.4; ``[free_surface] contact_slip_cells``, default 2 contact cells, free slip).
 * ``mass_balance_error`` = |V_s·h_exit − U_in·W_in| / (U_in·W_in) with h_exit the computed
   height at Γ5 (0 for FS0 by construction); ``free_surface_leak`` = ∫_Γ3 u·n ds / Q is the flux
   through the free surface (it is concentrated at the contact point, spec §1.4).
@@ -54,6 +61,10 @@ UNITS = {
     "contact_point_x": "m", "bead_height_mass_balance": "m", "flux": "m^2/s",
     "snes_iterations": "", "continuations": "", "solve_time": "s", "model": "",
     "free_surface_mode": "", "max_surface_height": "m",
+    "kinematic_residual_outside_corners": "", "kinematic_residual_max_outside_corners": "",
+    "kinematic_residual_outside_corners_below_tolerance": "", "contact_slip_length": "m",
+    **{f"pressure_drop_{k}{e}": "Pa" for k in ("inlet", "contraction", "capillary", "gap")
+       for e in ("", "_lubrication")},
 }
 
 
@@ -99,6 +110,20 @@ class Solution:
         return np.vstack([left[-1:], [[g.exit_x, 0.0]], top[::-1], walls, left[:-1]])
 
 
+def contact_slip(case, sizes, law, U_in, g):
+    """The Navier-slip patch at the contact point: ``(length mm, friction Pa·s/mm)`` or None.
+
+    None for FS0 or ``contact_slip_cells = 0``; β = ``contact_friction`` μ_ref / length.
+    """
+    fs = case.free_surface
+    if fs.mode == "fixed" or fs.contact_slip_cells == 0:
+        return None
+    h = sizes.contact if sizes.contact is not None else sizes.corner / 3
+    length = fs.contact_slip_cells * h
+    mu_ref = float(law.viscosity(6.0 * U_in * g.inlet_width / g.capillary_width ** 2))
+    return length, fs.contact_friction * mu_ref / length
+
+
 def build(case, comm):
     """Mesh and Stokes problem of a deposition case on the FS0 shape (collective)."""
     g = nozzle_geometry(case)
@@ -108,6 +133,7 @@ def build(case, comm):
     law = case.fluid.law(10.0 * U_in / g.inlet_width)
     flow = problems.deposition_flow(fmesh, law, U_in, V_s,
                                     zero_penetration=case.free_surface.mode == "fixed",
+                                    contact_slip=contact_slip(case, sizes, law, U_in, g),
                                     quadrature_degree=case.solver.quadrature_degree,
                                     options=dict(case.solver.petsc),
                                     snes_options=dict(case.solver.snes),
@@ -129,7 +155,8 @@ def solve(case, comm):
     surfaces, history = free_surface.iterate(
         flow, length_scale=g.capillary_width, relaxation=fs.relaxation,
         tolerance=fs.tolerance, move_tolerance=fs.move_tolerance, max_step=fs.max_step,
-        max_iterations=fs.max_iterations, fixed=fs.mode == "fixed")
+        max_iterations=fs.max_iterations, fixed=fs.mode == "fixed",
+        exclude_radius=fs.exclude_radius)
     return Solution(fmesh, flow, g, surfaces, history, U_in, V_s)
 
 
@@ -207,6 +234,9 @@ def _results(case, sol):
     gmax = flow.comm.allreduce(float(rates.max()) if rates.size else 0.0, op=MPI.MAX)
     gmax_far = flow.comm.allreduce(float(rates[far].max()) if far.any() else 0.0, op=MPI.MAX)
     p0 = case.fluid.reference_pressure
+    from fenicsvoid.deposition import pressure
+
+    sections = pressure.budget(flow, g, flow.law, Q)
     res = {
         "bead_height": h_exit * MM,
         "swell_ratio": h_max / g.bead_height,
@@ -218,6 +248,13 @@ def _results(case, sol):
         "kinematic_residual": hist.residual[-1],
         "kinematic_residual_max": hist.residual_max[-1],
         "kinematic_residual_below_tolerance": hist.converged_residual,
+        "kinematic_residual_outside_corners":
+            hist.residual_outside[-1] if hist.residual_outside else None,
+        "kinematic_residual_max_outside_corners":
+            hist.residual_max_outside[-1] if hist.residual_max_outside else None,
+        "kinematic_residual_outside_corners_below_tolerance":
+            hist.converged_residual_outside,
+        "contact_slip_length": (sol.flow.slip_length if sol.flow.slip else 0.0) * MM,
         "free_surface_leak": leak,
         "free_surface_mode": case.free_surface.mode,
         "contact_point_x": float(sol.surfaces[1].points[-1, 0]) * MM,
@@ -228,6 +265,9 @@ def _results(case, sol):
         "snes_iterations": flow.snes_iterations, "continuations": flow.continuations,
         "solve_time": flow.solve_time, "model": case.fluid.model,
     }
+    for name, (fe, lub) in sections.items():
+        res[f"pressure_drop_{name}"] = fe
+        res[f"pressure_drop_{name}_lubrication"] = lub
     return res, (u1, p1, g1, m1), p0
 
 
@@ -301,6 +341,11 @@ def run(case, comm):
         notes.append(f"kinematic residual {res['kinematic_residual']:.3g} above the tolerance "
                      f"{case.free_surface.tolerance:g} at the fixed point of the surface "
                      "iteration: discretisation-limited, refine [solver] h_surface/h_corner")
+    if res.get("kinematic_residual_outside_corners") is not None:
+        notes.append(f"kinematic residual outside r < {case.free_surface.exclude_radius:g} D of "
+                     f"the lips and the contact point: RMS "
+                     f"{res['kinematic_residual_outside_corners']:.3g}, max "
+                     f"{res['kinematic_residual_max_outside_corners']:.3g}")
     notes.append("the lips are stick-slip singularities and the contact point a moving contact "
                  "line: max_shear_rate grows under refinement (spec 07 §1.7); "
                  "max_shear_rate_outside_corners excludes r < D/20 around them")

@@ -22,8 +22,15 @@ Choices the spec leaves open:
   rate γ̇_m fixed, ``m_n = μ(γ̇_m) γ̇_m^(1−n)`` (spec §1.6: m_n = 817·100^(1−n)).
 * The developed inflow profile of the active law (spec §1.3): closed forms for Newtonian (V1)
   and the power law (V2, regularisation ignored: its effect is below 1e-3, spec §7); for
-  Carreau and Cross the planar Poiseuille profile is integrated numerically
-  (:func:`developed_profile`).
+  Carreau and Cross the planar Poiseuille profile is integrated numerically (γ̇(s) from
+  μ(γ̇)γ̇ = G|s| as a cubic spline, integrated exactly; :func:`developed_profile`).
+* Navier slip (:class:`NavierSlip`): v·n = 0 by a Dirichlet condition, the tangential
+  friction ``∫ β (u − U_w)_t·v_t ds`` in the weak form (spec 07 §1.4 contact-point patch).
+* SNES tolerances: ``snes_rtol`` is relative to the initial residual of the first (cold)
+  solve; every later solve of the same flow (warm free-surface iterations, continuation steps)
+  stops at that absolute level, ``max(snes_atol, rtol·‖F₀,cold‖)``, instead of at rtol times
+  its own, already small, initial residual (that chased round-off and failed the line search).
+  ``snes_iterations`` counts every Newton iteration, failed attempts included.
 * Quadrature degree 4 for every form (P2 velocity: exact for the Newtonian form).
 * The power law's m, n and γ̇_ε enter the forms as ``fem.Constant`` s, so the continuation
   compiles one form; the other laws are compiled per continuation step.
@@ -39,7 +46,8 @@ import numpy as np
 
 from fenicsvoid import compat, solvers
 
-__all__ = ["DirichletData", "StokesFlow", "developed_profile", "power_law_poiseuille"]
+__all__ = ["DirichletData", "NavierSlip", "StokesFlow", "developed_profile",
+           "power_law_poiseuille"]
 
 
 def power_law_poiseuille(s, mean, half_width, n):
@@ -81,7 +89,7 @@ def developed_profile(law, mean, half_width, samples=401):
     Returns:
         A function s ↦ u(s) (numpy, |s| ≤ h).
     """
-    from scipy import integrate, optimize
+    from scipy import interpolate, optimize
 
     from fenicsvoid import rheology
 
@@ -101,13 +109,14 @@ def developed_profile(law, mean, half_width, samples=401):
         return optimize.brentq(lambda g: float(law.viscosity(g)) * g - stress, 0.0, hi,
                                xtol=1e-14 * hi)
 
-    def profile(G):
-        g = np.array([rate(G * s) for s in sg])
-        u = integrate.cumulative_trapezoid(g[::-1], sg, initial=0.0)[::-1]
-        return u
+    def antiderivative(G):
+        # γ̇(s) as a cubic spline, integrated exactly: u(s) = A(h) − A(s), A' = γ̇, A(0) = 0
+        # (fourth order in the sample spacing; a trapezoidal rule left the flux 2e-6 low)
+        return interpolate.CubicSpline(sg, [rate(G * s) for s in sg]).antiderivative()
 
     def mean_of(G):
-        return integrate.trapezoid(profile(G), sg) / half_width
+        A = antiderivative(G)
+        return float(A(half_width) - A.integrate(0.0, half_width) / half_width)
 
     G0 = 3.0 * float(law.viscosity(mean / half_width)) * mean / half_width ** 2
     lo, hi = G0, G0
@@ -116,8 +125,9 @@ def developed_profile(law, mean, half_width, samples=401):
     while mean_of(hi) < mean:
         hi *= 2
     G = optimize.brentq(lambda G: mean_of(G) - mean, lo, hi, rtol=1e-12)
-    u = profile(G)
-    return lambda s: np.interp(np.abs(np.asarray(s, dtype=float)), sg, u)
+    A = antiderivative(G)
+    top = float(A(half_width))
+    return lambda s: top - A(np.clip(np.abs(np.asarray(s, dtype=float)), 0.0, half_width))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,6 +145,29 @@ class DirichletData:
     tag: int
     value: object
     component: int | None = None
+    where: object = None
+
+
+@dataclasses.dataclass(frozen=True)
+class NavierSlip:
+    """A Navier-slip (Robin) condition on part of a wall.
+
+    Impermeable, tangential traction ``t·σn = −β (u − U_w)·t`` (β = 0: free slip).
+
+    The normal component must be set to the wall's (0 here) by a :class:`DirichletData` on the
+    same facets; this adds the tangential friction term ``∫ β (u − U_w)_t · v_t ds`` to the
+    weak form.
+
+    Attributes:
+        tag: facet tag.
+        friction: β, Pa·s/mm (stress per slip velocity, mm/s).
+        wall_velocity: U_w, mm/s (tuple).
+        where: optional callable midpoints (3, k) → bool (k,) selecting facets of the tag.
+    """
+
+    tag: int
+    friction: float
+    wall_velocity: tuple = (0.0, 0.0)
     where: object = None
 
 
@@ -174,10 +207,13 @@ class StokesFlow:
         continuation_step: step in n of the continuation.
         pressure_pin: a mesh vertex (2,) where p = 0, for problems whose boundary data fix
             every normal velocity (no traction-free part sets the gauge); None otherwise.
+        slip: list of :class:`NavierSlip` (the facets are selected once: the mesh moves, its
+            topology does not).
     """
 
     def __init__(self, fmesh, law, dirichlet, *, rate_scale=1.0, quadrature_degree=4,
-                 options=None, snes_options=None, continuation_step=0.2, pressure_pin=None):
+                 options=None, snes_options=None, continuation_step=0.2, pressure_pin=None,
+                 slip=()):
         import ufl
         from dolfinx import fem
 
@@ -197,14 +233,58 @@ class StokesFlow:
         self.w = fem.Function(self.W)
         self.dirichlet = list(dirichlet)
         self.pressure_pin = pressure_pin
+        self._make_slip(list(slip))
         self._make_bcs()
         self.snes_iterations = 0
         self.continuations = 0
         self.solve_time = 0.0
         self._newton = None
         self._linear = None
+        self._tolerances = None
+        self._reference_residual = None
 
     # ------------------------------------------------------------------ set-up
+
+    def _make_slip(self, slip):
+        """Facet tags and constants of the Navier-slip parts (:class:`NavierSlip`)."""
+        import ufl
+        from dolfinx import fem
+        from dolfinx import mesh as dmesh
+
+        self.slip, self._slip_terms = slip, []
+        if not slip:
+            return
+        ft = self.fmesh.facet_tags
+        indices, values = [], []
+        for k, s in enumerate(slip):
+            facets = ft.indices[ft.values == s.tag]
+            if s.where is not None and len(facets):
+                mid = dmesh.compute_midpoints(self.mesh, 1, facets)
+                facets = facets[np.asarray(s.where(mid.T), dtype=bool)]
+            indices.append(facets)
+            values.append(np.full(len(facets), k + 1, dtype=np.int32))
+        indices, values = np.concatenate(indices), np.concatenate(values)
+        order = np.argsort(indices)
+        tags = dmesh.meshtags(self.mesh, 1, indices[order].astype(np.int32), values[order])
+        self.ds_slip = ufl.Measure("ds", domain=self.mesh, subdomain_data=tags)
+        for k, s in enumerate(slip):
+            beta = fem.Constant(self.mesh, PETSc.ScalarType(s.friction / self.mu_ref))
+            wall = fem.Constant(self.mesh, np.asarray(s.wall_velocity, dtype=PETSc.ScalarType))
+            self._slip_terms.append((k + 1, beta, wall))
+
+    def _slip_form(self, u, v, wall=True):
+        """``Σ ∫ (β/μ_ref) (u − U_w)_t · v_t ds`` over the slip parts (UFL, or None)."""
+        import ufl
+
+        form = None
+        n = self.n
+        for k, beta, wall_u in self._slip_terms:
+            w = u - wall_u if wall else u
+            tw = w - ufl.dot(w, n) * n
+            tv = v - ufl.dot(v, n) * n
+            term = beta * ufl.inner(tw, tv) * self.ds_slip(k)
+            form = term if form is None else form + term
+        return form
 
     def _make_bcs(self):
         from dolfinx import fem
@@ -279,6 +359,8 @@ class StokesFlow:
             mu = rheology.ufl_viscosity(_Scaled(law, self.mu_ref), u)
         F = (2.0 * mu * ufl.inner(ufl.sym(ufl.grad(u)), ufl.sym(ufl.grad(v))) * self.dx
              - p * ufl.div(v) * self.dx - q * ufl.div(u) * self.dx)
+        if self._slip_terms:
+            F = F + self._slip_form(u, v)
         J = ufl.derivative(F, self.w, ufl.TrialFunction(self.W))
         return F, J
 
@@ -337,7 +419,11 @@ class StokesFlow:
             a = (2.0 * mu * ufl.inner(ufl.sym(ufl.grad(u)), ufl.sym(ufl.grad(v))) * self.dx
                  - p * ufl.div(v) * self.dx - q * ufl.div(u) * self.dx)
             zero = fem.Constant(self.mesh, np.zeros(2, dtype=PETSc.ScalarType))
-            self._linear = (mu, fem.form(a), fem.form(ufl.inner(zero, v) * self.dx))
+            L = ufl.inner(zero, v) * self.dx
+            if self._slip_terms:
+                a = a + self._slip_form(u, v, wall=False)
+                L = L - self._slip_form(ufl.as_vector([0.0, 0.0]), v)
+            self._linear = (mu, fem.form(a), fem.form(L))
         _, a_form, L_form = self._linear
         A = fpetsc.assemble_matrix(a_form, bcs=self.bcs)
         A.assemble()
@@ -452,8 +538,24 @@ class StokesFlow:
         snes.setFunction(residual, b)
         snes.setJacobian(jacobian, A)
         x = compat.petsc_vector(w)
-        solvers.solve_nonlinear(snes, x)
-        self.snes_iterations += snes.getIterationNumber()
+        # Tolerances: the configured rtol is relative to the first (cold) solve's initial
+        # residual; later solves from a nearby state (warm FS1 iterations, continuation steps)
+        # stop at the same absolute level instead of chasing rtol·(their small initial
+        # residual) into round-off, which failed the line search and fell back to the
+        # continuation (module docstring).
+        if self._tolerances is None:
+            self._tolerances = snes.getTolerances()[:2]
+        rtol, atol = self._tolerances
+        if self._reference_residual is not None:
+            snes.setTolerances(rtol=rtol, atol=max(atol, rtol * self._reference_residual))
+        snes.setConvergenceHistory()
+        try:
+            solvers.solve_nonlinear(snes, x)
+        finally:
+            self.snes_iterations += snes.getIterationNumber()
+            history = snes.getConvergenceHistory()[0]
+            if self._reference_residual is None and len(history):
+                self._reference_residual = float(history[0])
         w.x.scatter_forward()
 
     def destroy(self):
