@@ -552,6 +552,8 @@ class FibreSolverTable:
     factor of 0 takes the scene's default for the dimension (:mod:`fenicsvoid.fibre.scene`).
     ``petsc`` and ``snes`` are tables of PETSc options (without prefix) for the linear Stokes
     solver (``fenicsvoid_fibre_stokes_``) and the nonlinear one (``fenicsvoid_fibre_snes_``).
+    ``linear`` selects the Newtonian unit-solution solver: ``"lu"`` (default) or ``"iterative"``
+    (MINRES + block AMG/pressure-mass preconditioner; ``"iterative-gamg"``, ``"iterative-hypre"``).
     """
 
     dimension: int = 0
@@ -567,8 +569,12 @@ class FibreSolverTable:
     continuation_step: float = _field(0.2, unit="-")
     petsc: tuple = _field((), kind="options")
     snes: tuple = _field((), kind="options")
+    linear: str = "lu"
 
     def __post_init__(self):
+        if self.linear not in ("lu", "iterative", "iterative-hypre", "iterative-gamg"):
+            raise _Invalid("linear", "'lu', 'iterative', 'iterative-hypre' or 'iterative-gamg'",
+                           self.linear)
         if self.dimension not in (0, 2, 3):
             raise _Invalid("dimension", "2, 3 or 0 (from [particle] shape)", self.dimension)
         for key in ("domain_factor", "h_tip", "h_surface", "h_far", "h_outer", "growth"):

@@ -20,6 +20,7 @@ Choices left open by the spec and the style guide:
 from petsc4py import PETSc
 
 __all__ = ["SolverError", "default_direct_options", "default_snes_options", "check_collective",
+           "saddle_point_options", "saddle_point_solver",
            "check_ksp", "check_snes", "configure", "linear_solver", "nonlinear_solver",
            "prefix", "solve", "solve_nonlinear"]
 
@@ -217,3 +218,89 @@ def check_collective(comm, error):
         if message is not None:
             raise RuntimeError(f"rank {rank}: {message}" if comm.size > 1 else message)
 
+
+
+def saddle_point_options(velocity_pc="hypre"):
+    """Options of an iterative saddle-point solve: MINRES + block-diagonal fieldsplit.
+
+    The velocity block is preconditioned by one AMG V-cycle (``gamg`` with the near-nullspace
+    composed on its index set, or ``hypre`` BoomerAMG), the pressure block by Jacobi on the
+    (viscosity-weighted) pressure mass matrix that the caller puts in the preconditioning
+    matrix. Tolerances are relative to the preconditioned right-hand side.
+
+    Args:
+        velocity_pc: ``"gamg"`` or ``"hypre"``.
+
+    Returns:
+        dict of options (without prefix); the split names are ``u`` and ``p``.
+    """
+    opts = {"ksp_type": "minres", "ksp_rtol": 1e-8, "ksp_atol": 1e-30, "ksp_max_it": 2000,
+            "ksp_error_if_not_converged": True,
+            "pc_type": "fieldsplit", "pc_fieldsplit_type": "additive",
+            "fieldsplit_u_ksp_type": "preonly", "fieldsplit_u_pc_type": velocity_pc,
+            "fieldsplit_p_ksp_type": "preonly", "fieldsplit_p_pc_type": "jacobi"}
+    if velocity_pc == "gamg":
+        opts.update({"fieldsplit_u_pc_gamg_type": "agg", "fieldsplit_u_pc_gamg_threshold": 0.02,
+                     "fieldsplit_u_pc_gamg_square_graph": 1,
+                     "fieldsplit_u_mg_levels_ksp_type": "chebyshev",
+                     "fieldsplit_u_mg_levels_pc_type": "jacobi",
+                     "fieldsplit_u_mg_levels_ksp_max_it": 2})
+    elif velocity_pc == "hypre":
+        opts.update({"fieldsplit_u_pc_hypre_type": "boomeramg",
+                     "fieldsplit_u_pc_hypre_boomeramg_strong_threshold": 0.5,
+                     "fieldsplit_u_pc_hypre_boomeramg_coarsen_type": "HMIS",
+                     "fieldsplit_u_pc_hypre_boomeramg_interp_type": "ext+i",
+                     "fieldsplit_u_pc_hypre_boomeramg_P_max": 4,
+                     "fieldsplit_u_pc_hypre_boomeramg_agg_nl": 1})
+    else:
+        raise ValueError(f"velocity_pc: expected 'gamg' or 'hypre', found {velocity_pc!r}")
+    return opts
+
+
+def saddle_point_solver(A, P, comm, options_prefix, fields, near_nullspace=None, options=None,
+                        velocity_pc="hypre"):
+    """An iterative KSP for a saddle point ``A`` with the block preconditioning matrix ``P``.
+
+    The fields are given as PETSc index sets (global rows of A); the first is the velocity,
+    whose near-nullspace (e.g. rigid-body modes, in the order of its index set) is composed
+    on its index set, where PCFieldSplit passes it on to the velocity block's AMG. The KSP is
+    set up (AMG hierarchy built) before the options are removed from the database, since the
+    sub-solvers read their options only then. One set-up serves any number of right-hand sides.
+
+    Args:
+        A: the assembled operator.
+        P: the assembled preconditioning matrix (velocity block and pressure mass matrix).
+        comm: the communicator of A.
+        options_prefix: explicit prefix (:func:`prefix`).
+        fields: ``[("u", is_u), ("p", is_p)]``.
+        near_nullspace: a ``PETSc.NullSpace`` of the velocity block, or None.
+        options: user options overriding :func:`saddle_point_options`.
+        velocity_pc: default velocity preconditioner (``"gamg"`` or ``"hypre"``).
+
+    Returns:
+        The set-up ``PETSc.KSP``.
+    """
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOperators(A, P)
+    opts = saddle_point_options(velocity_pc)
+    opts.update(options or {})
+    for key in list(opts):
+        if key.endswith("error_if_not_converged"):
+            opts[key] = True
+    if near_nullspace is not None:
+        fields[0][1].compose("nearnullspace", near_nullspace)
+    ksp.setOptionsPrefix(options_prefix)
+    database = PETSc.Options()
+    for key, value in opts.items():
+        database[f"{options_prefix}{key}"] = _value(value)
+    try:
+        pc = ksp.getPC()
+        pc.setType(opts.get("pc_type", "fieldsplit"))
+        if pc.getType() == "fieldsplit":
+            pc.setFieldSplitIS(*fields)
+        ksp.setFromOptions()
+        ksp.setUp()  # PCFieldSplit creates its sub-solvers here, reading their options
+    finally:
+        for key in opts:
+            del database[f"{options_prefix}{key}"]
+    return ksp

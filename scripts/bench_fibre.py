@@ -23,6 +23,12 @@ Jeffery (spec 05 §10 table), both for the P1 vertex value (``tip_error_p1``) an
 surface pressure (``tip_error``, :class:`fenicsvoid.fibre.stokes.SurfaceTraction`). Rungs 3d-c
 and 3d-d refine only the tips, for the tip-pressure convergence curve.
 
+``--linear iterative`` (or ``iterative-gamg``) solves the 3D unit problems by MINRES with the
+block preconditioner of :func:`fenicsvoid.fibre.stokes.block_solver` (AMG on the velocity, the
+pressure mass matrix on the Schur block; one set-up for the 14 right-hand sides) instead of LU;
+the rows then carry the Krylov iterations of each unit solve, ``factor_time`` is the assembly +
+AMG set-up, and ``setup_cpu`` the CPU seconds of mesh + set-up + unit solves (max over ranks).
+
 Solver options (``--petsc KEY=VALUE ...``) go to the unit-solution solver of every rung, e.g.
 ``mat_mumps_icntl_7=5`` (METIS ordering; 0 AMD, 3 SCOTCH, 4 PORD, 7 automatic),
 ``mat_mumps_icntl_28=2 mat_mumps_icntl_29=1`` (parallel PT-SCOTCH analysis),
@@ -94,6 +100,9 @@ def _wall(comm, start):
 PETSC_OPTIONS = {}
 """Linear-solver options of every rung (``--petsc KEY=VALUE``), e.g. MUMPS orderings."""
 
+LINEAR = {2: "lu", 3: "lu"}
+"""Unit-solution solver per dimension (``--linear``: lu, iterative, iterative-gamg)."""
+
 
 def _build(comm, dim, m, sizes):
     """Mesh, problem and superposition; returns them with the mesh and setup wall times."""
@@ -102,7 +111,7 @@ def _build(comm, dim, m, sizes):
     pm = geometry.particle_mesh(comm, axes, m * R_E, sizes)
     mesh_time = _wall(comm, start)
     problem = stokes.StokesProblem(pm)
-    sup = stokes.Superposition(problem, options=PETSC_OPTIONS or None)
+    sup = stokes.Superposition(problem, options=PETSC_OPTIONS or None, linear=LINEAR[dim])
     return problem, sup, mesh_time, _wall(comm, start)
 
 
@@ -197,13 +206,17 @@ def rung_2d(comm, name, m, tip, surface, far, growth, *, gnf_max_dofs=math.inf):
 def rung_3d(comm, name, m, tip, surface, far, growth):
     """Coarse 3D rung: one unit-solution set; rate errors at φ = 0, π/2, tip error at π/4."""
     sizes = geometry.MeshSizes(tip=tip, surface=surface, far=far, growth=growth)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     problem, sup, mesh_time, setup_time = _build(comm, 3, m, sizes)
     axes = np.array([R_E, 1.0, 1.0])
     out = {"name": name, "dim": 3, "domain_factor": m, "h_tip": tip, "h_surface": surface,
            "h_far": far, "growth": growth, "cells": problem.pmesh.n_cells,
            "dofs": problem.dofs, "mesh_time": mesh_time, "factor_time": sup.factor_time,
-           "solve_time": sup.solve_time, "setup_time": setup_time}
+           "solve_time": sup.solve_time, "setup_time": setup_time, "linear": sup.linear,
+           "iterations": [int(n) for n in sup.iterations],
+           # the orbit by superposition: the unit solves plus microseconds per RK4 stage
+           "orbit_time": setup_time - mesh_time,
+           "setup_cpu": comm.allreduce(time.process_time() - cpu, op=MPI.MAX)}
     for label, phi in (("0", 0.0), ("_pi2", 0.5 * math.pi), ("_pi4", 0.25 * math.pi)):
         Z = kinematics.rotation_matrix(phi, -0.5 * math.pi, 0.0)
         L_loc = kinematics.local_gradient(SHEAR3, Z)
@@ -302,6 +315,8 @@ def main(argv=None):
                         help="run only these rungs (names from the ladders, e.g. 2d-d 3d-a)")
     parser.add_argument("--gnf-max-dofs", type=float, default=40_000,
                         help="measure the shear-thinning step only on rungs up to this size")
+    parser.add_argument("--linear", default="lu", choices=stokes.LINEAR_SOLVERS,
+                        help="unit-solution solver of the 3D rungs (2D always LU)")
     parser.add_argument("--petsc", nargs="+", default=[], metavar="KEY=VALUE",
                         help="linear-solver options of the unit solutions, e.g. "
                              "mat_mumps_icntl_7=5 mat_mumps_icntl_35=1")
@@ -311,6 +326,7 @@ def main(argv=None):
         if not sep or not key:
             parser.error(f"--petsc: expected KEY=VALUE, found {item!r}")
         PETSC_OPTIONS[key] = value
+    LINEAR[3] = args.linear
     comm = MPI.COMM_WORLD
     out = Path(args.out)
     if comm.rank == 0:
@@ -336,7 +352,7 @@ def main(argv=None):
                 print(json.dumps(rows[-1]), flush=True)
     if comm.rank == 0 and rows:
         print(_table(rows))
-        doc = {"ranks": comm.size, "petsc_options": PETSC_OPTIONS,
+        doc = {"ranks": comm.size, "petsc_options": PETSC_OPTIONS, "linear": LINEAR,
                "dolfinx": ".".join(map(str, compat.dolfinx_version())),
                "python": platform.python_version(), "machine": platform.machine(),
                "cpus": os.cpu_count(), "load_average": os.getloadavg(), "dt": DT,

@@ -118,7 +118,8 @@ def build(case, comm):
     axes = (s.r_e, 1.0) if dim == 2 else (s.r_e, 1.0, 1.0)
     pm = geometry.particle_mesh(comm, axes, m * s.r_e, sizes, order=case.solver.geometry_order)
     problem = stokes.StokesProblem(pm, quadrature_degree=case.solver.quadrature_degree)
-    sup = stokes.Superposition(problem, options=dict(case.solver.petsc))
+    sup = stokes.Superposition(problem, options=dict(case.solver.petsc),
+                               linear=case.solver.linear)
     return s, m, problem, sup
 
 

@@ -59,8 +59,10 @@ import numpy as np
 from fenicsvoid import compat, solvers
 from fenicsvoid.fibre import geometry
 
-__all__ = ["FROZEN_LU_OPTIONS", "NonlinearStokes", "ScaledLaw", "StokesProblem",
-           "Superposition", "SurfaceTraction", "far_field_basis", "rigid_modes"]
+__all__ = ["FROZEN_LU_OPTIONS", "LINEAR_SOLVERS", "NonlinearStokes", "ScaledLaw",
+           "StokesProblem",
+           "Superposition", "SurfaceTraction", "block_solver", "far_field_basis",
+           "rigid_modes", "rigid_near_nullspace", "velocity_index_sets"]
 
 
 def rigid_modes(dim):
@@ -411,29 +413,173 @@ def _stokes_forms(problem, law):
     return F, J
 
 
+LINEAR_SOLVERS = ("lu", "iterative", "iterative-hypre", "iterative-gamg")
+"""Linear solvers of :class:`Superposition`: LU, or MINRES + block preconditioner
+(:func:`block_solver`; ``iterative`` = ``iterative-hypre``, BoomerAMG on the velocity block,
+``iterative-gamg`` GAMG with the rigid-body near-nullspace).
+
+Measured (3D r_e = 6 spheroid, 59k DOFs, one unit solve to rtol 1e-8, serial CPU seconds on
+a loaded 2-core machine): block-diagonal MINRES with BoomerAMG 2.2 s set-up + 13 s solve
+(136 iterations), with GAMG 6 s + 14 s (143); GAMG with 4 Chebyshev sweeps 120 iterations,
+no cheaper; lower-triangular FGMRES 181–186 iterations; the vector Laplacian instead of the
+strain block 174; an inner CG(GAMG) velocity solve 113 outer iterations at 5× the cost. The
+iteration count is flat in the velocity preconditioner and nearly flat in the mesh (120 at 7k
+DOFs for rtol 1e-10), so the pressure-mass Schur approximation on the graded mesh sets it.
+The same 59k-DOF mesh by MUMPS: 51.5 CPU s for the factorisation and all 14 back-substitutions,
+against ~184 CPU s for 14 iterative unit solves (3.6× more). With LU growing about as N²
+(spec 05 §10: 83 s at 250k DOFs) and MINRES as N, the cross-over is near 10⁶ DOFs, where
+MUMPS no longer fits in memory; so LU stays the default in 2D and 3D, and the iterative path
+is for meshes beyond LU's memory (O(N) storage)."""
+
+
+def velocity_index_sets(problem):
+    """PETSc index sets of the owned velocity and pressure rows of the mixed space.
+
+    PCFieldSplit needs sorted sets; ``order`` maps them back to the collapsed spaces: entry i
+    of the velocity block is the owned V value ``order[i]`` (used for the near-nullspace). The
+    velocity set gets block size d when every node's d components are consecutive rows.
+
+    Returns:
+        ``(is_u, is_p, order)``.
+    """
+    W, comm, dim = problem.W, problem.comm, problem.dim
+    imap = W.dofmap.index_map
+    bs = W.dofmap.index_map_bs
+    owned = imap.size_local * bs
+    offset = imap.local_range[0] * bs
+    sets = []
+    for space, to_w, block in ((problem.V, problem.V_to_W, dim), (problem.Q, problem.Q_to_W, 1)):
+        n = space.dofmap.index_map.size_local * space.dofmap.index_map_bs
+        rows = np.asarray(to_w, dtype=np.int64)[:n]
+        if np.any(rows >= owned):
+            raise RuntimeError("mixed space: an owned sub-space dof maps to a ghost row")
+        order = np.argsort(rows, kind="stable")
+        rows = rows[order]
+        index_set = PETSc.IS().createGeneral((rows + offset).astype(PETSc.IntType), comm=comm)
+        if block > 1:
+            nodes = order.reshape(-1, block) // block if n % block == 0 else None
+            blocked = nodes is not None and bool(np.all(nodes == nodes[:, :1])) and \
+                bool(np.all(np.diff(rows.reshape(-1, block), axis=1) == 1))
+            if comm.allreduce(blocked, op=MPI.LAND):
+                index_set.setBlockSize(block)
+            velocity_order = order
+        sets.append(index_set)
+    return sets[0], sets[1], velocity_order
+
+
+def rigid_near_nullspace(problem, order):
+    """Orthonormal rigid-body modes of the velocity block (GAMG's near-nullspace).
+
+    Args:
+        problem: :class:`StokesProblem`.
+        order: the velocity ``order`` of :func:`velocity_index_sets`.
+
+    Returns:
+        A ``PETSc.NullSpace`` of 3 (2D) or 6 (3D) vectors.
+    """
+    from dolfinx import fem
+
+    V = problem.V
+    n = V.dofmap.index_map.size_local * V.dofmap.index_map_bs
+    f = fem.Function(V)
+    vectors = []
+    for mode in rigid_modes(problem.dim):
+        f.interpolate(mode)
+        vec = PETSc.Vec().createMPI((n, PETSc.DECIDE), comm=problem.comm)
+        vec.setArray(f.x.array[:n][order])
+        for other in vectors:  # Gram–Schmidt (twice is enough for 6 vectors)
+            vec.axpy(-vec.dot(other), other)
+        for other in vectors:
+            vec.axpy(-vec.dot(other), other)
+        vec.scale(1.0 / vec.norm())
+        vectors.append(vec)
+    return PETSc.NullSpace().create(vectors=vectors, comm=problem.comm)
+
+
+def block_solver(problem, A, options=None, *, velocity_pc="hypre", viscosity=1.0,
+                 velocity_block="strain"):
+    """MINRES with a block-diagonal preconditioner for the Taylor–Hood matrix A (set up).
+
+    Preconditioning matrix ``P = diag(K, M_p/μ)``: K the viscous block ``∫ 2μ D(u):D(v)`` of
+    (5.101) with the same boundary conditions as A (one AMG V-cycle; GAMG gets the rigid-body
+    near-nullspace), and the viscosity-weighted pressure mass matrix ``∫ p q/μ`` (Jacobi), the
+    standard spectrally equivalent approximation of the Schur complement ``B K⁻¹ Bᵀ``; the
+    pinned pressure row (BC2) is the identity in both. A and P are symmetric (Dirichlet rows
+    and columns removed), so MINRES applies. One set-up (the AMG hierarchy) serves every
+    right-hand side.
+
+    Args:
+        problem: :class:`StokesProblem`.
+        A: the assembled matrix of (5.101) with ``problem.bcs``.
+        options: PETSc options over :func:`fenicsvoid.solvers.saddle_point_options`
+            (prefix ``fenicsvoid_fibre_stokes_``).
+        velocity_pc: ``"gamg"`` or ``"hypre"``.
+        viscosity: μ of the viscous block and the pressure weight (UFL expression or number).
+        velocity_block: ``"strain"`` (K as in A) or ``"laplacian"`` (``∫ μ ∇u:∇v``, spectrally
+            equivalent to K on the homogeneous Dirichlet space by Korn's inequality, and
+            friendlier to scalar AMG).
+
+    Returns:
+        ``(ksp, P)``: the set-up ``PETSc.KSP`` and its preconditioning matrix.
+    """
+    import ufl
+    from dolfinx import fem
+    from dolfinx.fem import petsc as fpetsc
+
+    pr = problem
+    u, p = ufl.TrialFunctions(pr.W)
+    v, q = ufl.TestFunctions(pr.W)
+    mu = viscosity
+    if velocity_block == "strain":
+        a_u = 2.0 * mu * ufl.inner(ufl.sym(ufl.grad(u)), ufl.sym(ufl.grad(v))) * pr.dx
+    elif velocity_block == "laplacian":
+        a_u = mu * ufl.inner(ufl.grad(u), ufl.grad(v)) * pr.dx
+    else:
+        raise ValueError(f"velocity_block: expected 'strain' or 'laplacian', found "
+                         f"{velocity_block!r}")
+    a_p = a_u + (1.0 / mu) * p * q * pr.dx
+    P = fpetsc.assemble_matrix(fem.form(a_p), bcs=pr.bcs)
+    P.assemble()
+    is_u, is_p, order = velocity_index_sets(pr)
+    nsp = rigid_near_nullspace(pr, order) if velocity_pc == "gamg" else None
+    ksp = solvers.saddle_point_solver(A, P, pr.comm, solvers.prefix("fibre", "stokes"),
+                                      [("u", is_u), ("p", is_p)], nsp, options,
+                                      velocity_pc=velocity_pc)
+    return ksp, P
+
+
 class Superposition:
     """Newtonian unit solutions on one factorisation (spec 05 §5 (b)); collective.
 
     Args:
         problem: :class:`StokesProblem`.
         options: PETSc options for the linear solver (prefix ``fenicsvoid_fibre_stokes_``).
+        linear: ``"lu"`` (one factorisation) or ``"iterative"`` (MINRES with the block
+            preconditioner of :func:`block_solver`, one AMG set-up; ``"iterative-gamg"``
+            for GAMG instead of BoomerAMG on the velocity block), see :data:`LINEAR_SOLVERS`.
         traction_options: PETSc options of the surface-traction solve (:class:`SurfaceTraction`).
 
     Attributes:
         surface: the :class:`SurfaceTraction` (recovered pressure nodes, their extremes).
         resistance: R (n_rigid, n_rigid), force in mode k per unit velocity in mode j.
         far_forces: F_L (n_rigid, n_basis): force in mode k of far-field basis m, particle fixed.
-        factor_time: wall time of assembly + factorisation (s, max over ranks).
-        solve_time: mean wall time of one back-substitution (s).
+        factor_time: wall time of assembly + factorisation, or of assembly + preconditioner
+            set-up for the iterative solver (s, max over ranks).
+        solve_time: mean wall time of one back-substitution or iterative solve (s).
+        iterations: Krylov iterations of each unit solve (1 each for LU).
     """
 
-    def __init__(self, problem, *, options=None, traction_options=None):
+    def __init__(self, problem, *, options=None, traction_options=None, linear="lu"):
         import ufl
         from dolfinx import fem
         from dolfinx.fem import petsc as fpetsc
 
         from fenicsvoid import rheology
 
+        if linear not in LINEAR_SOLVERS:
+            raise ValueError(f"linear: expected one of {LINEAR_SOLVERS}, found {linear!r}")
+        self.linear = linear
+        self.iterations = []
         self.problem = pr = problem
         dim = pr.dim
         F, _ = _stokes_forms(pr, rheology.Newtonian(1.0))
@@ -447,8 +593,13 @@ class Superposition:
         A = fpetsc.assemble_matrix(self.a_form, bcs=pr.bcs)
         A.assemble()
         self.A = A
-        self.ksp = solvers.linear_solver(A, pr.comm, solvers.prefix("fibre", "stokes"), options)
-        self.ksp.setUp()
+        if linear == "lu":
+            self.ksp = solvers.linear_solver(A, pr.comm, solvers.prefix("fibre", "stokes"),
+                                             options)
+            self.ksp.setUp()
+        else:
+            self.ksp, self.P = block_solver(pr, A, options,
+                                            velocity_pc=linear.partition("-")[2] or "hypre")
         self.factor_time = pr.comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
         n_rigid = 3 if dim == 2 else 6
         self.basis = far_field_basis(dim)
@@ -495,6 +646,7 @@ class Superposition:
         b = pr.rhs(pr.bcs, self.a_form)
         w = fem.Function(pr.W)
         solvers.solve(self.ksp, b, compat.petsc_vector(w))
+        self.iterations.append(self.ksp.getIterationNumber())
         w.x.scatter_forward()
         b.destroy()
         return w

@@ -1,0 +1,85 @@
+# SPDX-License-Identifier: MIT
+"""Iterative Taylor–Hood solver (MINRES + block AMG / pressure-mass preconditioner) against LU.
+
+The unit solutions of the Newtonian superposition (spec 05 §5 (b)) by
+:func:`fenicsvoid.fibre.stokes.block_solver` must give the LU answer to solver tolerance: the
+resistance matrix, the far-field forces, the force-free angular velocity and the surface
+pressure of a coarse 3D spheroid in a ball (BoomerAMG on the velocity block; one set-up serves
+all 14 right-hand sides), and one unit solve with GAMG and the rigid-body near-nullspace;
+serial and on 2 ranks.
+"""
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from fenicsvoid import compat, kinematics
+from fenicsvoid.fibre import geometry, stokes
+
+R_E = 2.0
+# coarse: R = 5a, h = 0.7b on the particle
+SIZES = geometry.MeshSizes(tip=0.7, surface=0.7, far=3.0, growth=0.8)
+RTOL = 1e-10  # MINRES, relative to the preconditioned right-hand side
+
+
+@pytest.fixture(scope="module")
+def problem():
+    pm = geometry.spheroid_in_ball(MPI.COMM_WORLD, R_E, 1.0, 5 * R_E, SIZES)
+    return stokes.StokesProblem(pm)
+
+
+@pytest.fixture(scope="module")
+def lu(problem):
+    return stokes.Superposition(problem)
+
+
+def _max(comm, values):
+    return comm.allreduce(float(np.abs(values).max()) if values.size else 0.0, op=MPI.MAX)
+
+
+def test_iterative_unit_solutions_equal_lu(problem, lu):
+    """Resistance, far-field forces, Ψ̇ and surface p of MINRES (BoomerAMG) equal LU.
+
+    With rtol 1e-10 on the preconditioned residual (about 120 iterations per unit solve,
+    nearly independent of the mesh: 136 at 59k DOFs for 1e-8) the differences are rounding
+    of that tolerance; 1e-7 of each quantity's scale leaves room for the condition number.
+    """
+    it = stokes.Superposition(problem, linear="iterative", options={"ksp_rtol": RTOL})
+    assert it.linear == "iterative" and len(it.iterations) == 14
+    assert all(1 < n < 1000 for n in it.iterations)
+    scale = np.abs(lu.resistance).max()
+    np.testing.assert_allclose(it.resistance, lu.resistance, rtol=0, atol=1e-7 * scale)
+    np.testing.assert_allclose(it.far_forces, lu.far_forces, rtol=0,
+                               atol=1e-7 * np.abs(lu.far_forces).max())
+    comm = problem.comm
+    L = kinematics.deviatoric(kinematics.velocity_gradient("SS"))
+    for phi in (0.0, 0.25 * np.pi, 0.5 * np.pi):
+        Z = kinematics.rotation_matrix(phi, -0.5 * np.pi, 0.0)
+        L_loc = kinematics.local_gradient(L, Z)
+        np.testing.assert_allclose(it.velocity(L_loc), lu.velocity(L_loc), rtol=0, atol=1e-7)
+        p_it, p_lu = it.surface_pressure(L_loc), lu.surface_pressure(L_loc)
+        assert _max(comm, p_it - p_lu) <= 1e-6 * max(_max(comm, p_lu), 1.0)
+
+
+def test_gamg_near_nullspace_solve_equals_lu(problem, lu):
+    """GAMG on the velocity block with the rigid-body near-nullspace: one unit solve = LU.
+
+    The near-nullspace vectors are the rigid modes in the (sorted) velocity-block order; they
+    are orthonormal, and the solution of the rotation unit problem equals LU's.
+    """
+    is_u, _, order = stokes.velocity_index_sets(problem)
+    nsp = stokes.rigid_near_nullspace(problem, order)
+    vecs = nsp.getVecs()
+    gram = np.array([[a.dot(b) for b in vecs] for a in vecs])
+    np.testing.assert_allclose(gram, np.eye(6), atol=1e-12)
+    ksp, _ = stokes.block_solver(problem, lu.A, {"ksp_rtol": RTOL}, velocity_pc="gamg")
+    problem.set_far_field(np.zeros((3, 3)))
+    problem.set_rigid(np.eye(6)[5])
+    b = problem.rhs(problem.bcs, lu.a_form)
+    x = lu.A.createVecRight()
+    ksp.solve(b, x)
+    assert ksp.getConvergedReason() > 0
+    ref = compat.petsc_vector(lu.rigid[5])
+    x.axpy(-1.0, ref)
+    assert x.norm() <= 1e-7 * ref.norm()
