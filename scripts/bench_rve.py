@@ -44,6 +44,7 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=1e-6, fraction=0.1):
     """All ten load cases on an n³ sphere RVE; timings, iterations and effective moduli."""
     labels = generator.centred_sphere(n, fraction).astype(np.int32)
     c = float(labels.mean())
+    c0 = time.process_time()
     t0 = time.perf_counter()
     vm = voxel_mesh(comm, labels, cell=cell)
     t_mesh = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
@@ -53,6 +54,7 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=1e-6, fraction=0.1):
     t0 = time.perf_counter()
     cond = solve_conduction(vm, KAPPA, degree=degree, method="cg", rtol=rtol)
     t_cond = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+    cpu = comm.allreduce(time.process_time() - c0, op=MPI.SUM)
     fit = effective.fit_stiffness(mech.stress, mech.strain)
     _, alpha = effective.cte_from_stress(mech.thermal_stress, mech.delta_T, fit["C_full"])
     kappa, _ = effective.conductivity_from_flux(cond.flux, cond.gradient)
@@ -64,7 +66,8 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=1e-6, fraction=0.1):
     return {"n": n, "cell": cell, "degree": degree, "rtol": rtol, "c": c,
             "dofs_displacement": mech.dofs, "dofs_temperature": cond.dofs,
             "mesh_s": t_mesh, "elastic_s": t_mech, "conduction_s": t_cond,
-            "total_s": t_mesh + t_mech + t_cond, "elastic_times": mech.times,
+            "total_s": t_mesh + t_mech + t_cond, "cpu_s_all_ranks": cpu,
+            "elastic_times": mech.times,
             "conduction_times": cond.times, "iterations_elastic": mech.iterations,
             "iterations_conduction": cond.iterations, "peak_rss_mb": _peak_mb(comm),
             "C_full": fit["C_full"].tolist(), "K": mag["K"], "G": mag["G"], "E": mag["E"],
@@ -73,16 +76,24 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=1e-6, fraction=0.1):
                                      "kappa": mag["kappa"] / k_mg - 1}}
 
 
-def rtol_study(comm, n, rtols=(1e-4, 1e-6, 1e-8, 1e-10, 1e-12)):
-    """Change of C_eff (max entry, relative to max|C|) and κ_eff against rtol = 1e-12."""
+def rtol_study(comm, n, rtols=(1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 1e-8, 1e-10, 1e-12)):
+    """Change of C_eff and κ_eff against rtol = 1e-12.
+
+    ``C_change`` is the largest entry change relative to max|C|, ``C_change_entrywise`` the
+    largest relative change of the nine orthotropic entries (each against itself).
+    """
     rows = [rung(comm, n, rtol=r) for r in rtols]
     ref_C, ref_k = np.array(rows[-1]["C_full"]), rows[-1]["kappa"]
+    mask = np.zeros((6, 6), bool)
+    mask[:3, :3] = True
+    mask[3, 3] = mask[4, 4] = mask[5, 5] = True
     out = []
     for r in rows:
+        dC = np.abs(np.array(r["C_full"]) - ref_C)
         out.append({"rtol": r["rtol"], "elastic_s": r["elastic_s"],
                     "iterations": r["iterations_elastic"],
-                    "C_change": float(np.abs(np.array(r["C_full"]) - ref_C).max()
-                                      / np.abs(ref_C).max()),
+                    "C_change": float(dC.max() / np.abs(ref_C).max()),
+                    "C_change_entrywise": float((dC[mask] / np.abs(ref_C[mask])).max()),
                     "kappa_change": abs(r["kappa"] / ref_k - 1)})
     return out
 
@@ -141,7 +152,8 @@ def main():
             if comm.rank == 0:
                 e = row["error_vs_mori_tanaka"]
                 print(f"{cell[:3]} P{degree} N={n:3d} dofs={row['dofs_displacement']:8d} "
-                      f"total {row['total_s']:7.1f} s (elastic {row['elastic_s']:6.1f}, "
+                      f"total {row['total_s']:7.1f} s, cpu {row['cpu_s_all_ranks']:7.1f} s "
+                      f"(elastic {row['elastic_s']:6.1f}, "
                       f"conduction {row['conduction_s']:5.1f}) its {row['iterations_elastic'][0]}"
                       f"/{row['iterations_conduction'][0]} RSS {row['peak_rss_mb']:7.0f} MB | "
                       f"vs MT: K {100 * e['K']:+.2f} % G {100 * e['G']:+.2f} % "
@@ -160,7 +172,8 @@ def main():
         if comm.rank == 0:
             for r in doc["rtol_study"]:
                 print(f"rtol {r['rtol']:.0e}: elastic {r['elastic_s']:.1f} s, its "
-                      f"{r['iterations'][0]}, C change {r['C_change']:.2e}, κ change "
+                      f"{r['iterations'][0]}, C change {r['C_change']:.2e} (entrywise "
+                      f"{r['C_change_entrywise']:.2e}), κ change "
                       f"{r['kappa_change']:.2e}")
     if comm.rank == 0:
         out = Path(args.out)

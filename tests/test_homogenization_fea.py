@@ -212,16 +212,20 @@ def test_continuous_fibre_conductivity():
 
 
 def test_serial_equals_parallel():
-    """The same RVE on one rank (COMM_SELF) and on all ranks gives the same C, α and κ."""
+    """The same RVE on one rank (COMM_SELF) and on all ranks gives the same C, α and κ.
+
+    All ranks first, so that the forms are compiled once, collectively: on COMM_SELF first both
+    ranks compile the same forms into one JIT cache at the same time, and on a heavily loaded
+    machine one rank once failed there (suspected cache race, not reproduced)."""
     labels = _random_labels((4, 5, 6), 11)
     phases = [MATRIX, FIBRE, soft_void(MATRIX, 1e-4)]
     results = []
-    for comm in (MPI.COMM_SELF, MPI.COMM_WORLD):
+    for comm in (MPI.COMM_WORLD, MPI.COMM_SELF):
         vm = voxel_mesh(comm, labels)
         mech = solve_mechanics(vm, phases, method="lu")
         cond = solve_conduction(vm, [KAPPA_M, KAPPA_F, 1e-4 * KAPPA_M], method="lu")
         results.append((mech.stress, mech.thermal_stress, cond.flux))
-    for serial, parallel in zip(*results, strict=True):
+    for parallel, serial in zip(*results, strict=True):
         assert _rel(parallel, serial) < EXACT
 
 

@@ -6,8 +6,9 @@ T = Ĝ·x + T̃ with T̃ periodic (:mod:`.periodic`), and (§2.3, eq. 4.28 in fl
     ∫_Ω κ (Ĝ + ∇T̃) · ∇w dΩ = 0   for all periodic w.
 
 Case k imposes Ĝ = т e_k (eq. 4.26). The heat flux q = −κ∇T (eq. 4.29) and the gradient are
-volume-averaged over all cells (eq. 4.32); κ̂ = −Q̂ Ĝ⁻¹ (eq. 4.35) is formed by the caller
-(:mod:`.effective`), from the columns returned here.
+volume-averaged over all cells (eq. 4.32; ⟨q⟩ is linear in T̃: one dot product per component
+with a vector assembled once, :class:`.periodic.LinearAverages`); κ̂ = −Q̂ Ĝ⁻¹ (eq. 4.35) is
+formed by the caller (:mod:`.effective`), from the columns returned here.
 
 Choices the spec leaves open:
 
@@ -25,7 +26,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fenicsvoid.homogenization.periodic import ConstrainedSystem, choose_defaults, periodic_space
+from fenicsvoid.homogenization.periodic import (
+    ConstrainedSystem,
+    LinearAverages,
+    choose_defaults,
+    periodic_space,
+    phase_volumes,
+)
 from fenicsvoid.homogenization.voxel_mesh import phase_indicators
 
 __all__ = ["ConductionResult", "solve_conduction", "GRADIENT"]
@@ -116,7 +123,18 @@ def solve_conduction(vm, conductivities, *, degree=1, method="auto", rtol=1e-6, 
     Th = fem.Function(space.mpc.function_space)
     grad_total = ufl.grad(Th) + G
     q = -sum(c * ufl.dot(Kp, grad_total) for c, Kp in zip(chi, K, strict=True))
-    q_forms = [fem.form(q[i] * dx) for i in range(3)]
+    t1 = time.perf_counter()
+    # ⟨q⟩ = −(1/|Ω|)(Σ_p K_p ∫χ_p ∇T̃ + Σ_p |Ω_p| K_p Ĝ): one assembled vector per component
+    q_lin = LinearAverages(V, [-sum(c * ufl.dot(Kp, ufl.grad(w))[i]
+                                    for c, Kp in zip(chi, K, strict=True)) * dx
+                               for i in range(3)])
+    vol_p = phase_volumes(chi, comm)
+    t_avg_setup = time.perf_counter() - t1
+
+    def flux_average(fluct):
+        const = -sum(v_p * (Kp.value @ G.value) for v_p, Kp in zip(vol_p, K, strict=True))
+        return (q_lin(fluct) + const) / vm.volume
+
     g_forms = [fem.form(grad_total[i] * dx) for i in range(3)]
     e_form = [fem.form(ufl.inner(q, grad_total) * dx)]
 
@@ -125,12 +143,12 @@ def solve_conduction(vm, conductivities, *, degree=1, method="auto", rtol=1e-6, 
         return comm.allreduce(local, op=MPI.SUM) / vm.volume
 
     flux, grad, energy = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3)
-    t_avg = 0.0
+    t_avg = t_avg_setup
     for k in range(3):
         G.value[:] = gradient * np.eye(3)[k]
         system.solve(Th)
         t1 = time.perf_counter()
-        flux[:, k] = scale * average(q_forms)
+        flux[:, k] = scale * flux_average(Th)
         if diagnostics:
             grad[:, k] = average(g_forms)
             energy[k] = scale * average(e_form)[0]

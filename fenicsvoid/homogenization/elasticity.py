@@ -8,8 +8,10 @@ Spec 04 §2.3–2.8. The displacement is split ``u = ε̂·x + ũ`` with ũ peri
 
 with ε̂ = ε·e_j (Voigt, engineering shear; eq. 4.4 symmetrised, E5) and ΔT = 0 in the six
 mechanical cases, ε̂ = 0 and ΔT = 65 K in the expansion case (eqs. 4.22–4.25). The volume averages
-σ̂ = (1/|Ω|)∫σ dΩ and ε̂ = (1/|Ω|)∫ε dΩ (eq. 4.6) are ``assemble_scalar`` + allreduce over all
-cells including voids. One matrix serves all seven right-hand sides (§2.13).
+σ̂ = (1/|Ω|)∫σ dΩ and ε̂ = (1/|Ω|)∫ε dΩ (eq. 4.6) are taken over all cells including voids;
+σ̂ is linear in ũ, so it is one dot product per component with a vector assembled once
+(:class:`.periodic.LinearAverages`), not a volume integral per case. One matrix serves all seven
+right-hand sides (§2.13).
 
 Choices the spec leaves open:
 
@@ -27,7 +29,11 @@ Choices the spec leaves open:
   at 1e-10 (36), relative to max|C|. The voxel discretisation error is O(h): +5.6 %, +3.5 %,
   +2.8 % in G at 16³, 24³, 32³ (against the dilute-sphere closed form; about +1.6 % at 64³,
   spec §7), so 1e-6 keeps the solver error five orders below it at 28 % fewer iterations than
-  1e-8. Tests that need "exact" use LU or rtol ≤ 1e-10 (spec V1).
+  1e-8. At 24³ (same RVE, 2 ranks; largest change of the nine orthotropic entries, each
+  against itself, and of α_eff): rtol 1e-6 → 5.8e-8, α 1.0e-7 (28 iterations); 3e-6 → 7.6e-8,
+  3.2e-7 (26); 1e-5 → 2.5e-7, 1.7e-6 (24); 3e-5 → 1.1e-6, 6.5e-6 (21); 1e-4 → 7.7e-6, 1.9e-5
+  (17.5). So rtol 1e-5 would still hold |ΔC_ij|/|C_ij| < 1e-6 for 14 % fewer iterations.
+  Tests that need "exact" use LU or rtol ≤ 1e-10 (spec V1).
 * Strain magnitude ε = 0.25 and ΔT = 65 K as in the text (L1060, L1145); the problem is linear
   (E19), so they cancel in C_eff and α_eff.
 """
@@ -39,7 +45,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fenicsvoid.homogenization import tensors
-from fenicsvoid.homogenization.periodic import ConstrainedSystem, choose_defaults, periodic_space
+from fenicsvoid.homogenization.periodic import (
+    ConstrainedSystem,
+    LinearAverages,
+    choose_defaults,
+    periodic_space,
+    phase_volumes,
+)
 from fenicsvoid.homogenization.voxel_mesh import phase_indicators
 
 __all__ = ["ElasticPhase", "MechanicalResult", "soft_void", "solve_mechanics",
@@ -225,7 +237,19 @@ def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=N
     total = _eps_mandel(u) + E_hat
     sigma = sum(c * ufl.dot(Mp, total - dT * ap) for c, Mp, ap in zip(chi, M, alpha, strict=True))
     volume = vm.volume
-    sig_forms = [fem.form(sigma[i] * dx) for i in range(6)]
+    t1 = time.perf_counter()
+    # ⟨σ⟩ = (1/|Ω|)(Σ_p M_p ∫χ_p ε(ũ) + Σ_p |Ω_p| M_p (ε̂ − ΔT α_p)): one vector per component
+    sig_lin = LinearAverages(V, [sum(c * ufl.dot(Mp, _eps_mandel(v))[i]
+                                     for c, Mp in zip(chi, M, strict=True)) * dx
+                                 for i in range(6)])
+    vol_p = phase_volumes(chi, comm)
+    t_avg_setup = time.perf_counter() - t1
+
+    def stress_average(fluct):
+        const = sum(w * (Mp.value @ (E_hat.value - float(dT.value) * ap.value))
+                    for w, Mp, ap in zip(vol_p, M, alpha, strict=True))
+        return (sig_lin(fluct) + const) / volume
+
     eps_forms = [fem.form(total[i] * dx) for i in range(6)]
     # σ:ε with the mechanical strain ε − αΔT would not be Hill–Mandel's; use the total strain
     energy_form = [fem.form(ufl.inner(sigma, total) * dx)]
@@ -235,7 +259,7 @@ def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=N
         return comm.allreduce(local, op=MPI.SUM) / volume
 
     stress, strain_avg, energy = np.zeros((6, 6)), np.zeros((6, 6)), np.zeros(7)
-    t_avg = 0.0
+    t_avg = t_avg_setup
     fields = {}
     cases = [(strain * np.eye(6)[j], 0.0) for j in range(6)] + [(np.zeros(6), delta_T)]
     th_stress = th_strain = None
@@ -244,7 +268,7 @@ def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=N
         dT.value = d_t
         system.solve(u)
         t1 = time.perf_counter()
-        s_m = average(sig_forms)
+        s_m = stress_average(u)
         if diagnostics:
             e_m = average(eps_forms)
             energy[j] = scale * average(energy_form)[0]

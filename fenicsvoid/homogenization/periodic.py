@@ -192,7 +192,16 @@ class ConstrainedSystem:
         self.ksp = PETSc.KSP().create(space.V.mesh.comm)
         self.ksp.setOperators(self.A)
         self.options = solvers.configure(self.ksp, options_prefix, defaults, options)
-        self.ksp.setUp()
+        # GAMG creates its level smoothers in KSPSetUp and reads their options (mg_levels_*,
+        # mg_coarse_*) only then: keep the options in the database until after setUp
+        database = PETSc.Options()
+        for key, value in self.options.items():
+            database[f"{options_prefix}{key}"] = solvers._value(value)
+        try:
+            self.ksp.setUp()
+        finally:
+            for key in self.options:
+                del database[f"{options_prefix}{key}"]
         self.setup_time = _max_time(space.V.mesh.comm, time.perf_counter() - t0)
         self.iterations = []
         self.solve_times = []
@@ -242,6 +251,56 @@ class ConstrainedSystem:
         self.b.destroy()
 
 
+class LinearAverages:
+    """Volume integrals of fields linear in the fluctuation, as one assembled vector each.
+
+    A volume average such as ⟨σ⟩ (eq. 4.6) or ⟨q⟩ (eq. 4.32) is ``(1/|Ω|)(ℓ_i(ũ) + c_i)`` with
+    ℓ_i a linear functional of ũ and c_i a constant of the load case. ℓ_i(ũ) = r_i · ũ with
+    ``r_i = assemble_vector(ℓ_i(v))`` over *all* dofs of the unconstrained space (slaves
+    included, which back-substitution has set), so the averages of a solve are one small dense
+    product ``R ũ`` plus an allreduce instead of one volume integral per component and case.
+    The result equals ``assemble_scalar`` of the same integrand to round-off.
+
+    Args:
+        V: the unconstrained space of the test functions in ``forms``.
+        forms: UFL linear forms ℓ_i(v), one per component.
+    """
+
+    def __init__(self, V, forms):
+        from petsc4py import PETSc
+
+        from dolfinx import fem
+        from dolfinx.fem import petsc as fpetsc
+
+        self.comm = V.mesh.comm
+        self.n = V.dofmap.index_map.size_local * V.dofmap.index_map_bs
+        rows = []
+        for f in forms:
+            vec = fpetsc.assemble_vector(fem.form(f))
+            vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            rows.append(np.array(vec.getArray(readonly=True)[:self.n]))
+            vec.destroy()
+        self.R = np.array(rows).reshape(len(forms), self.n)
+
+    def __call__(self, u):
+        """Global ``R ũ`` for Function ``u`` (on the constrained or the original space)."""
+        imap = u.function_space.dofmap.index_map
+        if imap.size_local * u.function_space.dofmap.index_map_bs != self.n:
+            raise ValueError(f"LinearAverages: expected {self.n} owned dofs, found "
+                             f"{imap.size_local * u.function_space.dofmap.index_map_bs}")
+        return self.comm.allreduce(self.R @ u.x.array[:self.n], op=_sum())
+
+
+def phase_volumes(chi, comm):
+    """|Ω_p| = ∫ χ_p dΩ of each DG0 phase indicator (global)."""
+    import ufl
+    from dolfinx import fem
+
+    local = np.array([fem.assemble_scalar(fem.form(c * ufl.dx(c.function_space.mesh)))
+                      for c in chi])
+    return comm.allreduce(local, op=_sum())
+
+
 def _max_time(comm, seconds):
     from mpi4py import MPI
 
@@ -250,6 +309,16 @@ def _max_time(comm, seconds):
 
 def iterative_defaults(rtol, *, elasticity):
     """CG + GAMG defaults (spec 04 §7 prototype: threshold 0.01, Chebyshev/Jacobi smoothing).
+
+    The elasticity matrix from ``dolfinx_mpc.assemble_matrix`` already carries block size 3, so
+    GAMG aggregates nodes, not components, with the six rigid-body modes. Measured at 24³
+    (sphere c = 0.1, contrast 90, 2 ranks, CPU s per rank for set-up | two solves, iterations):
+    threshold 0.01: 1.6 | 4.3 (28); 0.02: 1.4 | 3.5 (27); −1 (no dropping): 1.3 | 5.7 (43);
+    Chebyshev sweeps 1: 1.4 | 4.0 (40), 3: 1.4 | 4.0 (24); unsmoothed aggregation
+    (agg_nsmooths 0) with one sweep: 0.5 | 5.8 (67). These CPU times were taken on a loaded
+    machine and repeat to about ±20 %; within that the variants tie, except for the clearly
+    worse no-dropping and unsmoothed ones, so the prototype's set stays. The per-iteration cost
+    is memory-bound matrix traffic (spec 04 §7).
 
     Args:
         rtol: relative residual tolerance of CG (see :mod:`.elasticity` for its justification).
