@@ -3,8 +3,12 @@
 
 Every solver gets an explicit, unique options prefix ``fenicsvoid_<scene>_<solver>_``. Its
 options are the module defaults, updated with the user's dict, with ``*_error_if_not_converged``
-on; they are written into the global ``PETSc.Options()`` database under the prefix, read by
-``setFromOptions()``, and deleted again so that no option leaks into another solver.
+on; they are written into the global ``PETSc.Options()`` database under the prefix and read by
+``setFromOptions()``. They stay there until the next :func:`configure` under the same prefix,
+which first removes every option left under it, so nothing leaks from one solver into the next
+of the same name: options read only at set-up (MUMPS' ``mat_mumps_icntl_*`` in the symbolic
+factorisation, GAMG's ``mg_levels_*``, fieldsplit sub-solvers, an SNES's inner solver at its
+first solve) would otherwise be silently ignored.
 
 Choices left open by the spec and the style guide:
 
@@ -20,9 +24,9 @@ Choices left open by the spec and the style guide:
 from petsc4py import PETSc
 
 __all__ = ["SolverError", "default_direct_options", "default_snes_options", "check_collective",
-           "saddle_point_options", "saddle_point_solver",
-           "check_ksp", "check_snes", "configure", "linear_solver", "nonlinear_solver",
-           "prefix", "solve", "solve_nonlinear"]
+           "saddle_point_options", "saddle_point_solver", "check_ksp", "check_snes",
+           "clear_options", "configure", "linear_solver", "nonlinear_solver", "prefix", "solve",
+           "solve_nonlinear"]
 
 
 class SolverError(RuntimeError):
@@ -69,8 +73,16 @@ def _value(value):
     return value
 
 
+def clear_options(options_prefix):
+    """Remove every option under ``options_prefix`` from the global PETSc database."""
+    database = PETSc.Options()
+    for key in list(database.getAll()):
+        if key.startswith(options_prefix):
+            del database[key]
+
+
 def configure(obj, options_prefix, defaults, user=None):
-    """Set a KSP or SNES from options under a prefix, then remove the options again.
+    """Set a KSP or SNES from options under a prefix (kept until the prefix is configured again).
 
     Args:
         obj: a ``PETSc.KSP`` or ``PETSc.SNES``.
@@ -86,19 +98,15 @@ def configure(obj, options_prefix, defaults, user=None):
     for key in list(opts):
         if key.endswith("error_if_not_converged"):
             opts[key] = True
+    clear_options(options_prefix)
     database = PETSc.Options()
     obj.setOptionsPrefix(options_prefix)
     for key, value in opts.items():
         database[f"{options_prefix}{key}"] = _value(value)
-    try:
-        obj.setFromOptions()
-        if isinstance(obj, PETSc.SNES):
-            # make sure the inner KSP/PC read their options now, before they are deleted
-            obj.getKSP().setFromOptions()
-            obj.getKSP().getPC().setFromOptions()
-    finally:
-        for key in opts:
-            del database[f"{options_prefix}{key}"]
+    obj.setFromOptions()
+    if isinstance(obj, PETSc.SNES):
+        obj.getKSP().setFromOptions()
+        obj.getKSP().getPC().setFromOptions()
     return opts
 
 
