@@ -1072,8 +1072,12 @@ class MultiscaleTable:
     feature_fea: bool = True
     critical_pressure: float = _field(-101325.0, unit="Pa")
     rtol: float = _field(1e-8, unit="-")
+    corner_radius: float = _field(0.05, unit="D")
 
     def __post_init__(self):
+        if not (math.isfinite(self.corner_radius) and self.corner_radius >= 0):
+            raise _Invalid("corner_radius", "a non-negative radius in units of D (spec 07 §1.7)",
+                           self.corner_radius)
         if self.n_streamlines < 4:
             raise _Invalid("n_streamlines", "an integer ≥ 4 (ψ4 is a feature streamline)",
                            self.n_streamlines)

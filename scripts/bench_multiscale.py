@@ -20,8 +20,18 @@ solver's flow) the benchmark measures
 * scaling: the FEA ensemble on one rank (COMM_SELF, rank 0) against all ranks (split);
 * the effective-domain chain on the fine mesh: θ_s(m) for m = 2.5 … 5 against Eq. 7.7 and m.
 
+``--lip-study 50,100,200`` instead runs the lip-refinement study of spec 07 §1.7 on the main
+job's macro flow: for each lip mesh size h_corner = D/k (the contact point at h_corner/3, the
+deposition default), the free-surface flow, the streamlines and the Jeffery path on every
+streamline are recomputed, and the edge streamlines ψ1/ψN (the ones passing closest to the
+lips) and the global minimum are reported with and without the nodes inside the D/20 corner
+disks, together with the largest ‖L‖ sampled on each edge streamline (over all its nodes, and
+over the nodes outside the two lip disks) and its closest approach to a lip. Minima that
+converge under refinement are discretisation-independent; minima that grow like the stick-slip
+stress (~ r^(−1/2) at the distance the streamline passes) are not.
+
 Run from the tree root: ``mpirun -n 2 .venv/bin/python scripts/bench_multiscale.py [--out DIR]
-[--flow NAME|module:function] [--streamlines N] [--quick] [--no-gnf]``. Writes
+[--flow NAME|module:function] [--streamlines N] [--quick] [--no-gnf] [--lip-study K1,K2,…]``. Writes
 ``DIR/bench_multiscale.json`` and ``DIR/bench_multiscale.png`` (rank 0) and prints a table.
 """
 
@@ -57,17 +67,103 @@ def make_flow(name, comm):
     if name == "poiseuille":
         return af.PoiseuilleChannel(5.08e-3, 0.024, 20e-3, viscosity=MU, comm=comm)
     if name == "deposition":       # the main job's macro flow (computed free surface)
-        from fenicsvoid import cases
         from fenicsvoid.deposition import scene as deposition
 
-        case = cases.load_case(Path(__file__).resolve().parent.parent / "cases"
-                               / "lsam_multiscale.toml")
-        return deposition.macro_flow(deposition.solve(case, comm))
+        return deposition.macro_flow(deposition.solve(main_case(), comm))
     module, _, func = name.partition(":")
     if not func:
         raise SystemExit(f"--flow: expected stagnation, poiseuille, deposition or module:function, "
                          f"found {name!r}")
     return getattr(importlib.import_module(module), func)(comm)
+
+
+def main_case(**solver):
+    """The main job's case (``cases/lsam_multiscale.toml``) with ``[solver]`` keys replaced."""
+    import dataclasses
+
+    from fenicsvoid import cases
+
+    case = cases.load_case(Path(__file__).resolve().parent.parent / "cases"
+                           / "lsam_multiscale.toml")
+    if not solver:
+        return case
+    tables = dict(case.tables)
+    tables["solver"] = dataclasses.replace(case.solver, **solver)
+    return dataclasses.replace(case, tables=tables)
+
+
+def lip_study(comm, divisors, n_lines, out):
+    """Edge-streamline minima against the lip mesh size h_corner = D/k (spec 07 §1.7)."""
+    from fenicsvoid.coupling import pressure_bounds as pb
+    from fenicsvoid.coupling import scene as ms
+    from fenicsvoid.deposition import scene as deposition
+
+    rows = []
+    for k in divisors:
+        case = main_case()
+        D = case.geometry.capillary_width
+        case = main_case(h_corner=D / k, h_contact=D / (3 * k))
+        cpu0 = time.process_time()
+        sol, t_macro = timed(comm, lambda case=case: deposition.solve(case, comm))
+        flow = deposition.macro_flow(sol)
+        macro = deposition.summary_results(case, sol)
+        corners = ms.singular_points(sol)
+        radius = case.multiscale.corner_radius * D
+        lines, t_sl = timed(comm, lambda flow=flow: sl.streamlines(flow, n_lines, strict=False))
+        done = [ln for ln in lines if ln.status == "exit"]
+        jef, t_j = timed(comm, lambda done=done: ensemble.fibre_ensemble(done, comm,
+                                                                         viscosity=MU)[0])
+        summ = {ln.label: pb.streamline_summary(h, ln, corners=corners, corner_radius=radius)
+                for ln, h in zip(done, jef, strict=True)}
+        cpu = comm.allreduce(time.process_time() - cpu0, op=MPI.SUM)
+        edge = {}
+        for ln in done:
+            if ln.label not in ("psi1", f"psi{n_lines}"):
+                continue
+            r = summ[ln.label]
+            dist = np.min(np.linalg.norm(ln.x[:, None, :] - corners[None, :2], axis=2), axis=1)
+            norm = np.linalg.norm(ln.L, axis=(1, 2))
+            edge[ln.label] = {
+                "p_fibre_min": r["p_fibre_min"], "min_in_corner": r["min_in_corner"],
+                "corner_distance_at_min": r["corner_distance_at_min"],
+                "p_fibre_min_outside_corners": r["p_fibre_min_outside_corners"],
+                "lip_distance_min": float(dist.min()), "L_max": float(norm.max()),
+                "L_max_outside_corners": float(norm[dist >= radius].max())
+                if (dist >= radius).any() else None}
+        allmin = min(summ.values(), key=lambda r: r["p_fibre_min"])
+        outs = [r for r in summ.values() if r["p_fibre_min_outside_corners"] is not None]
+        outmin = min(outs, key=lambda r: r["p_fibre_min_outside_corners"])
+        rows.append({"h_corner_over_D": 1.0 / k, "dofs": macro["dofs"],
+                     "free_surface_iterations": macro["free_surface_iterations"],
+                     "kinematic_residual": macro["kinematic_residual"],
+                     "max_shear_rate": macro["max_shear_rate"],
+                     "max_shear_rate_outside_corners": macro["max_shear_rate_outside_corners"],
+                     "streamlines_exit": len(done), "macro_time": t_macro,
+                     "streamline_time": t_sl, "jeffery_time": t_j, "cpu_time": cpu,
+                     "global_p_fibre_min": allmin["p_fibre_min"],
+                     "global_min_streamline": allmin["label"],
+                     "global_min_in_corner": allmin["min_in_corner"],
+                     "global_p_fibre_min_outside_corners":
+                         outmin["p_fibre_min_outside_corners"],
+                     "global_min_outside_corners_streamline": outmin["label"],
+                     "edge": edge})
+        if comm.rank == 0:
+            e = " ".join(f"{lab}: {v['p_fibre_min'] * 1e-6:.3f}/"
+                         f"{(v['p_fibre_min_outside_corners'] or 0) * 1e-6:.3f} MPa "
+                         f"(in corner {v['min_in_corner']}, ‖L‖max {v['L_max']:.0f}/"
+                         f"{v['L_max_outside_corners'] or 0:.0f} 1/s, lip dist "
+                         f"{v['lip_distance_min'] * 1e6:.0f} µm)" for lab, v in edge.items())
+            print(f"h_corner = D/{k}: {macro['dofs']} dofs, macro {t_macro:.1f} s, global min "
+                  f"{allmin['p_fibre_min'] * 1e-6:.3f} MPa ({allmin['label']}), outside corners "
+                  f"{outmin['p_fibre_min_outside_corners'] * 1e-6:.3f} MPa "
+                  f"({outmin['label']}); {e}; CPU {cpu:.0f} s", flush=True)
+    if comm.rank == 0:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "bench_multiscale_lips.json").write_text(json.dumps(
+            {"ranks": comm.size, "streamlines": n_lines, "study": rows}, indent=2,
+            default=float))
+    return rows
 
 
 def timed(comm, fn):
@@ -93,8 +189,13 @@ def main():
     parser.add_argument("--streamlines", type=int, default=22)
     parser.add_argument("--quick", action="store_true", help="coarse FEA meshes only")
     parser.add_argument("--no-gnf", action="store_true")
+    parser.add_argument("--lip-study", default=None,
+                        help="comma-separated k: lip mesh sizes h_corner = D/k (only this study)")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
+    if args.lip_study:
+        lip_study(comm, [int(k) for k in args.lip_study.split(",")], args.streamlines, args.out)
+        return
     rank0 = comm.rank == 0
     report = {"flow": args.flow, "ranks": comm.size, "streamlines": args.streamlines}
 
@@ -145,13 +246,31 @@ def main():
         law = rheology.PowerLaw(consistency=MU * rate_ref ** 0.5, power_index=0.5,
                                 regularisation_rate=1e-3 * rate_ref)
         stride = max(1, (len(line.t) - 1) // 20)
-        hist, t_g = timed(comm, lambda: fea.along_streamline_gnf(line, law, theta0=[0.0],
-                                                                 stride=stride))
         newt = fea.along_streamline(line, theta0=[0.0], viscosity=MU, stride=stride)
-        report["gnf"] = {"time_per_streamline_angle": t_g, "rk4_steps": len(hist.t) - 1,
-                         "snes_iterations": hist.info["snes_iterations"],
-                         "dp_min_gnf": float(hist.dp_min.min()),
-                         "dp_min_newtonian": float(newt.dp_min.min())}
+        # warm-start and tolerance variants against the plain warm start at tight tolerances
+        variants = {"plain": {"predictor": False},
+                    "predictor": {"predictor": True},
+                    "predictor_loose": {"predictor": True, "torque_tolerance": 1e-6,
+                                        "options": {"snes_rtol": 1e-6, "snes_atol": 1e-8}}}
+        report["gnf"] = {"rk4_steps": None, "dp_min_newtonian": float(newt.dp_min.min()),
+                         "variants": {}}
+        base = None
+        for name, kw in variants.items():
+            cpu0 = time.process_time()
+            hist, t_g = timed(comm, lambda kw=kw: fea.along_streamline_gnf(
+                line, law, theta0=[0.0], stride=stride, **kw))
+            cpu = comm.allreduce(time.process_time() - cpu0, op=MPI.SUM)
+            base = hist if base is None else base
+            report["gnf"]["rk4_steps"] = len(hist.t) - 1
+            report["gnf"]["variants"][name] = {
+                "time_per_streamline_angle": t_g, "cpu_time": cpu,
+                "snes_iterations": hist.info["snes_iterations"],
+                "outer_iterations": hist.info["outer_iterations"], "solves": hist.info["solves"],
+                "dp_min_gnf": float(hist.dp_min.min()),
+                "theta_difference": float(np.max(np.abs(hist.theta - base.theta))),
+                "dp_min_relative_difference": float(np.max(np.abs(hist.dp_min - base.dp_min))
+                                                    / np.max(np.abs(base.dp_min)))}
+        report["gnf"].update(report["gnf"]["variants"]["predictor"])
 
     chain_m = (2.5, 3.0, 3.5, 4.0, 4.5, 5.0)
     chain, t_c = timed(comm, lambda: ed.effective_domain(comm, m_values=chain_m, sizes=sizes))
@@ -174,9 +293,13 @@ def main():
         print(f"FEA ensemble: {report['fea_ensemble_time']}")
         if "gnf" in report:
             g = report["gnf"]
-            print(f"GNF FEA n = 0.5: {g['time_per_streamline_angle']:.1f} s per streamline "
-                  f"per angle ({g['rk4_steps']} RK4 steps), ΔP_min {g['dp_min_gnf']:.4g} Pa vs "
-                  f"Newtonian {g['dp_min_newtonian']:.4g} Pa")
+            for name, v in g["variants"].items():
+                print(f"GNF FEA n = 0.5 ({name}): {v['time_per_streamline_angle']:.1f} s wall, "
+                      f"{v['cpu_time']:.1f} s CPU per streamline per angle ({g['rk4_steps']} RK4 "
+                      f"steps, {v['solves']} solves, {v['outer_iterations']} outer, "
+                      f"{v['snes_iterations']} SNES iterations), ΔP_min {v['dp_min_gnf']:.4g} Pa "
+                      f"(Newtonian {g['dp_min_newtonian']:.4g} Pa); vs plain: θ "
+                      f"{v['theta_difference']:.2g} rad, ΔP {v['dp_min_relative_difference']:.2g}")
         print(f"effective domain: θ_s {np.round(chain['theta_s'], 4).tolist()} vs (7.7) "
               f"{np.round(chain['theta_s_fit'], 4).tolist()}; m = {chain['domain_factor']:.3f} "
               f"(7.9: {chain['domain_factor_fit']:.3f})")

@@ -147,3 +147,46 @@ def test_homogeneous_streamline_reproduces_the_fibre_scene_orbit():
     ext = fea.problem.extremes(fea.sup.surface_pressure(L_end))
     assert hist.dp_min[0, -1] == pytest.approx(ext["min"], rel=1e-10)
     assert hist.dp_max[0, -1] == pytest.approx(ext["max"], rel=1e-10)
+
+
+def test_shear_thinning_homogeneous_streamline_is_the_fibre_scene_run():
+    """n = 0.5, constant L along a straight streamline: the shear-thinning FEA path (outer Newton
+    at every RK4 stage, Newtonian-shifted warm start; measured 41 outer iterations for 17 stage
+    solves, i.e. the predictor lands within one Newton step) equals the fibre scene's shear-thinning
+    run with the same L, mesh and RK4 step (plain warm start) to solver tolerance."""
+    from fenicsvoid import cases, kinematics
+    from fenicsvoid.fibre import scene as fibre_scene
+
+    case = cases.parse_case({
+        "scene": "fibre", "title": "n = 0.5 reference",
+        "particle": {"shape": "ellipse", "aspect_ratio": R_E, "semi_minor": 7e-6,
+                     "orientation": [0.4, -math.pi / 2, 0.0]},
+        "fluid": {"model": "power_law", "consistency": 1.0e4, "power_index": 0.5},
+        "solver": {"domain_factor": 2.0, "h_tip": COARSE_NEAR.tip,
+                   "h_surface": COARSE_NEAR.surface, "h_far": COARSE_NEAR.far,
+                   "growth": COARSE_NEAR.growth},
+        "time": {"t_end": 2.0, "dt": 0.5}, "output": {"figures": False}}, "<test>")
+    ref = fibre_scene.run(case, MPI.COMM_WORLD)
+    law = fibre_scene.setup(case).law.law          # the scene's power law (its regularisation)
+    fea = fibre_fem.FibreFEA(MPI.COMM_WORLD, radius_factor=2.0, sizes=COARSE_NEAR,
+                             semi_major=R_E * 7e-6)
+    L_ss = kinematics.in_plane_gradient(kinematics.velocity_gradient("SS"))
+    flow = af.LinearFlow(L_ss, ((1.0, 0.0), (0.0, 0.0)), 10.0)
+    seeds = sl.seed_inlet(flow, 1, centreline=False)
+    line = sl.sample(flow, seeds, sl.trace(flow, seeds.points, t_max=2.0), dt_out=0.1)[0]
+    assert np.mean(line.gamma_dot) == pytest.approx(1.0, rel=1e-12)   # γ̇_ref = the scene's γ̇_c
+    stride = int(round(0.5 / (line.t[1] - line.t[0])))                 # the scene's dt = 0.5
+    hist = fea.along_streamline_gnf(line, law, theta0=[0.4], stride=stride)
+    h = ref.history
+    np.testing.assert_allclose(hist.t, h["t"], rtol=1e-12, atol=1e-12)
+    # torque tolerance 1e-8 μ γ̇ a² on both runs: θ' agrees to ~1e-8, θ to ~1e-8 after 4 steps
+    np.testing.assert_allclose(hist.theta[0], h["phi"], atol=1e-7)
+    np.testing.assert_allclose(hist.theta_rate[0], h["phi_rate"], atol=1e-7)
+    # surface pressures: the same converged fields (SNES rtol 1e-10) → relative 1e-6
+    np.testing.assert_allclose(hist.p_min[0], h["p_min"], rtol=1e-6)
+    np.testing.assert_allclose(hist.p_max[0], h["p_max"], rtol=1e-6)
+    # and the law was really shear-thinning: θ' is close to the Newtonian one in 2D
+    # (dissertation L4494–4512) but the pressure scale is not μ_ref γ̇ of a Newtonian fluid
+    newt = fea.along_streamline(line, theta0=[0.4], viscosity=law.reference_viscosity(1.0),
+                                stride=stride)
+    assert np.max(np.abs(hist.p_min[0] - newt.p_min[0])) > 1e-2 * np.max(np.abs(newt.p_min))

@@ -79,3 +79,31 @@ def test_options_errors():
         scene.MultiscaleOptions(n_streamlines=2)
     with pytest.raises(ValueError, match="domain_factor"):
         scene.MultiscaleOptions(domain_factor=1.5)
+    with pytest.raises(ValueError, match="corner_radius"):
+        scene.MultiscaleOptions(corner_radius=-0.1)
+
+
+def test_corner_flags(result):
+    """Spec 07 §1.7: minima within the corner radius of a singular point are flagged and the
+    minimum without them is the minimum over the remaining nodes; no singular points → none."""
+    r = result.results
+    assert r["corner_points"] == [] and r["corner_flagged_streamlines"] == []
+    assert r["global_p_fibre_min_outside_corners"] == r["global_p_fibre_min"]
+    assert r["global_min_in_corner"] is False
+    f = result.figure
+    h = next(h for h in f["jeffery"] if h.label == "psi1")
+    line = f["by_label"]["psi1"]
+    plain = pb.streamline_summary(h, line)
+    corner = np.array([plain["x_at_min"]]) + [[1e-5, 0.0]]      # 10 µm beside the minimum
+    radius = 1e-4
+    row = pb.streamline_summary(h, line, corners=corner, corner_radius=radius)
+    assert row["p_fibre_min"] == plain["p_fibre_min"]          # the existing key is kept
+    assert row["min_in_corner"] and row["corner_distance_at_min"] == pytest.approx(1e-5)
+    far = np.linalg.norm(h.x - corner, axis=1) >= radius
+    assert 0 < far.sum() < len(far) and row["corner_fraction"] == pytest.approx(1 - far.mean())
+    assert row["p_fibre_min_outside_corners"] == h.p_min[:, far].min()
+    assert row["p_fibre_min_outside_corners"] >= row["p_fibre_min"]   # (a flat plateau here)
+    assert np.linalg.norm(np.subtract(row["x_at_min_outside_corners"], corner[0])) >= radius
+    none = pb.streamline_summary(h, line, corners=corner, corner_radius=0.0)
+    assert not none["min_in_corner"]
+    assert none["p_fibre_min_outside_corners"] == plain["p_fibre_min"]

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+import numpy as np
 import pytest
 
 from fenicsvoid import cases, cli
@@ -51,6 +52,21 @@ def test_summary_contract_and_files(run):
         assert set(ROW) <= set(r)
         assert r["p_fibre_min"] < r["p_fibre_max"]
     assert doc["global_p_fibre_min"] == min(r["p_fibre_min"] for r in rows)
+    # spec 07 §1.7: the lips (∓D/2, H_g) and the contact point are the singular points; the
+    # global minimum without the nodes in their D/20 disks is the minimum of the rows' own
+    corners = doc["corner_points"]
+    assert len(corners) == 3 and doc["corner_radius"] == pytest.approx(3.17e-3 / 20, rel=1e-12)
+    np.testing.assert_allclose(corners[:2], [[-1.585e-3, 1.2e-3], [1.585e-3, 1.2e-3]],
+                               rtol=1e-9)
+    assert corners[2][1] == pytest.approx(0.0, abs=1e-12)     # on the substrate
+    outside = [r["p_fibre_min_outside_corners"] for r in rows]
+    assert doc["global_p_fibre_min_outside_corners"] == min(outside)
+    assert doc["global_p_fibre_min_outside_corners"] >= doc["global_p_fibre_min"]
+    for r in rows:
+        assert r["min_in_corner"] == (r["corner_distance_at_min"] < doc["corner_radius"])
+        if not r["min_in_corner"]:
+            assert r["p_fibre_min_outside_corners"] == r["p_fibre_min"]
+    assert doc["corner_flagged_streamlines"] == [r["label"] for r in rows if r["min_in_corner"]]
     assert doc["deposition"]["mass_balance_error"] < 1e-12      # FS0 carries Q exactly
     assert doc["deposition"]["bead_height"] == pytest.approx(1.2e-3, rel=1e-12)
     if MPI.COMM_WORLD.rank == 0:

@@ -16,9 +16,16 @@ the angular velocity (1/s) and the pressure (Pa = μ × rate) unchanged.
   combination of the unit pressures (``far_p``, ``rigid_p``, gauges), and its extremes over the
   distributed surface dofs are reduced over the communicator once per path.
 * **Shear-thinning**: the outer Newton of :class:`NonlinearStokes` (SNES at given rotation,
-  Newton on the torque) at every RK4 stage, warm-started from the previous stage; non-
-  dimensionalised with a fixed reference rate per streamline, γ̇_ref = the mean of γ̇_ψ over the
-  path (``ScaledLaw(law, γ̇_ref)``; the law is then evaluated at the true local rate).
+  Newton on the torque) at every RK4 stage; non-dimensionalised with a fixed reference rate per
+  streamline, γ̇_ref = the mean of γ̇_ψ over the path (``ScaledLaw(law, γ̇_ref)``; the law is
+  then evaluated at the true local rate). Warm start (``predictor=True``): the previous stage's
+  solution w_prev and rotation ω_prev, shifted by the *Newtonian* response to the change of
+  the far field and of the rotation, ``w0 = w_prev + w_N(L, ω0) − w_N(L_prev, ω_prev)`` with
+  ``ω0 = ω_prev + ω_N(L) − ω_N(L_prev)`` (ω_N the superposition's torque-free rotation; w_N
+  linear in the boundary data, so w0 satisfies the new Dirichlet data exactly and the SNES
+  starts at the new far field). In 2D the shear-thinning θ' stays close to the Newtonian one
+  (dissertation L4494–4512), so ω0 is nearly converged and most stages need one outer
+  iteration. ``predictor=False`` is the plain warm start (previous w and ω).
 
 Choices the spec leaves open:
 
@@ -191,8 +198,16 @@ class FibreFEA:
             min_at_tip=frames.at_tip(x_min, self.a), max_at_tip=frames.at_tip(x_max, self.a),
             semi_axes=(self.a, self.b), info=info)
 
+    def _newtonian_array(self, L_loc, omega):
+        """Values of the superposed Newtonian solution w_N(L_loc, (0, 0, ω)) (local array)."""
+        c = self.coefficients(L_loc)
+        out = omega * self.sup.rigid[2].x.array
+        for ck, wk in zip(c, self.sup.far, strict=True):
+            out = out + ck * wk.x.array
+        return out
+
     def along_streamline_gnf(self, line, law, *, theta0=None, stride=1, options=None,
-                             torque_tolerance=1e-8):
+                             torque_tolerance=1e-8, predictor=True):
         """Shear-thinning FEA along a streamline: outer Newton at every RK4 stage (collective).
 
         Args:
@@ -202,6 +217,7 @@ class FibreFEA:
             stride: RK4 step in sampling intervals.
             options: SNES options (prefix ``fenicsvoid_fibre_snes_``).
             torque_tolerance: outer-Newton tolerance relative to μ_ref γ̇_ref a².
+            predictor: Newtonian-shifted warm start of w and ω (module docstring).
 
         Returns:
             :class:`fenicsvoid.coupling.frames.FibreHistory` (``model = "fea_gnf"``).
@@ -220,19 +236,30 @@ class FibreFEA:
                                      torque_tolerance=torque_tolerance * self.r_e ** 2)
         path = frames.GradientPath(line.t, line.L)
         start = time.perf_counter()
-        warm = {"omega": None, "w": None}
+        warm = {"omega": None, "w": None, "L": None, "omega_n": None}
         thetas, rates, exts = [], [], []
+        outer = []
 
         def solve(L2, theta):
             L_loc = kinematics.local_gradient(L2, orbits.planar_rotation(theta)) / rate_ref
-            omega0 = warm["omega"] if warm["omega"] is not None else \
-                self.velocity(L_loc)[2:3]
-            omega, w, _ = gnf.solve(L_loc, np.atleast_1d(omega0), warm["w"])
-            warm["omega"], warm["w"] = omega, w
+            omega_n = float(self.velocity(L_loc)[2])
+            guess = warm["w"]
+            if warm["omega"] is None:
+                omega0 = omega_n
+            elif not predictor:
+                omega0 = float(warm["omega"][0])
+            else:
+                omega0 = float(warm["omega"][0]) + omega_n - warm["omega_n"]
+                guess = warm["w"].copy()
+                guess.x.array[:] += self._newtonian_array(L_loc, omega0) - \
+                    self._newtonian_array(warm["L"], float(warm["omega"][0]))
+            omega, w, its = gnf.solve(L_loc, np.atleast_1d(omega0), guess)
+            outer.append(its)
+            warm.update(omega=omega, w=w, L=L_loc, omega_n=omega_n)
             return float(omega[0]) * rate_ref, w
 
         for th0 in theta0:
-            warm["omega"], warm["w"] = None, None
+            warm.update(omega=None, w=None, L=None, omega_n=None)
             record = {}
 
             def rate(L2, theta, record=record):
@@ -265,4 +292,5 @@ class FibreFEA:
                              {"dofs": self.dofs, "radius_factor": self.radius_factor,
                               "reference_rate": rate_ref, "reference_viscosity":
                               scaled.reference, "snes_iterations": gnf.snes_iterations,
+                              "outer_iterations": int(np.sum(outer)), "solves": len(outer),
                               "path_time": elapsed, "stride": stride})

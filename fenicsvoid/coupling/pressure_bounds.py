@@ -19,6 +19,11 @@ gauge (0 = atmospheric, spec 07 §1.3); ``ΔP = p − p_ψ``.
   tip pressure p_tip(t) falls below p_c at some node. Per streamline: the fraction of fibres
   (initial angles) at risk; where: the position and zone of each fibre's first crossing; and, per
   node, the fraction of fibres below p_c then (the risk map over the domain).
+* Corner singularities (spec 07 §1.7): the lips are stick-slip corners (stress ~ r^(-1/2)) and
+  the contact point a moving contact line; L sampled there grows under mesh refinement. A node
+  within ``corner_radius`` (default D/20 in the scene) of a singular point is *flagged*; the
+  per-streamline summary gives the minimum both over all nodes and over the unflagged nodes,
+  and whether the overall minimum is flagged (the values are kept, not clipped).
 """
 
 import math
@@ -27,8 +32,8 @@ import numpy as np
 
 from fenicsvoid.coupling import frames
 
-__all__ = ["aggregate", "extremes", "location_extremes", "relative_orientation", "risk_map",
-           "streamline_summary", "void_risk", "windows"]
+__all__ = ["aggregate", "corner_mask", "extremes", "location_extremes", "relative_orientation",
+           "risk_map", "streamline_summary", "void_risk", "windows"]
 
 
 def aggregate(values):
@@ -161,7 +166,42 @@ def risk_map(histories, lines, critical_pressure):
     return np.vstack(xs), np.concatenate(fs)
 
 
-def streamline_summary(hist, line, *, capillary_width=None, critical_pressure=None):
+def corner_mask(x, corners, radius):
+    """Points of x (M, 2) within ``radius`` of a singular point (spec 07 §1.7).
+
+    Returns:
+        ``(flagged, distance)``: (M,) booleans and the distance (M,) to the nearest singular
+        point (inf without singular points).
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    c = np.asarray(corners if corners is not None else (), dtype=float).reshape(-1, 2)
+    if c.size == 0:
+        return np.zeros(len(x), dtype=bool), np.full(len(x), math.inf)
+    d = np.min(np.linalg.norm(x[:, None, :] - c[None], axis=2), axis=1)
+    return d < float(radius), d
+
+
+def _outside_corners(hist, line, corners, radius):
+    """Summary keys of the minimum with the flagged nodes left out (spec 07 §1.7)."""
+    flagged, dist = corner_mask(hist.x, corners, radius)
+    p = np.where(flagged[None, :], np.inf, hist.p_min)
+    j, k = np.unravel_index(int(np.argmin(hist.p_min)), hist.p_min.shape)
+    out = {"min_in_corner": bool(flagged[k]), "corner_distance_at_min": float(dist[k]),
+           "corner_fraction": float(np.mean(flagged))}
+    if np.isfinite(p).any():
+        j, k = np.unravel_index(int(np.argmin(p)), p.shape)
+        w = _where(hist, line, int(k))
+        out.update({"p_fibre_min_outside_corners": float(p[j, k]),
+                    "x_at_min_outside_corners": w["x"], "zone_at_min_outside_corners": w["zone"],
+                    "theta0_at_min_outside_corners": float(hist.theta0[j])})
+    else:
+        out.update({"p_fibre_min_outside_corners": None, "x_at_min_outside_corners": None,
+                    "zone_at_min_outside_corners": None, "theta0_at_min_outside_corners": None})
+    return out
+
+
+def streamline_summary(hist, line, *, capillary_width=None, critical_pressure=None,
+                       corners=None, corner_radius=None):
     """The per-streamline entry of ``summary.json`` (issue 6) plus Loc. 1/2 and risk.
 
     Returns:
@@ -189,4 +229,6 @@ def streamline_summary(hist, line, *, capillary_width=None, critical_pressure=No
                                                 "dp_max": v["dp_max_stats"]}
     if critical_pressure is not None:
         out["risk_fraction"] = void_risk(hist, line, critical_pressure)["fraction"]
+    if corners is not None and corner_radius is not None:
+        out.update(_outside_corners(hist, line, corners, corner_radius))
     return out

@@ -20,6 +20,35 @@ Steps (spec 07 §2–4, §8):
    (domain factor m, R = m a/2) on the feature streamlines ψ4, ψc (paper ψ10), ψ(N−3) (paper ψ18),
    both through :func:`fenicsvoid.coupling.ensemble.fibre_ensemble`.
 4. Bounds and risk (:mod:`fenicsvoid.coupling.pressure_bounds`).
+5. Corner singularities (spec 07 §1.7): streamline nodes within ``corner_radius · D`` (D/20 by
+   default) of a singular point (both lips and the contact point of the left free surface with
+   the substrate; ``singular_points`` of :func:`run_on_flow`, or the flow's attribute of that
+   name) are flagged. The summary keeps the minimum over all nodes (``global_p_fibre_min``) and
+   adds the minimum over the unflagged nodes (``global_p_fibre_min_outside_corners``) and
+   whether the global minimum is flagged (``global_min_in_corner``).
+
+Lip refinement (spec 07 §1.7; ``scripts/bench_multiscale.py --lip-study``, Jeffery path, main
+job): with h_corner = D/50, D/100, D/200 the largest macro shear rate grows 1476 → 2062 → 2475
+1/s (the stick-slip singularity), but the edge streamlines pass the singular points at a fixed
+distance (ψ22 63 µm from the right lip, ψ1 102 µm from the left lip and ≈ 35–40 µm from the
+contact point), so the L sampled on them stays bounded (‖L‖ ≤ 580 1/s). Their minima, all
+inside the D/20 disks, shrink in magnitude under refinement (ψ22 −1.845, −1.744, −1.698 MPa,
+converging at about first order; ψ1, at the contact point, −1.83, −1.67, −1.48 MPa, not yet
+converged); the global minimum outside the disks is −1.21, −1.26, −1.23 MPa (ψ22), converged to
+≈ 3 %. The flagged values are thus mesh-dependent, not divergent; the unflagged ones are the
+discretisation-independent result.
+
+Comparison with the dissertation (spec 07 §4, Figs. 7.8–7.12), main job: Loc. 1 (window A) is
+−0.06 … −0.18 MPa against the text's ≈ −0.5 MPa. Loc. 1 is set by the extension rate ε of the
+contraction: a fibre aligned with a planar extension has the tip pressure −14 μ ε (Jeffery (B.6),
+r_e = 6), so −0.5 MPa needs ε ≈ 44 1/s, while our 30° contraction from W_in = 5.08 mm carries
+ε ≈ 12 1/s (wedge sink flow Q 4 sin²α/(2α D²)) → −0.14 MPa, as computed. The nozzle's internal
+geometry and the planar model's flux are not in the text (spec 07 §1.2, §9); the text's value is
+reproduced only with a ≈ 3.7× larger ε (e.g. the exit-speed-matched preset B carries 2.9× our
+flux). Loc. 2 (window B) is −0.54 … −1.92 MPa against −0.8 (left edge) … −0.1 (right edge) in
+the text: the magnitudes are of the text's order, but ours are strongest on the right-edge
+streamline, which turns round the right lip at 63 µm (its minimum lies in the corner disk); the
+text attributes its right-edge behaviour to the same corners only "a posteriori" (L4368).
 
 Choices the spec leaves open:
 
@@ -32,6 +61,7 @@ Choices the spec leaves open:
 """
 
 import dataclasses
+import math
 import time
 
 from mpi4py import MPI
@@ -49,7 +79,11 @@ __all__ = ["MultiscaleOptions", "Result", "options_from_case", "run", "run_on_fl
 UNITS = {"C_I": "", "domain_factor": "", "domain_factor_fit": "", "theta_FT": "rad",
          "global_p_fibre_min": "Pa", "global_min_streamline": "", "global_min_x": "m",
          "global_min_zone": "", "streamlines": "", "streamline_time": "s", "jeffery_time": "s",
-         "fea_time": "s", "fea_dofs": "", "critical_pressure": "Pa", "risk_fraction": ""}
+         "fea_time": "s", "fea_dofs": "", "critical_pressure": "Pa", "risk_fraction": "",
+         "corner_radius": "m", "corner_points": "m", "global_min_in_corner": "",
+         "global_min_corner_distance": "m", "global_p_fibre_min_outside_corners": "Pa",
+         "global_min_outside_corners_streamline": "", "global_min_outside_corners_x": "m",
+         "global_min_outside_corners_zone": "", "corner_flagged_streamlines": ""}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,7 +98,9 @@ class MultiscaleOptions:
         volume_fraction, aspect_ratio, semi_major: fibre ϑ_f, r_e, a (m).
         feature_fea: run the Newtonian FEA path on the feature streamlines.
         fea_sizes: FEA mesh sizes (units of b).
-        capillary_width: D (m) for window A of Loc. 1.
+        capillary_width: D (m) for window A of Loc. 1 and the corner disks.
+        corner_radius: radius of the corner disks around the singular points, in units of D
+            (spec 07 §1.7; 1/20).
         critical_pressure: p_c (Pa, gauge) of the void-nucleation risk.
         rtol: streamline integration tolerance.
     """
@@ -81,6 +117,7 @@ class MultiscaleOptions:
     capillary_width: float = 3.17e-3
     critical_pressure: float = 0.0
     rtol: float = 1e-8
+    corner_radius: float = 0.05
 
     def __post_init__(self):
         if not (isinstance(self.n_streamlines, int) and self.n_streamlines >= 4):
@@ -92,6 +129,9 @@ class MultiscaleOptions:
         if not self.viscosity > 0:
             raise ValueError(f"viscosity: expected a positive viscosity (Pa·s), found "
                              f"{self.viscosity!r}")
+        if not self.corner_radius >= 0:
+            raise ValueError(f"corner_radius: expected a non-negative fraction of D, found "
+                             f"{self.corner_radius!r}")
         if self.domain_factor is not None and not self.domain_factor > 2:
             raise ValueError(f"domain_factor: expected m > 2 (R = m a/2 > a), found "
                              f"{self.domain_factor!r}")
@@ -102,7 +142,8 @@ def _progress(comm, message):
         print(f"[multiscale] {message}", flush=True)
 
 
-def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True):
+def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
+                singular_points=None):
     """Streamlines, fibres, bounds and risk on a macro flow (collective over ``comm``).
 
     Args:
@@ -110,6 +151,8 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True):
         comm: communicator of the fibre ensemble (the flow's own for the streamlines).
         options: :class:`MultiscaleOptions`.
         progress: print progress lines on rank 0.
+        singular_points: (k, 2) corner singularities (m), default ``flow.singular_points`` if
+            the flow has it, else none (nothing flagged).
 
     Returns:
         :class:`Result`.
@@ -163,9 +206,16 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True):
         chosen.update(fea_hist)
         say(f"FEA path (m = {m:.3f}): {sorted(wanted)} in {t_f:.2f} s, {dofs} dofs")
     by_label = {ln.label: ln for ln in done}
+    if singular_points is None:
+        singular_points = getattr(flow, "singular_points", ())
+    corners = np.asarray(singular_points, dtype=float).reshape(-1, 2)
+    radius = o.corner_radius * o.capillary_width
     rows = [pb.streamline_summary(chosen[ln.label], ln, capillary_width=o.capillary_width,
-                                  critical_pressure=o.critical_pressure) for ln in done]
+                                  critical_pressure=o.critical_pressure, corners=corners,
+                                  corner_radius=radius) for ln in done]
     k = int(np.argmin([r["p_fibre_min"] for r in rows]))
+    outside = [r["p_fibre_min_outside_corners"] for r in rows]
+    q = int(np.argmin([math.inf if v is None else v for v in outside]))
     risk = [r["risk_fraction"] for r in rows]
     results = {
         "C_I": C_I, "domain_factor": m,
@@ -176,6 +226,14 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True):
         "streamlines": rows, "streamline_time": t_sl, "jeffery_time": t_j, "fea_time": t_f,
         "fea_dofs": dofs, "critical_pressure": o.critical_pressure,
         "risk_fraction": float(np.mean(risk)),
+        "corner_radius": radius, "corner_points": corners.tolist(),
+        "global_min_in_corner": rows[k]["min_in_corner"],
+        "global_min_corner_distance": rows[k]["corner_distance_at_min"],
+        "global_p_fibre_min_outside_corners": outside[q],
+        "global_min_outside_corners_streamline": rows[q]["label"],
+        "global_min_outside_corners_x": rows[q]["x_at_min_outside_corners"],
+        "global_min_outside_corners_zone": rows[q]["zone_at_min_outside_corners"],
+        "corner_flagged_streamlines": [r["label"] for r in rows if r["min_in_corner"]],
     }
     figure = {"lines": done, "jeffery": jef, "fea": fea_hist, "feature": feature,
               "by_label": by_label, "critical_pressure": o.critical_pressure,
@@ -193,7 +251,8 @@ def options_from_case(case):
         volume_fraction=m.volume_fraction, aspect_ratio=m.aspect_ratio,
         semi_major=m.semi_major, feature_fea=m.feature_fea,
         capillary_width=case.geometry.capillary_width,
-        critical_pressure=m.critical_pressure, rtol=m.rtol)
+        critical_pressure=m.critical_pressure, rtol=m.rtol,
+        corner_radius=getattr(m, "corner_radius", 0.05))
 
 
 def run(case, comm):
@@ -216,7 +275,8 @@ def run(case, comm):
     _progress(comm, f"macro flow: {macro['dofs']} dofs, {macro['free_surface_iterations']} "
                     f"free-surface iterations, bead height {macro['bead_height'] * 1e3:.4f} mm, "
                     f"{t_macro:.1f} s")
-    result = run_on_flow(deposition.macro_flow(solution), comm, options_from_case(case))
+    result = run_on_flow(deposition.macro_flow(solution), comm, options_from_case(case),
+                         singular_points=singular_points(solution))
     result.results["deposition"] = macro
     result.results["macro_time"] = t_macro
     result.units["deposition"] = "units as in the deposition scene (SI)"
@@ -227,6 +287,18 @@ def run(case, comm):
                             "point of the surface iteration (see the deposition scene)")
     result.results = output._plain(result.results)
     return result
+
+
+def singular_points(solution):
+    """The corner singularities (k, 2) of a solved deposition flow, m (spec 07 §1.7).
+
+    Both lips (stick-slip corners) and the contact point of the left free surface with the
+    substrate (moving contact line).
+    """
+    g = solution.nozzle
+    lips = np.asarray(g.lips, dtype=float).reshape(-1, 2)
+    contact = np.asarray(solution.surfaces[1].points[-1:], dtype=float)
+    return np.vstack([lips, contact]) * 1e-3
 
 
 @dataclasses.dataclass
@@ -315,6 +387,24 @@ class Result:
         fig.savefig(folder.file("risk_map.png"), dpi=120)
         plt.close(fig)
 
+    def _corner_lines(self):
+        r = self.results
+        if not r.get("corner_points"):
+            return []
+        out = r["global_p_fibre_min_outside_corners"]
+        flagged = r["corner_flagged_streamlines"]
+        return [f"- corner disks (spec 07 §1.7): radius {r['corner_radius'] * 1e3:.4f} mm around "
+                f"{len(r['corner_points'])} singular points (lips, contact point); the global "
+                f"minimum is {'inside' if r['global_min_in_corner'] else 'outside'} a disk "
+                f"({r['global_min_corner_distance'] * 1e3:.4f} mm from the nearest point)",
+                "- global minimum without the flagged nodes: "
+                + ("—" if out is None else
+                   f"{out * 1e-6:.3f} MPa on {r['global_min_outside_corners_streamline']} at "
+                   f"x = {np.round(r['global_min_outside_corners_x'], 6).tolist()} m "
+                   f"({r['global_min_outside_corners_zone']})"),
+                "- streamlines whose minimum lies in a corner disk: "
+                + (", ".join(flagged) if flagged else "none")]
+
     def _report(self, folder):
         r = self.results
         lines = ["# Multiscale fibre pressure along nozzle streamlines", "",
@@ -324,15 +414,21 @@ class Result:
                  f"{r['global_min_streamline']} at x = {np.round(r['global_min_x'], 6).tolist()}"
                  f" m ({r['global_min_zone']})",
                  f"- mean risk fraction (p_tip < {r['critical_pressure']:g} Pa): "
-                 f"{r['risk_fraction']:.3f}", "",
-                 "| streamline | model | residence (s) | p_min (MPa) | zone | Loc.1 ΔP_min mean "
-                 "(MPa) | Loc.2 ΔP_min mean (MPa) |", "|---|---|---|---|---|---|---|"]
+                 f"{r['risk_fraction']:.3f}",
+                 *self._corner_lines(), "",
+                 "| streamline | model | residence (s) | p_min (MPa) | zone | in corner | p_min "
+                 "outside corners (MPa) | Loc.1 ΔP_min mean (MPa) | Loc.2 ΔP_min mean (MPa) |",
+                 "|---|---|---|---|---|---|---|---|---|"]
         for row in r["streamlines"]:
             def mean(loc, row=row):
                 v = row.get(loc)
                 return "—" if v is None else f"{v['dp_min']['mean'] * 1e-6:.3f}"
+            flag = row.get("min_in_corner")
+            out = row.get("p_fibre_min_outside_corners")
             lines.append(f"| {row['label']} | {row['model']} | {row['residence_time']:.3f} | "
                          f"{row['p_fibre_min'] * 1e-6:.3f} | {row['zone_at_min']} | "
+                         f"{'—' if flag is None else ('yes' if flag else 'no')} | "
+                         f"{'—' if out is None else f'{out * 1e-6:.3f}'} | "
                          f"{mean('loc1')} | {mean('loc2')} |")
         lines += ["", "![streamlines](streamlines.png)", "",
                   "![pressure bounds](pressure_bounds.png)", "", "![risk](risk_map.png)", ""]
