@@ -240,6 +240,15 @@ def test_flow_at_rest_returns_the_guess():
     np.testing.assert_allclose(res.a[0], CASE2_GUESS, atol=1e-5)
 
 
+def test_an_empty_batch_gives_empty_results():
+    """A rank's share of a field split over MPI ranks can be empty (N = 1 on 2 ranks)."""
+    res = steady_state(ft("IBOF"), np.zeros((0, 3, 3)) + SHEAR)
+    assert res.a.shape == (0, 3, 3) and res.converged.shape == (0,)
+    assert res.iterations.shape == (0,) and res.residual_history.shape[1] == 0
+    one = steady_state(ft("IBOF"), SHEAR[None])
+    assert one.all_converged and one.a.shape == (1, 3, 3)
+
+
 def test_jeffery_vector_newton_equals_the_top_eigenvector():
     """Spec 06 §10 item 3: UA gives e1; Newton on (p2, p3) agrees with the closed form."""
     p_ua = newton.jeffery_direction(_flow("UA", 1), 1.0)[0]

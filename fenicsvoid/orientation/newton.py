@@ -749,7 +749,7 @@ def steady_state(model, L, a0=None, *, tol=1e-10, max_iter=50, line_search=True,
         M = 1
     a_init = off_degeneracy(_initial(a0, model, L, M))
     parts = []
-    for start in range(0, M, chunk):
+    for start in range(0, max(M, 1), chunk):  # M = 0 (e.g. a rank's empty share): one empty chunk
         sl = slice(start, min(start + chunk, M))
         parts.append(_steady_chunk(model, _take(L, sl), a_init[sl], tol=tol, max_iter=max_iter,
                                    line_search=line_search, retries=retries, jacobian=jacobian,
