@@ -152,8 +152,9 @@ def test_homogeneous_streamline_reproduces_the_fibre_scene_orbit():
 def test_shear_thinning_homogeneous_streamline_is_the_fibre_scene_run():
     """n = 0.5, constant L along a straight streamline: the shear-thinning FEA path (outer Newton
     at every RK4 stage, Newtonian-shifted warm start; measured 41 outer iterations for 17 stage
-    solves, i.e. the predictor lands within one Newton step) equals the fibre scene's shear-thinning
-    run with the same L, mesh and RK4 step (plain warm start) to solver tolerance."""
+    solves over four steps, i.e. the predictor lands within one Newton step) equals the fibre
+    scene's shear-thinning run with the same L, mesh and RK4 step (plain warm start) to solver
+    tolerance; two steps here (four took 74 s on 2 ranks)."""
     from fenicsvoid import cases, kinematics
     from fenicsvoid.fibre import scene as fibre_scene
 
@@ -165,7 +166,7 @@ def test_shear_thinning_homogeneous_streamline_is_the_fibre_scene_run():
         "solver": {"domain_factor": 2.0, "h_tip": COARSE_NEAR.tip,
                    "h_surface": COARSE_NEAR.surface, "h_far": COARSE_NEAR.far,
                    "growth": COARSE_NEAR.growth},
-        "time": {"t_end": 2.0, "dt": 0.5}, "output": {"figures": False}}, "<test>")
+        "time": {"t_end": 1.0, "dt": 0.5}, "output": {"figures": False}}, "<test>")
     ref = fibre_scene.run(case, MPI.COMM_WORLD)
     law = fibre_scene.setup(case).law.law          # the scene's power law (its regularisation)
     fea = fibre_fem.FibreFEA(MPI.COMM_WORLD, radius_factor=2.0, sizes=COARSE_NEAR,
@@ -173,13 +174,13 @@ def test_shear_thinning_homogeneous_streamline_is_the_fibre_scene_run():
     L_ss = kinematics.in_plane_gradient(kinematics.velocity_gradient("SS"))
     flow = af.LinearFlow(L_ss, ((1.0, 0.0), (0.0, 0.0)), 10.0)
     seeds = sl.seed_inlet(flow, 1, centreline=False)
-    line = sl.sample(flow, seeds, sl.trace(flow, seeds.points, t_max=2.0), dt_out=0.1)[0]
+    line = sl.sample(flow, seeds, sl.trace(flow, seeds.points, t_max=1.0), dt_out=0.1)[0]
     assert np.mean(line.gamma_dot) == pytest.approx(1.0, rel=1e-12)   # γ̇_ref = the scene's γ̇_c
     stride = int(round(0.5 / (line.t[1] - line.t[0])))                 # the scene's dt = 0.5
     hist = fea.along_streamline_gnf(line, law, theta0=[0.4], stride=stride)
     h = ref.history
     np.testing.assert_allclose(hist.t, h["t"], rtol=1e-12, atol=1e-12)
-    # torque tolerance 1e-8 μ γ̇ a² on both runs: θ' agrees to ~1e-8, θ to ~1e-8 after 4 steps
+    # torque tolerance 1e-8 μ γ̇ a² on both runs: θ' agrees to ~1e-8, θ to ~1e-8 after the steps
     np.testing.assert_allclose(hist.theta[0], h["phi"], atol=1e-7)
     np.testing.assert_allclose(hist.theta_rate[0], h["phi_rate"], atol=1e-7)
     # surface pressures: the same converged fields (SNES rtol 1e-10) → relative 1e-6
