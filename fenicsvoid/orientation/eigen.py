@@ -198,6 +198,18 @@ def fast_eigvalsh(a):
         return np.stack([q + h, q - h], axis=-1)
     if d != 3:
         raise ValueError(f"fast_eigvalsh: expected 2×2 or 3×3 tensors, found shape {a.shape}")
+    lam, slow = _closed_form_3x3(a)
+    if np.any(slow):
+        lam[slow] = np.linalg.eigvalsh(a[slow])[..., ::-1]
+    return lam
+
+
+def _closed_form_3x3(a):
+    """Closed-form descending eigenvalues of symmetric 3×3 tensors, and where to use LAPACK.
+
+    Returns ``(lam (..., 3), slow (...))``: ``slow`` marks the points whose relative gap is below
+    :data:`FAST_EIGH_GAP` or that are nearly isotropic (see :func:`fast_eigvalsh`).
+    """
     a00, a11, a22 = a[..., 0, 0], a[..., 1, 1], a[..., 2, 2]
     a01, a02, a12 = a[..., 1, 0], a[..., 2, 0], a[..., 2, 1]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -205,9 +217,7 @@ def fast_eigvalsh(a):
         spread = lam[..., 0] - lam[..., 2]
         gap = np.minimum(lam[..., 0] - lam[..., 1], lam[..., 1] - lam[..., 2])
         slow = ~(gap > FAST_EIGH_GAP * spread) | ~(spread > _FAST_EIGH_SPREAD * np.abs(lam).max(-1))
-    if np.any(slow):
-        lam[slow] = np.linalg.eigvalsh(a[slow])[..., ::-1]
-    return lam
+    return lam, slow
 
 
 def _cubic_eigenvalues(a00, a11, a22, a01, a02, a12):
@@ -263,13 +273,8 @@ def fast_eigh(a):
         ``(lam (N, 3), phi (N, 3, 3))`` as :func:`sorted_eigh` (``phi[:, :, k] = φ_k``).
     """
     a = np.asarray(a, dtype=float)
-    a00, a11, a22 = a[..., 0, 0], a[..., 1, 1], a[..., 2, 2]
-    a01, a02, a12 = a[..., 1, 0], a[..., 2, 0], a[..., 2, 1]
+    lam, slow = _closed_form_3x3(a)
     with np.errstate(invalid="ignore", divide="ignore"):
-        lam = _cubic_eigenvalues(a00, a11, a22, a01, a02, a12)
-        spread = lam[..., 0] - lam[..., 2]
-        gap = np.minimum(lam[..., 0] - lam[..., 1], lam[..., 1] - lam[..., 2])
-        slow = ~(gap > FAST_EIGH_GAP * spread) | ~(spread > _FAST_EIGH_SPREAD * np.abs(lam).max(-1))
         v1 = _null_vector(a, lam[..., 0])
         v3 = _null_vector(a, lam[..., 2])
         v2 = np.cross(v3, v1)
