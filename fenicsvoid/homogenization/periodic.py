@@ -192,16 +192,9 @@ class ConstrainedSystem:
         self.ksp = PETSc.KSP().create(space.V.mesh.comm)
         self.ksp.setOperators(self.A)
         self.options = solvers.configure(self.ksp, options_prefix, defaults, options)
-        # GAMG creates its level smoothers in KSPSetUp and reads their options (mg_levels_*,
-        # mg_coarse_*) only then: keep the options in the database until after setUp
-        database = PETSc.Options()
-        for key, value in self.options.items():
-            database[f"{options_prefix}{key}"] = solvers._value(value)
-        try:
-            self.ksp.setUp()
-        finally:
-            for key in self.options:
-                del database[f"{options_prefix}{key}"]
+        # GAMG reads its level-smoother options (mg_levels_*, mg_coarse_*) only in KSPSetUp;
+        # solvers.configure keeps them in the database until the prefix is configured again
+        self.ksp.setUp()
         self.setup_time = _max_time(space.V.mesh.comm, time.perf_counter() - t0)
         self.iterations = []
         self.solve_times = []
