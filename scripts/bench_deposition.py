@@ -18,8 +18,8 @@ Three ladders, each rung a scaling factor f of the default mesh sizes (f = 1: th
   Prints the issue-5 targets (Newtonian < 60 s at a rung within 0.5 % of the finest bead
   height, shear-thinning < 3 min) with wall and CPU seconds.
 
-For every rung: DOFs, wall time (max over ranks, mesh generation included; deposition also CPU
-time), SNES iterations and
+For every rung: DOFs, wall and CPU time (max over ranks, mesh generation included) and the
+machine's steal time over the rung (:mod:`fenicsvoid.clock`), SNES iterations and
 free-surface iterations. Writes ``DIR/bench_deposition.json`` and
 ``DIR/bench_deposition.png`` (error against wall time), and, from the finest deposition rungs,
 ``DIR/bench_deposition_profiles.png`` (Newtonian vs shear-thinning velocity profiles across the
@@ -32,7 +32,6 @@ Run from the tree root: ``mpirun -n 2 .venv/bin/python scripts/bench_deposition.
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 from mpi4py import MPI
@@ -42,6 +41,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from fenicsvoid import rheology  # noqa: E402
+from fenicsvoid.clock import Clock  # noqa: E402
 from fenicsvoid.deposition import fields, free_surface, geometry, pressure, problems, scene, stokes  # noqa: E402, E501
 
 COMM = MPI.COMM_WORLD
@@ -50,22 +50,13 @@ LAWS = {"newtonian": lambda: rheology.Newtonian(817.0),
         "power_law": lambda: rheology.PowerLaw(817.0 * 100 ** 0.55, 0.45, 1e-2 * 24 / 5.08)}
 
 
-def _wall(start):
-    return COMM.allreduce(time.perf_counter() - start, op=MPI.MAX)
-
-
-def _cpu(start):
-    """CPU seconds of this process since ``start`` (process_time), max over ranks."""
-    return COMM.allreduce(time.process_time() - start, op=MPI.MAX)
-
-
 def poiseuille(factors):
     W, L, U = 2.0, 6.0, 1.0
     rows = []
     for model, n, m in (("newtonian", 1.0, 1.0), ("power_law", 0.45, 1.0e4)):
         law = rheology.Newtonian(m) if n == 1 else rheology.PowerLaw(m, n, 1e-3 * 3.0)
         for f in factors:
-            start = time.perf_counter()
+            clock = Clock(COMM)
             fm = geometry.channel_mesh(COMM, L, W, 0.2 * f)
             flow = problems.channel_flow(fm, law, U)
             flow.solve()
@@ -77,7 +68,7 @@ def poiseuille(factors):
             grad = (pp[0, 0] - pp[1, 0]) / (0.4 * L)
             exact = stokes.power_law_pressure_gradient(U, W / 2, n, m)
             rows.append({"ladder": "poiseuille", "model": model, "factor": f, "dofs": flow.dofs,
-                         "wall_time": _wall(start), "snes_iterations": flow.snes_iterations,
+                         **clock.stop(), "snes_iterations": flow.snes_iterations,
                          "velocity_error": float(np.abs(
                              uv[:, 0] - stokes.power_law_poiseuille(y, U, W / 2, n)).max() / U),
                          "pressure_gradient_error": abs(grad / exact - 1)})
@@ -91,7 +82,7 @@ def swell(factors):
         law = rheology.Newtonian(1.0) if model == "newtonian" else \
             rheology.PowerLaw(1.0, 0.45, 3e-3)
         for f in factors:
-            start = time.perf_counter()
+            clock = Clock(COMM)
             sizes = geometry.MeshSizes(bulk=1 / 8, corner=1 / 60, surface=1 / 20,
                                        growth=0.25).scaled(f)
             fm = geometry.swell_mesh(COMM, 1.0, 5.0, 10.0, sizes)
@@ -99,7 +90,7 @@ def swell(factors):
             surf, hist = free_surface.iterate(flow, length_scale=1.0, relaxation=0.7,
                                               max_iterations=60)
             rows.append({"ladder": "swell", "model": model, "factor": f, "dofs": flow.dofs,
-                         "wall_time": _wall(start), "snes_iterations": flow.snes_iterations,
+                         **clock.stop(), "snes_iterations": flow.snes_iterations,
                          "free_surface_iterations": len(hist.residual),
                          "swell_ratio": float(surf[0].points[-1, 1]),
                          "kinematic_residual": hist.residual[-1],
@@ -117,7 +108,7 @@ def deposition(ladders, profiles):
     Q = 24.0 * g.inlet_width
     for model, factors in ladders.items():
         for f in factors:
-            start, cpu = time.perf_counter(), time.process_time()
+            clock = Clock(COMM)
             sizes = geometry.MeshSizes().scaled(f)
             fm = geometry.deposition_mesh(COMM, g, sizes)
             # the scene's contact treatment: a free-slip patch of 2 contact cells on Γ4
@@ -125,13 +116,13 @@ def deposition(ladders, profiles):
                                             contact_slip=(2 * sizes.corner / 3, 0.0))
             surf, hist = free_surface.iterate(flow, length_scale=g.capillary_width,
                                               relaxation=0.7, max_iterations=60)
-            wall, cpu = _wall(start), _cpu(cpu)
+            times = clock.stop()
             sol = scene.Solution(fm, flow, g, surf, hist, 24.0, 101.6)
             h = float(surf[0].points[-1, 1])
             p_in = flow.integrate(flow.pressure() * flow.ds(geometry.INLET)) / g.inlet_width
             budget = pressure.budget(flow, g, flow.law, Q)
             rows.append({"ladder": "deposition", "model": model, "factor": f,
-                         "dofs": flow.dofs, "wall_time": wall, "cpu_time": cpu,
+                         "dofs": flow.dofs, **times,
                          "continuations": flow.continuations,
                          "free_surface_leak": flow.boundary_flux(geometry.FREE) / Q,
                          "kinematic_residual_outside_corners": hist.residual_outside[-1],
