@@ -5,7 +5,7 @@
 Reference: the generalised-Newtonian Poiseuille solution by quadrature. In a channel of half
 width h the shear stress is linear, ``μ(γ̇) γ̇ = G s`` (G = |dp/dx|), so γ̇(s) follows from a
 scalar root, ``u(s) = ∫_s^h γ̇(G t) dt`` and the mean ``U = (1/h) ∫_0^h t γ̇(G t) dt``; G is
-found by matching U. Adaptive quadrature (scipy ``quad``), independent of the trapezoidal
+found by matching U. Adaptive quadrature (scipy ``quad``), independent of the spline
 profile that the solver uses as inflow data (:func:`stokes.developed_profile`). The FE profile
 is sampled 1.5 W downstream of the inlet, where any inflow error has decayed.
 """
@@ -77,10 +77,12 @@ def test_gnf_poiseuille_against_quadrature(law):
     """Carreau (λγ̇_w ≈ 9) and Cross (μ0γ̇_w/τ_c ≈ 4) at n = 0.45: the FE velocity profile and
     pressure gradient converge to the quadrature solution; the inflow data agree with it."""
     G, u_ref = _reference(law)
-    # the solver's developed inflow profile (trapezoidal, 401 samples) against quadrature
+    # the solver's developed inflow profile (spline, 401 samples) against quadrature
     s = np.linspace(0.0, H, 21)
     inflow = stokes.developed_profile(law, U, H)(s)
     assert np.abs(inflow - u_ref(s)).max() < 1e-8 * U
+    # the same balance gives the lubrication pressure gradient of the pressure budget
+    assert stokes.developed_pressure_gradient(law, U, H) == pytest.approx(G, rel=1e-8)
     # the flow really is shear-thinning: the wall viscosity is well below μ0
     wall_rate = _rate(law, G * H)
     assert float(law.viscosity(wall_rate)) < 0.5 * law.viscosity_zero
@@ -107,6 +109,11 @@ def test_carreau_small_relaxation_time_is_newtonian():
     exact = 1.5 * U * (1 - (y / H) ** 2)
     assert np.abs(uv[:, 0] - exact).max() < 1e-9 * U
     assert grad == pytest.approx(12 * mu0 * U / W ** 2, rel=1e-9)
+    # the general wall-stress balance recovers the same gradient, and so does the closed form
+    assert stokes.developed_pressure_gradient(law, U, H) == pytest.approx(
+        12 * mu0 * U / W ** 2, rel=1e-8)
+    assert stokes.developed_pressure_gradient(rheology.Newtonian(mu0), U, H) == pytest.approx(
+        12 * mu0 * U / W ** 2, rel=1e-15)
 
 
 def test_cross_unit_index_is_newtonian_half():

@@ -62,39 +62,9 @@ SECTIONS = ("inlet", "contraction", "capillary", "gap")
 
 def _gradient(law, Q, w):
     """Lubrication pressure gradient |dp/dy| (Pa/mm) in a slot of width w (mm) carrying Q."""
-    from fenicsvoid import rheology
     from fenicsvoid.deposition import stokes
 
-    mean = Q / w
-    if isinstance(law, rheology.Newtonian):
-        return 12.0 * float(law.viscosity(1.0)) * Q / w ** 3
-    if isinstance(law, rheology.PowerLaw):
-        return stokes.power_law_pressure_gradient(mean, w / 2, law.power_index,
-                                                  law.consistency)
-    # other laws: the developed profile's wall stress τ_w = G h, from the mean-velocity match
-    return _gnf_gradient(law, mean, w / 2)
-
-
-def _gnf_gradient(law, mean, h):
-    from scipy import integrate, optimize
-
-    def rate(stress):
-        hi = 1.0
-        while float(law.viscosity(hi)) * hi < stress:
-            hi *= 10
-        return optimize.brentq(lambda g: float(law.viscosity(g)) * g - stress, 0.0, hi)
-
-    def mean_of(G):
-        # U = (1/h) ∫0^h u ds, u(s) = ∫_s^h γ̇(G t) dt  →  U = (1/h) ∫0^h t γ̇(G t) dt
-        return integrate.quad(lambda t: t * rate(G * t), 0.0, h, epsabs=0, epsrel=1e-10)[0] / h
-
-    G0 = 3.0 * float(law.viscosity(mean / h)) * mean / h ** 2
-    lo, hi = G0, G0
-    while mean_of(lo) > mean:
-        lo /= 2
-    while mean_of(hi) < mean:
-        hi *= 2
-    return optimize.brentq(lambda G: mean_of(G) - mean, lo, hi, rtol=1e-12)
+    return stokes.developed_pressure_gradient(law, Q / w, w / 2)
 
 
 def lubrication_drops(nozzle, law, Q, points=16):

@@ -73,30 +73,16 @@ def power_law_pressure_gradient(mean, half_width, n, consistency):
     return consistency * ((2 * n + 1) * mean / n) ** n / half_width ** (n + 1)
 
 
-def developed_profile(law, mean, half_width, samples=401):
-    """Fully developed planar Poiseuille profile u(s) of a viscosity law, with mean ``mean``.
+def _developed_shear_rate(law, mean, half_width, samples):
+    """G and the antiderivative A of γ̇(s) for a general viscosity law (V1/V2 generalised).
 
-    Newtonian and power law in closed form (V1, V2); otherwise the wall-stress balance
-    ``μ(γ̇) γ̇ = G |s|`` is solved for γ̇(s) and integrated from the wall, G found by bisection on
-    the mean velocity.
-
-    Args:
-        law: a :class:`fenicsvoid.rheology.ViscosityModel` (μ in Pa·s, rates in 1/s).
-        mean: mean velocity (mm/s).
-        half_width: h (mm).
-        samples: points of the numerical profile.
-
-    Returns:
-        A function s ↦ u(s) (numpy, |s| ≤ h).
+    The wall-stress balance ``μ(γ̇) γ̇ = G |s|`` is solved for γ̇(s) on ``samples`` points, γ̇ is
+    a cubic spline integrated exactly (u(s) = A(h) − A(s), A' = γ̇, A(0) = 0; fourth order in the
+    sample spacing: a trapezoidal rule left the flux 2e-6 low) and the pressure gradient G is
+    found by bisection on the mean velocity.
     """
     from scipy import interpolate, optimize
 
-    from fenicsvoid import rheology
-
-    if isinstance(law, rheology.Newtonian):
-        return lambda s: power_law_poiseuille(s, mean, half_width, 1.0)
-    if isinstance(law, rheology.PowerLaw):
-        return lambda s: power_law_poiseuille(s, mean, half_width, law.power_index)
     sg = np.linspace(0.0, half_width, samples)
 
     def rate(stress):
@@ -110,8 +96,6 @@ def developed_profile(law, mean, half_width, samples=401):
                                xtol=1e-14 * hi)
 
     def antiderivative(G):
-        # γ̇(s) as a cubic spline, integrated exactly: u(s) = A(h) − A(s), A' = γ̇, A(0) = 0
-        # (fourth order in the sample spacing; a trapezoidal rule left the flux 2e-6 low)
         return interpolate.CubicSpline(sg, [rate(G * s) for s in sg]).antiderivative()
 
     def mean_of(G):
@@ -125,7 +109,56 @@ def developed_profile(law, mean, half_width, samples=401):
     while mean_of(hi) < mean:
         hi *= 2
     G = optimize.brentq(lambda G: mean_of(G) - mean, lo, hi, rtol=1e-12)
-    A = antiderivative(G)
+    return G, antiderivative(G)
+
+
+def developed_pressure_gradient(law, mean, half_width, samples=401):
+    """Pressure gradient |dp/dx| of fully developed planar Poiseuille flow with mean ``mean``.
+
+    Newtonian 3μU/h², power law :func:`power_law_pressure_gradient` (V1, V2); any other law
+    from the wall-stress balance of :func:`developed_profile` (the same G that profile uses).
+
+    Args:
+        law: a :class:`fenicsvoid.rheology.ViscosityModel` (μ in Pa·s, rates in 1/s).
+        mean: mean velocity (mm/s).
+        half_width: h (mm).
+        samples: points of the numerical profile (general laws).
+
+    Returns:
+        |dp/dx| in Pa per length unit of ``half_width``.
+    """
+    from fenicsvoid import rheology
+
+    if isinstance(law, rheology.Newtonian):
+        return 3.0 * float(law.viscosity(1.0)) * mean / half_width ** 2
+    if isinstance(law, rheology.PowerLaw):
+        return power_law_pressure_gradient(mean, half_width, law.power_index, law.consistency)
+    return _developed_shear_rate(law, mean, half_width, samples)[0]
+
+
+def developed_profile(law, mean, half_width, samples=401):
+    """Fully developed planar Poiseuille profile u(s) of a viscosity law, with mean ``mean``.
+
+    Newtonian and power law in closed form (V1, V2); otherwise the wall-stress balance
+    ``μ(γ̇) γ̇ = G |s|`` is solved for γ̇(s) and integrated from the wall, G found by bisection on
+    the mean velocity (:func:`_developed_shear_rate`).
+
+    Args:
+        law: a :class:`fenicsvoid.rheology.ViscosityModel` (μ in Pa·s, rates in 1/s).
+        mean: mean velocity (mm/s).
+        half_width: h (mm).
+        samples: points of the numerical profile.
+
+    Returns:
+        A function s ↦ u(s) (numpy, |s| ≤ h).
+    """
+    from fenicsvoid import rheology
+
+    if isinstance(law, rheology.Newtonian):
+        return lambda s: power_law_poiseuille(s, mean, half_width, 1.0)
+    if isinstance(law, rheology.PowerLaw):
+        return lambda s: power_law_poiseuille(s, mean, half_width, law.power_index)
+    _, A = _developed_shear_rate(law, mean, half_width, samples)
     top = float(A(half_width))
     return lambda s: top - A(np.clip(np.abs(np.asarray(s, dtype=float)), 0.0, half_width))
 
@@ -571,4 +604,4 @@ def rate_scale(mean, width):
     return 6.0 * mean / width
 
 
-__all__ += ["power_law_pressure_gradient", "rate_scale"]
+__all__ += ["developed_pressure_gradient", "power_law_pressure_gradient", "rate_scale"]
