@@ -35,9 +35,19 @@ Choices the spec leaves open:
   the singular points, do not hide them). The normal at a vertex is that of the quadratic
   through it and its two neighbours: the chord through the neighbours is only first order on
   the graded surface spacing and alone put ≈ 1 % into the residual of the left side.
-  Measured (deposition, Newtonian, main-job mesh 48.6k dofs, slip patch of 2 cells): RMS
-  1.05e-2 with, 6.4e-4 without the D/20 disks; max 3.9e-2 with, 1.7e-3 without (the
-  latter at the vertex 0.18 mm above the contact point).
+  The spec's criterion (§1.4: max |u·n|/|u| < 1e-3) is held outside the disks
+  (``converged_residual_outside``); the RMS over all vertices is ``converged_residual``.
+  Measured (deposition, Newtonian, slip patch of 2 cells; ``scripts/bench_deposition.py``,
+  MeshSizes scaled by f): max outside the disks 2.78e-3 / 2.12e-3 / 1.59e-3 / 8.1e-4 at
+  f = 3 / 2 / 1.5 / 1 (23.7k / 48.6k / 82k / 178k dofs; first order in h), RMS outside
+  1.7e-3 / 6.7e-4 / 5.7e-4 / 4.5e-4, RMS with the disks 1.3e-2 / 1.1e-2 / 9.5e-3 / 7.5e-3
+  (max 5.1e-2 … 3.2e-2: the singular points). The worst vertex outside sits on the side just
+  beyond the disks (0.16–0.21 mm from the contact point or the right lip), where the surface
+  spacing sets the error: f = 2 with the f = 1 surface size (D/80, 57.4k dofs, the bundled
+  cases) gives max 9.3e-4, RMS 4.1e-4 outside, for 16 % more CPU. The power law n = 0.45
+  on that mesh: RMS 7.2e-4 but max 2.0e-3 (1.5e-3 with the f = 1 corner size too), at the
+  left side 0.18 mm from the contact point: the shear-thinning melt's contact region
+  reaches beyond D/20 — reported, not met.
 * Under-relaxation β = 0.5 (spec: 0.3–0.7) and a cap on each move of ``max_step``·D (0.05):
   robust against the large linearised steps next to the lips, where u → 0.
 * The contact point of the left side with the moving substrate (a moving-contact-line
@@ -293,7 +303,10 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
         flow: :class:`fenicsvoid.deposition.stokes.StokesFlow` with Γ3 traction-free.
         length_scale: D (deposition) or H (die swell), mm: unit of the move tolerances.
         relaxation: β ∈ (0, 1].
-        tolerance: on max |u·n|/|u|.
+        tolerance: compared, at the fixed point, with the length-weighted RMS of u·n/|u| over
+            all free vertices (``History.converged_residual``) and with the spec's measure, the
+            vertex-wise max |u·n|/|u|, outside the corner disks
+            (``History.converged_residual_outside``; module docstring).
         move_tolerance: on the largest vertex move, in units of ``length_scale``.
         max_step: cap on one vertex move, in units of ``length_scale``.
         max_iterations: before :class:`FreeSurfaceError`.

@@ -21,7 +21,8 @@ Choices the spec leaves open:
   lubrication estimates next to them (:mod:`fenicsvoid.deposition.pressure`).
 * ``kinematic_residual_outside_corners`` (RMS) and ``kinematic_residual_max_outside_corners``:
   the kinematic residual without the vertices within ``[free_surface] exclude_radius`` (D/20)
-  of the lips and the contact point (spec 07 §1.7); the spec's tolerance applies to the max.
+  of the lips and the contact point (spec 07 §1.7); the spec's tolerance (max |u·n|/|u| <
+  1e-3, §1.4) applies to the max: ``kinematic_residual_outside_corners_below_tolerance``.
 * ``contact_slip_length``: the Navier-slip patch on Γ4 next to the contact point (spec 07
   §1.4; ``[free_surface] contact_slip_cells``, default 2 contact cells, free slip).
 * ``mass_balance_error`` = |V_s·h_exit − U_in·W_in| / (U_in·W_in) with h_exit the computed
