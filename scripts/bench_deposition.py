@@ -21,7 +21,7 @@ Three ladders, each rung a scaling factor f of the default mesh sizes (f = 1: th
 For every rung: DOFs, wall and CPU time (max over ranks, mesh generation included) and the
 machine's steal time over the rung (:mod:`fenicsvoid.clock`), SNES iterations and
 free-surface iterations. Writes ``DIR/bench_deposition.json`` and
-``DIR/bench_deposition.png`` (error against wall time), and, from the finest deposition rungs,
+``DIR/bench_deposition.png`` (error against CPU time per rank), and, from the finest deposition rungs,
 ``DIR/bench_deposition_profiles.png`` (Newtonian vs shear-thinning velocity profiles across the
 nozzle, spec 07 Fig. 7.1b).
 
@@ -183,22 +183,23 @@ def _figures(rows, profiles, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    for ax, ladder, keys in ((axes[0], "poiseuille", ("velocity_error",
-                                                      "pressure_gradient_error")),
-                             (axes[1], "swell", ("swell_ratio_error", "error_vs_literature")),
-                             (axes[2], "deposition", ("bead_height_error",
-                                                      "pressure_drop_error",
-                                                      "mass_balance_error"))):
+    panels = [(ladder, keys) for ladder, keys in (
+        ("poiseuille", ("velocity_error", "pressure_gradient_error")),
+        ("swell", ("swell_ratio_error", "error_vs_literature")),
+        ("deposition", ("bead_height_error", "pressure_drop_error", "mass_balance_error")))
+        if any(r["ladder"] == ladder for r in rows)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.7 * len(panels), 4), squeeze=False)
+    for ax, (ladder, keys) in zip(axes[0], panels, strict=True):
         for model in ("newtonian", "power_law"):
             mine = [r for r in rows if r["ladder"] == ladder and r["model"] == model]
             for k in keys:
-                pts = [(r["wall_time"], abs(r[k])) for r in mine if k in r and r[k] > 0]
+                pts = [(r["cpu_time"], abs(r[k])) for r in mine if k in r and r[k] > 0]
                 if pts:
                     t, e = zip(*pts, strict=True)
                     ax.loglog(t, e, "o-", label=f"{model}: {k}")
         ax.set_title(ladder)
-        ax.set_xlabel("wall time (s, 2 ranks)")
+        # CPU seconds per rank: reproducible where the wall time carries the machine's load
+        ax.set_xlabel("CPU time per rank (s, 2 ranks)")
         ax.set_ylabel("relative error")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=6)
