@@ -25,8 +25,8 @@ Choices the spec leaves open:
   ``max_iterations`` raises :class:`FreeSurfaceError` with the history. The kinematic residual
   ``sqrt(Σ (u·n)² ℓ / Σ |u|² ℓ)`` over the surface vertices (ℓ: the vertex's share of the
   surface length; lips and the contact point excluded) is recorded and compared with
-  ``tolerance`` (1e-3) in ``History.converged_residual``, which the scene reports. It is a
-  discretisation measure, not an iteration error: at the fixed point the vertices lie on the
+  ``tolerance`` (1e-3) in ``History.converged_residual``, which the scene reports. At the
+  fixed point it is a discretisation measure, not an iteration error: the vertices lie on the
   ψ contour and what remains comes from the vertices next to the singular points — the lips
   (stick–slip, spec §1.7) and the contact point, where the vertex-wise ``max |u·n|/|u|``
   (``residual_max``) stays at a few 1e-2 while the surface no longer moves. The same two
@@ -35,19 +35,23 @@ Choices the spec leaves open:
   the singular points, do not hide them). The normal at a vertex is that of the quadratic
   through it and its two neighbours: the chord through the neighbours is only first order on
   the graded surface spacing and alone put ≈ 1 % into the residual of the left side.
-  The spec's criterion (§1.4: max |u·n|/|u| < 1e-3) is held outside the disks
+  The spec's criterion (§1.4: max |u·n|/|u| < 1e-3) is compared outside the disks
   (``converged_residual_outside``); the RMS over all vertices is ``converged_residual``.
   Measured (deposition, Newtonian, slip patch of 2 cells; ``scripts/bench_deposition.py``,
-  MeshSizes scaled by f): max outside the disks 2.78e-3 / 2.12e-3 / 1.59e-3 / 8.1e-4 at
-  f = 3 / 2 / 1.5 / 1 (23.7k / 48.6k / 82k / 178k dofs; first order in h), RMS outside
-  1.7e-3 / 6.7e-4 / 5.7e-4 / 4.5e-4, RMS with the disks 1.3e-2 / 1.1e-2 / 9.5e-3 / 7.5e-3
-  (max 5.1e-2 … 3.2e-2: the singular points). The worst vertex outside sits on the side just
-  beyond the disks (0.16–0.21 mm from the contact point or the right lip), where the surface
-  spacing sets the error: f = 2 with the f = 1 surface size (D/80, 57.4k dofs, the bundled
-  cases) gives max 9.3e-4, RMS 4.1e-4 outside, for 16 % more CPU. The power law n = 0.45
-  on that mesh: RMS 7.2e-4 but max 2.0e-3 (1.5e-3 with the f = 1 corner size too), at the
-  left side 0.18 mm from the contact point: the shear-thinning melt's contact region
-  reaches beyond D/20 — reported, not met.
+  MeshSizes scaled by f, β = 0.7, move tolerance 1e-4 D): max outside the disks 2.78e-3 /
+  2.12e-3 / 1.59e-3 / 8.1e-4 at f = 3 / 2 / 1.5 / 1 (23.7k / 48.6k / 82k / 178k dofs), RMS
+  outside 1.7e-3 / 6.7e-4 / 5.7e-4 / 4.5e-4, RMS with the disks 1.3e-2 / 1.1e-2 / 9.5e-3 /
+  7.5e-3 (max 5.1e-2 … 3.2e-2: the singular points). These maxima are not converged in the
+  iteration: the residual is a slope error, and a position tolerance of 1e-4 D leaves slopes
+  of order 1e-4 D / h_surface ≈ 1e-2 on the finest surface spacing. On the bundled cases'
+  mesh (f = 2 with the f = 1 surface size D/80, 57.5k dofs) the max outside the disks is
+  2.1e-3 (β = 0.5) or 9.2e-4 (β = 0.7) at 1e-4 D, and both iterations reach the same fixed
+  point at 1e-6 D (19 / 14 iterations): 1.53e-3, at the left side's vertices 0.14–0.24 mm from
+  the contact point, ≤ 6.9e-4 on the top side. Outside larger disks (β = 0.5, 1e-5 D, max
+  1.48e-3 at D/20): 9.7e-4 at D/16.7, 6.7e-4 at D/13.3, 4.5e-4 at D/10. So the contact region
+  of the moving contact line reaches beyond D/20: on that mesh the spec's criterion holds
+  outside D/16.7, not outside D/20 — reported, not met. The power law n = 0.45 on that mesh (β = 0.7, 1e-4 D):
+  RMS 7.2e-4, max 2.0e-3, at the left side 0.18 mm from the contact point.
 * Under-relaxation β = 0.5 (spec: 0.3–0.7) and a cap on each move of ``max_step``·D (0.05):
   robust against the large linearised steps next to the lips, where u → 0.
 * The contact point of the left side with the moving substrate (a moving-contact-line
