@@ -166,6 +166,12 @@ def lip_study(comm, divisors, n_lines, out):
     return rows
 
 
+def say(comm, message):
+    """Progress line on rank 0 (the stages take minutes)."""
+    if comm.rank == 0:
+        print(f"[bench_multiscale] {message}", flush=True)
+
+
 def timed(comm, fn):
     comm.Barrier()
     start = time.perf_counter()
@@ -199,8 +205,11 @@ def main():
     rank0 = comm.rank == 0
     report = {"flow": args.flow, "ranks": comm.size, "streamlines": args.streamlines}
 
-    flow = make_flow(args.flow, comm)
+    flow, t_flow = timed(comm, lambda: make_flow(args.flow, comm))
+    say(comm, f"macro flow {args.flow}: {t_flow:.1f} s")
+    report["flow_time"] = t_flow
     lines, t_sl = timed(comm, lambda: sl.streamlines(flow, args.streamlines))
+    say(comm, f"{len(lines)} streamlines: {t_sl:.1f} s")
     report["streamline_time"] = t_sl
     report["samples"] = [len(ln.t) for ln in lines]
     report["evaluations"] = [ln.trajectory.evaluations for ln in lines]
@@ -210,6 +219,7 @@ def main():
 
     jef, t_j = timed(comm, lambda: ensemble.fibre_ensemble(lines, comm, viscosity=MU)[0])
     report["jeffery_time_per_streamline_angle"] = t_j / (n_lines * n_angles)
+    say(comm, f"Jeffery path, {n_lines} streamlines × {n_angles} angles: {t_j:.1f} s")
 
     sizes = fibre_fem.geometry.MeshSizes(tip=0.05, surface=0.2, far=1.0, growth=0.3) \
         if args.quick else fibre_fem.DEFAULT_SIZES
@@ -225,6 +235,8 @@ def main():
         errors[name] = compare(jef_f, paths)
         errors[name].update({"dofs": fea.dofs, "setup_time": fea.setup_time,
                              "time_per_streamline_angle": t_f / (len(paths) * n_angles)})
+        say(comm, f"FEA path {name} on the feature streamlines: {t_f:.1f} s "
+                  f"(set-up {fea.setup_time:.1f} s, {fea.dofs} dofs)")
     report["fea"] = errors
 
     # scaling: FEA ensemble (m = 4) on one rank vs all ranks
@@ -237,6 +249,7 @@ def main():
         t_ser = time.perf_counter() - start
     report["fea_ensemble_time"] = {"ranks_1": comm.bcast(t_ser, root=0), f"ranks_{comm.size}":
                                    t_par}
+    say(comm, f"FEA ensemble, all streamlines: {report['fea_ensemble_time']}")
 
     if not args.no_gnf:
         fea = fibre_fem.FibreFEA(comm, radius_factor=2.0, sizes=sizes)
@@ -270,11 +283,13 @@ def main():
                 "theta_difference": float(np.max(np.abs(hist.theta - base.theta))),
                 "dp_min_relative_difference": float(np.max(np.abs(hist.dp_min - base.dp_min))
                                                     / np.max(np.abs(base.dp_min)))}
+            say(comm, f"GNF FEA variant {name}: {t_g:.1f} s")
         report["gnf"].update(report["gnf"]["variants"]["predictor"])
 
     chain_m = (2.5, 3.0, 3.5, 4.0, 4.5, 5.0)
     chain, t_c = timed(comm, lambda: ed.effective_domain(comm, m_values=chain_m, sizes=sizes))
     chain["time"] = t_c
+    say(comm, f"effective-domain chain, m = {chain_m}: {t_c:.1f} s")
     report["effective_domain"] = chain
 
     if rank0:

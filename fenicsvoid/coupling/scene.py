@@ -282,9 +282,15 @@ def run(case, comm):
     result.units["deposition"] = "units as in the deposition scene (SI)"
     result.units["macro_time"] = "s"
     if macro["kinematic_residual_below_tolerance"] is False:
-        result.notes.append(f"macro free surface: kinematic residual "
+        result.notes.append(f"macro free surface: kinematic residual (RMS over all vertices) "
                             f"{macro['kinematic_residual']:.3g} above its tolerance at the fixed "
                             "point of the surface iteration (see the deposition scene)")
+    if macro.get("kinematic_residual_max_outside_corners") is not None:
+        met = macro["kinematic_residual_outside_corners_below_tolerance"]
+        result.notes.append(f"macro free surface outside the corner disks: max |u·n|/|u| "
+                            f"{macro['kinematic_residual_max_outside_corners']:.3g} "
+                            f"({'within' if met else 'above'} the spec's tolerance), RMS "
+                            f"{macro['kinematic_residual_outside_corners']:.3g}")
     result.results = output._plain(result.results)
     return result
 
