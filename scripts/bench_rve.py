@@ -10,9 +10,15 @@ E_eff, α_eff and κ_eff against the finest rung and against the dilute-sphere c
 (Mori–Tanaka, Maxwell–Garnett; spec 04 V9). ``--tets`` adds P1 tetrahedra (6 per voxel) and
 ``--p2`` P2 tetrahedra on the same voxels; ``--rtol-study N`` measures the change of C_eff with
 the CG tolerance (1e-4 … 1e-12) at one size, which is what justifies the default rtol.
+The load cases of one matrix are solved together by block CG; ``--sequential`` solves them
+one by one, ``--compare-sequential`` runs both and records the change of C_eff, α_eff, κ_eff.
+Each row records wall time, CPU time (summed over ranks and the largest rank's) and the
+machine's hypervisor steal over the rung (``/proc/stat``), which on a shared VM inflates the
+wall time but not the CPU time.
 
 Usage: ``mpirun -n 2 .venv/bin/python scripts/bench_rve.py [--sizes 16 24 32 48 64]
-[--tets] [--p2] [--rtol 1e-6] [--rtol-study 32] [--out DIR]``. Writes ``bench_rve.json`` and
+[--tets] [--p2] [--rtol 1e-4] [--rtol-study 32] [--sequential | --compare-sequential]
+[--out DIR]``. Writes ``bench_rve.json`` and
 ``bench_rve.png``.
 """
 
@@ -29,6 +35,7 @@ import numpy as np
 from fenicsvoid.homogenization import bounds, effective, generator, tensors
 from fenicsvoid.homogenization.conduction import solve_conduction
 from fenicsvoid.homogenization.elasticity import ElasticPhase, solve_mechanics
+from fenicsvoid.homogenization.periodic import default_rtol
 from fenicsvoid.homogenization.voxel_mesh import voxel_mesh
 
 MATRIX = ElasticPhase.isotropic(2.55e9, 0.35, 90.1e-6)
@@ -36,25 +43,61 @@ FIBRE = ElasticPhase.isotropic(230e9, 0.20, -0.61e-6)
 KAPPA = [0.175, 3.06]
 
 
+def _cpu_ticks():
+    """Machine-wide /proc/stat ``cpu`` line: (steal, total) in clock ticks (Linux only).
+
+    Steal (the 8th value) is time the hypervisor ran something else while this VM's CPUs
+    wanted to run; under load it inflates the wall time but not the process CPU time.
+    """
+    try:
+        with open("/proc/stat") as f:
+            values = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return values[7], sum(values[:8])
+
+
+def _steal(comm, before):
+    """Steal seconds (all CPUs) and steal fraction of all CPU ticks since ``before`` (rank 0)."""
+    import os
+
+    after = _cpu_ticks() if comm.rank == 0 else None
+    out = None
+    if before is not None and after is not None:
+        d_steal, d_total = after[0] - before[0], after[1] - before[1]
+        out = {"steal_s": d_steal / os.sysconf("SC_CLK_TCK"),
+               "steal_fraction": d_steal / d_total if d_total else 0.0}
+    return comm.bcast(out, root=0)
+
+
 def _peak_mb(comm):
     return comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, op=MPI.MAX)
 
 
-def rung(comm, n, *, cell="hexahedron", degree=1, rtol=1e-6, fraction=0.1):
+def rung(comm, n, *, cell="hexahedron", degree=1, rtol=None, fraction=0.1, block=True):
     """All ten load cases on an n³ sphere RVE; timings, iterations and effective moduli."""
     labels = generator.centred_sphere(n, fraction).astype(np.int32)
     c = float(labels.mean())
+    ticks = _cpu_ticks() if comm.rank == 0 else None
     c0 = time.process_time()
     t0 = time.perf_counter()
     vm = voxel_mesh(comm, labels, cell=cell)
     t_mesh = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     t0 = time.perf_counter()
-    mech = solve_mechanics(vm, [MATRIX, FIBRE], degree=degree, method="cg", rtol=rtol)
+    c1 = time.process_time()
+    mech = solve_mechanics(vm, [MATRIX, FIBRE], degree=degree, method="cg", rtol=rtol,
+                           block=block)
     t_mech = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+    cpu_mech = comm.allreduce(time.process_time() - c1, op=MPI.SUM)
     t0 = time.perf_counter()
-    cond = solve_conduction(vm, KAPPA, degree=degree, method="cg", rtol=rtol)
+    c1 = time.process_time()
+    cond = solve_conduction(vm, KAPPA, degree=degree, method="cg", rtol=rtol, block=block)
     t_cond = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
-    cpu = comm.allreduce(time.process_time() - c0, op=MPI.SUM)
+    cpu_cond = comm.allreduce(time.process_time() - c1, op=MPI.SUM)
+    cpu_rank = time.process_time() - c0
+    cpu = comm.allreduce(cpu_rank, op=MPI.SUM)
+    cpu_max = comm.allreduce(cpu_rank, op=MPI.MAX)
+    steal = _steal(comm, ticks)
     fit = effective.fit_stiffness(mech.stress, mech.strain)
     _, alpha = effective.cte_from_stress(mech.thermal_stress, mech.delta_T, fit["C_full"])
     kappa, _ = effective.conductivity_from_flux(cond.flux, cond.gradient)
@@ -63,10 +106,13 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=1e-6, fraction=0.1):
     Ki, Gi = tensors.isotropic_moduli(FIBRE.stiffness)
     K_mt, G_mt = bounds.dilute_spheres(Km, Gm, Ki, Gi, c)
     k_mg = bounds.maxwell_garnett(KAPPA[0], KAPPA[1], c)
-    return {"n": n, "cell": cell, "degree": degree, "rtol": rtol, "c": c,
+    rtol = default_rtol(rtol, block)
+    return {"n": n, "cell": cell, "degree": degree, "rtol": rtol, "c": c, "block": block,
             "dofs_displacement": mech.dofs, "dofs_temperature": cond.dofs,
             "mesh_s": t_mesh, "elastic_s": t_mech, "conduction_s": t_cond,
             "total_s": t_mesh + t_mech + t_cond, "cpu_s_all_ranks": cpu,
+            "cpu_s_max_rank": cpu_max, "cpu_elastic_s_all_ranks": cpu_mech,
+            "cpu_conduction_s_all_ranks": cpu_cond, "steal": steal,
             "elastic_times": mech.times,
             "conduction_times": cond.times, "iterations_elastic": mech.iterations,
             "iterations_conduction": cond.iterations, "peak_rss_mb": _peak_mb(comm),
@@ -76,26 +122,29 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=1e-6, fraction=0.1):
                                      "kappa": mag["kappa"] / k_mg - 1}}
 
 
-def rtol_study(comm, n, rtols=(1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 1e-8, 1e-10, 1e-12)):
-    """Change of C_eff and κ_eff against rtol = 1e-12.
+def change(row, ref):
+    """Change of C_eff, α_eff and κ_eff of ``row`` against ``ref`` (two :func:`rung` rows).
 
     ``C_change`` is the largest entry change relative to max|C|, ``C_change_entrywise`` the
     largest relative change of the nine orthotropic entries (each against itself).
     """
-    rows = [rung(comm, n, rtol=r) for r in rtols]
-    ref_C, ref_k = np.array(rows[-1]["C_full"]), rows[-1]["kappa"]
+    ref_C = np.array(ref["C_full"])
     mask = np.zeros((6, 6), bool)
     mask[:3, :3] = True
     mask[3, 3] = mask[4, 4] = mask[5, 5] = True
-    out = []
-    for r in rows:
-        dC = np.abs(np.array(r["C_full"]) - ref_C)
-        out.append({"rtol": r["rtol"], "elastic_s": r["elastic_s"],
-                    "iterations": r["iterations_elastic"],
-                    "C_change": float(dC.max() / np.abs(ref_C).max()),
-                    "C_change_entrywise": float((dC[mask] / np.abs(ref_C[mask])).max()),
-                    "kappa_change": abs(r["kappa"] / ref_k - 1)})
-    return out
+    dC = np.abs(np.array(row["C_full"]) - ref_C)
+    return {"C_change": float(dC.max() / np.abs(ref_C).max()),
+            "C_change_entrywise": float((dC[mask] / np.abs(ref_C[mask])).max()),
+            "alpha_change": abs(row["alpha"] / ref["alpha"] - 1),
+            "kappa_change": abs(row["kappa"] / ref["kappa"] - 1)}
+
+
+def rtol_study(comm, n, rtols=(1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 1e-8, 1e-10, 1e-12), block=True):
+    """Change of C_eff, α_eff and κ_eff against rtol = 1e-12 (:func:`change`)."""
+    rows = [rung(comm, n, rtol=r, block=block) for r in rtols]
+    return [{"rtol": r["rtol"], "block": block, "elastic_s": r["elastic_s"],
+             "cpu_elastic_s_all_ranks": r["cpu_elastic_s_all_ranks"],
+             "iterations": r["iterations_elastic"], **change(r, rows[-1])} for r in rows]
 
 
 def _plot(rows, path):
@@ -128,14 +177,34 @@ def _plot(rows, path):
     plt.close(fig)
 
 
+def _print(comm, row):
+    if comm.rank != 0:
+        return
+    e, st = row["error_vs_mori_tanaka"], row["steal"] or {"steal_fraction": float("nan")}
+    print(f"{row['cell'][:3]} P{row['degree']} N={row['n']:3d} "
+          f"{'block' if row['block'] else 'seq'} dofs={row['dofs_displacement']:8d} "
+          f"total {row['total_s']:7.1f} s, cpu {row['cpu_s_all_ranks']:7.1f} s (max rank "
+          f"{row['cpu_s_max_rank']:6.1f}), steal {100 * st['steal_fraction']:4.1f} % "
+          f"(elastic {row['elastic_s']:6.1f} s / cpu {row['cpu_elastic_s_all_ranks']:6.1f}, "
+          f"conduction {row['conduction_s']:5.1f}) its {max(row['iterations_elastic'])}"
+          f"/{max(row['iterations_conduction'])} RSS {row['peak_rss_mb']:7.0f} MB | "
+          f"vs MT: K {100 * e['K']:+.2f} % G {100 * e['G']:+.2f} % "
+          f"κ {100 * e['kappa']:+.2f} %", flush=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[16, 24, 32, 48, 64])
     parser.add_argument("--tets", action="store_true", help="also P1 tetrahedra")
     parser.add_argument("--p2", action="store_true", help="also P2 tetrahedra (small sizes)")
-    parser.add_argument("--rtol", type=float, default=1e-6)
+    parser.add_argument("--rtol", type=float, default=None,
+                        help="CG tolerance (default 1e-4 block CG, 1e-6 one CG per case)")
     parser.add_argument("--rtol-study", type=int, default=0, metavar="N")
     parser.add_argument("--quick", action="store_true", help="sizes 16 24 only")
+    parser.add_argument("--sequential", action="store_true",
+                        help="one CG per right-hand side instead of block CG")
+    parser.add_argument("--compare-sequential", action="store_true",
+                        help="also run each hex rung with one CG per right-hand side")
     parser.add_argument("--out", default="results/bench_rve")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
@@ -147,17 +216,21 @@ def main():
         for n in sizes:
             if degree == 2 and n > 32:
                 continue
-            row = rung(comm, n, cell=cell, degree=degree, rtol=args.rtol)
+            row = rung(comm, n, cell=cell, degree=degree, rtol=args.rtol,
+                       block=not args.sequential)
             rows.append(row)
-            if comm.rank == 0:
-                e = row["error_vs_mori_tanaka"]
-                print(f"{cell[:3]} P{degree} N={n:3d} dofs={row['dofs_displacement']:8d} "
-                      f"total {row['total_s']:7.1f} s, cpu {row['cpu_s_all_ranks']:7.1f} s "
-                      f"(elastic {row['elastic_s']:6.1f}, "
-                      f"conduction {row['conduction_s']:5.1f}) its {row['iterations_elastic'][0]}"
-                      f"/{row['iterations_conduction'][0]} RSS {row['peak_rss_mb']:7.0f} MB | "
-                      f"vs MT: K {100 * e['K']:+.2f} % G {100 * e['G']:+.2f} % "
-                      f"κ {100 * e['kappa']:+.2f} %", flush=True)
+            _print(comm, row)
+            if args.compare_sequential and cell == "hexahedron" and not args.sequential:
+                seq = rung(comm, n, cell=cell, degree=degree, rtol=args.rtol, block=False)
+                _print(comm, seq)
+                row["sequential"] = {k: seq[k] for k in (
+                    "total_s", "elastic_s", "conduction_s", "cpu_s_all_ranks", "cpu_s_max_rank",
+                    "cpu_elastic_s_all_ranks", "cpu_conduction_s_all_ranks", "steal",
+                    "elastic_times", "conduction_times", "iterations_elastic",
+                    "iterations_conduction", "C_full", "alpha", "kappa")}
+                row["block_vs_sequential"] = change(row, seq)
+                if comm.rank == 0:
+                    print(f"  block vs sequential: {row['block_vs_sequential']}", flush=True)
     finest = {}
     for r in rows:
         key = (r["cell"], r["degree"])
@@ -168,13 +241,13 @@ def main():
         r["error_vs_finest"] = {q: r[q] / f[q] - 1 for q in ("K", "G", "E", "alpha", "kappa")}
     doc = {"ranks": comm.size, "rows": rows}
     if args.rtol_study:
-        doc["rtol_study"] = rtol_study(comm, args.rtol_study)
+        doc["rtol_study"] = rtol_study(comm, args.rtol_study, block=not args.sequential)
         if comm.rank == 0:
             for r in doc["rtol_study"]:
-                print(f"rtol {r['rtol']:.0e}: elastic {r['elastic_s']:.1f} s, its "
-                      f"{r['iterations'][0]}, C change {r['C_change']:.2e} (entrywise "
-                      f"{r['C_change_entrywise']:.2e}), κ change "
-                      f"{r['kappa_change']:.2e}")
+                print(f"rtol {r['rtol']:.0e}: elastic {r['elastic_s']:.1f} s (cpu "
+                      f"{r['cpu_elastic_s_all_ranks']:.1f}), its {max(r['iterations'])}, C "
+                      f"change {r['C_change']:.2e} (entrywise {r['C_change_entrywise']:.2e}), "
+                      f"α change {r['alpha_change']:.2e}, κ change {r['kappa_change']:.2e}")
     if comm.rank == 0:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

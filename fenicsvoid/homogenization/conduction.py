@@ -16,8 +16,9 @@ Choices the spec leaves open:
   text). Voids are a soft phase κ_v = r κ_m (option A of §2.4).
 * Solver: LU for small RVEs, else CG + GAMG (BoomerAMG is not in every PETSc build; GAMG is);
   conductivities are scaled by the largest phase value so the unit diagonals of slave/pinned
-  rows match the physical entries. The CG tolerance follows :mod:`.elasticity` (rtol 1e-6: κ_eff
-  changes by 3e-14 against rtol 1e-12 at 16³).
+  rows match the physical entries. The CG tolerance follows :mod:`.elasticity` (one CG per
+  case, rtol 1e-6: κ_eff changes by 3e-14 against rtol 1e-12 at 16³; block CG, rtol 1e-4:
+  3.8e-9 at 24³, 7e-10 on a 12³ three-phase RVE against LU).
 * Gradient magnitude т = 100 K/m (L1161); the problem is linear (E20).
 """
 
@@ -30,6 +31,7 @@ from fenicsvoid.homogenization.periodic import (
     ConstrainedSystem,
     LinearAverages,
     choose_defaults,
+    default_rtol,
     periodic_space,
     phase_volumes,
 )
@@ -66,8 +68,8 @@ class ConductionResult:
     times: dict
 
 
-def solve_conduction(vm, conductivities, *, degree=1, method="auto", rtol=1e-6, options=None,
-                     gradient=GRADIENT, diagnostics=False, scene="rve"):
+def solve_conduction(vm, conductivities, *, degree=1, method="auto", rtol=None, options=None,
+                     gradient=GRADIENT, diagnostics=False, block=True, scene="rve"):
     """The three mean-gradient cases on a voxel RVE (§2.9).
 
     Args:
@@ -75,11 +77,13 @@ def solve_conduction(vm, conductivities, *, degree=1, method="auto", rtol=1e-6, 
         conductivities: one (3, 3) tensor (or scalar) per phase index, W/m/K.
         degree: Lagrange degree.
         method: "auto" (LU up to 12k dofs), "lu" or "cg".
-        rtol: CG relative tolerance.
+        rtol: CG relative tolerance; None: 1e-4 with block CG, 1e-6 without.
         options: PETSc options (prefix ``fenicsvoid_<scene>_conduction_``).
         gradient: т, K/m.
         diagnostics: also integrate ⟨∇T⟩ and ⟨q·∇T⟩ (V2); otherwise ⟨∇T⟩ is the imposed Ĝ
             (exact by periodicity) and ``energy`` is NaN.
+        block: solve the three cases together by block CG (CG only,
+            :func:`.periodic.block_cg`); False solves them one after the other.
         scene: scene name for the options prefix.
 
     Returns:
@@ -117,7 +121,8 @@ def solve_conduction(vm, conductivities, *, degree=1, method="auto", rtol=1e-6, 
             for c, Kp in zip(chi, K, strict=True))
     L = -sum(c * ufl.inner(ufl.dot(Kp, G), ufl.grad(w)) * dx for c, Kp in zip(chi, K, strict=True))
     dofs = V.dofmap.index_map.size_global
-    chosen, defaults = choose_defaults(method, dofs, rtol, elasticity=False)
+    chosen, defaults = choose_defaults(method, dofs, default_rtol(rtol, block),
+                                       elasticity=False)
     system = ConstrainedSystem(space, a, L, options_prefix=solvers.prefix(scene, "conduction"),
                                defaults=defaults, options=options)
     Th = fem.Function(space.mpc.function_space)
@@ -144,10 +149,17 @@ def solve_conduction(vm, conductivities, *, degree=1, method="auto", rtol=1e-6, 
 
     flux, grad, energy = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3)
     t_avg = t_avg_setup
-    for k in range(3):
+
+    def set_case(k):
         G.value[:] = gradient * np.eye(3)[k]
-        system.solve(Th)
+
+    solutions = [Th] + [fem.Function(space.mpc.function_space) for _ in range(2)]
+    system.solve_all([lambda k=k: set_case(k) for k in range(3)], solutions, block=block)
+    for k, sol in enumerate(solutions):
+        set_case(k)
         t1 = time.perf_counter()
+        if sol is not Th:  # the forms above are compiled with Th
+            Th.x.array[:] = sol.x.array
         flux[:, k] = scale * flux_average(Th)
         if diagnostics:
             grad[:, k] = average(g_forms)

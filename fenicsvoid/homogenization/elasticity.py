@@ -22,7 +22,8 @@ Choices the spec leaves open:
 * **Voids** are a soft phase (option A of §2.4: E_v = r E_m, ν_v = ν_m, α_v = α_m); the caller
   builds that phase (:func:`soft_void`). Averages divide by the full |Ω|.
 * **Solver.** LU (MUMPS) for small RVEs, else CG + GAMG with the six rigid-body modes as the
-  near-null space (§7). **CG tolerance rtol = 1e-6 by default**: the averaged stress is a linear
+  near-null space (§7). **CG tolerance, one CG per case: rtol = 1e-6** (block CG: 1e-4, next
+  item): the averaged stress is a linear
   functional of ũ, so its error falls like the energy-norm error, and the measured change of
   C_eff against rtol = 1e-12 (``scripts/bench_rve.py --rtol-study 16``, sphere c = 0.1, contrast
   90) is 9e-6 at rtol 1e-4 (14 iterations), 3.7e-8 at 1e-6 (21), 4.6e-10 at 1e-8 (29) and 3.7e-12
@@ -34,6 +35,27 @@ Choices the spec leaves open:
   3.2e-7 (26); 1e-5 → 2.5e-7, 1.7e-6 (24); 3e-5 → 1.1e-6, 6.5e-6 (21); 1e-4 → 7.7e-6, 1.9e-5
   (17.5). So rtol 1e-5 would still hold |ΔC_ij|/|C_ij| < 1e-6 for 14 % fewer iterations.
   Tests that need "exact" use LU or rtol ≤ 1e-10 (spec V1).
+* **Block CG over the seven right-hand sides** (default ``block=True``; :func:`.periodic.block_cg`):
+  all seven loads are assembled first and solved together with the same GAMG preconditioner
+  and the same per-case stopping test as the single-RHS CG (preconditioned residual ≤ rtol ×
+  that of the load). The block Krylov space converges in 19–21 instead of 26–29 iterations
+  (16³ … 64³, sphere c = 0.1), the matrix is read once per iteration for all columns
+  (``MatMatMult``, 2.1× faster than seven ``MatMult`` at 48³), and the expansion load, which
+  for two isotropic phases is a combination of the three normal loads (Levin, V4), is
+  deflated at no cost. Measured CPU for the seven solves at rtol 1e-6, summed over 2 ranks:
+  24³ 21.2 → 12.3 s, 48³ 91.7 → 60.1 s (−34 %); the whole elastic part at 64³ 294.6 → 228.4 s
+  (−22 %, machine loaded 4×, 22–26 % steal); solutions agree with the per-case CG to ≈ rtol
+  (max|Δũ|/max|ũ| ≤ 7e-6), C_eff to 9.6e-8 entrywise at 64³. **The block default is rtol
+  1e-4**: the C_ij, α and κ errors of block CG are quadratic in the solver error
+  (:func:`.periodic.block_cg`), so at 24³ (block, against rtol 1e-12) rtol 1e-4 changes C_ij
+  by 2.0e-8 of itself, α by 4e-11, κ by 3.8e-9 (14 iterations), rtol 1e-6 by 3e-12 (19). On
+  three-phase RVEs with soft voids (r = 1e-4) against LU: ≤ 3.3e-8 (C_ij), 4.6e-7 (α) at block
+  1e-4, as accurate as per-case CG at 1e-6 (2.6e-7, 4.5e-7). **Accuracy held: |ΔC_ij| ≤ 1e-6
+  |C_ij| and |Δα| ≤ 1e-6 |α|** from the solver, four orders below the O(h) voxel error.
+  ``PCMatApply`` of GAMG (block grid transfers, smoothers still per column) measured no gain
+  (48³: 63.9 s), so the preconditioner is applied per column.
+  Block CG keeps about nine dense n×7 blocks (≈ 0.5 kB per dof; peak RSS per rank at 64³
+  1976 MB, 1777 MB in an earlier run one case at a time).
 * Strain magnitude ε = 0.25 and ΔT = 65 K as in the text (L1060, L1145); the problem is linear
   (E19), so they cancel in C_eff and α_eff.
 """
@@ -49,6 +71,7 @@ from fenicsvoid.homogenization.periodic import (
     ConstrainedSystem,
     LinearAverages,
     choose_defaults,
+    default_rtol,
     periodic_space,
     phase_volumes,
 )
@@ -172,9 +195,9 @@ def rigid_body_modes(V, A):
     return vecs
 
 
-def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=None,
+def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=None, options=None,
                     strain=STRAIN, delta_T=DELTA_T, keep_fields=False, diagnostics=False,
-                    scene="rve"):
+                    block=True, scene="rve"):
     """The six mechanical load cases and the expansion case on a voxel RVE (§2.5, §2.8).
 
     Args:
@@ -182,7 +205,8 @@ def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=N
         phases: one :class:`ElasticPhase` per phase index (length ``vm.n_phases``).
         degree: Lagrange degree (1 = Q1 bricks as C3D8, or P1 on tetrahedra).
         method: "auto" (LU up to 12k dofs, else CG), "lu" or "cg".
-        rtol: CG relative tolerance (module docstring).
+        rtol: CG relative tolerance; None: 1e-4 with block CG, 1e-6 without (module
+            docstring).
         options: PETSc options overriding the defaults (prefix ``fenicsvoid_<scene>_elastic_``).
         strain: ε of the mechanical cases (-).
         delta_T: ΔT of the expansion case, K.
@@ -190,6 +214,8 @@ def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=N
         diagnostics: also integrate ⟨ε⟩ and ⟨σ:ε⟩ (V2 checks). Otherwise ⟨ε⟩ is the imposed
             ε̂, which periodicity makes exact (tested to 1e-10), and ``energy`` is NaN; this
             saves 7 of the 13 volume integrals per case.
+        block: solve the seven right-hand sides together by block CG (CG only; module
+            docstring); False solves them one after the other with the KSP.
         scene: scene name for the options prefix.
 
     Returns:
@@ -231,7 +257,7 @@ def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=N
             for c, Mp in zip(chi, M, strict=True))
     L = -sum(c * ufl.inner(ufl.dot(Mp, E_hat - dT * ap), _eps_mandel(v)) * dx
              for c, Mp, ap in zip(chi, M, alpha, strict=True))
-    probe = _probe_system(space, a, L, method, rtol, options, scene)
+    probe = _probe_system(space, a, L, method, default_rtol(rtol, block), options, scene)
     system = probe
     u = fem.Function(space.mpc.function_space)
     total = _eps_mandel(u) + E_hat
@@ -263,11 +289,20 @@ def solve_mechanics(vm, phases, *, degree=1, method="auto", rtol=1e-6, options=N
     fields = {}
     cases = [(strain * np.eye(6)[j], 0.0) for j in range(6)] + [(np.zeros(6), delta_T)]
     th_stress = th_strain = None
-    for j, (e_voigt, d_t) in enumerate(cases):
+
+    def set_case(j):
+        e_voigt, d_t = cases[j]
         E_hat.value[:] = e_voigt / _MANDEL_SHEAR  # engineering Voigt → Mandel
         dT.value = d_t
-        system.solve(u)
+
+    solutions = [u] + [fem.Function(space.mpc.function_space) for _ in cases[1:]]
+    system.solve_all([lambda j=j: set_case(j) for j in range(len(cases))], solutions,
+                     block=block)
+    for j, sol in enumerate(solutions):
+        set_case(j)
         t1 = time.perf_counter()
+        if sol is not u:  # the forms above are compiled with u
+            u.x.array[:] = sol.x.array
         s_m = stress_average(u)
         if diagnostics:
             e_m = average(eps_forms)

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PeriodicSpace", "periodic_space", "expected_slave_count"]
+__all__ = ["PeriodicSpace", "periodic_space", "expected_slave_count", "block_cg",
+           "default_rtol", "BLOCK_RTOL", "SEQUENTIAL_RTOL"]
 
 _TOL = 1e-6
 """Geometric tolerance for "x_k = L_k", in voxel edges."""
@@ -155,6 +156,8 @@ class ConstrainedSystem:
     The bilinear form is assembled with the constraint (dolfinx_mpc 0.5.0's ``LinearProblem``
     reassembles A on every solve, spec 04 §7), the KSP is set up once (AMG hierarchy or LU
     factors), and each right-hand side is the same compiled linear form with new constants.
+    :meth:`solve_all` solves all load cases together (block CG with the KSP's preconditioner,
+    :func:`block_cg`); :meth:`solve` one at a time.
 
     Args:
         space: :class:`PeriodicSpace`.
@@ -237,11 +240,221 @@ class ConstrainedSystem:
         self.iterations.append(int(self.ksp.getIterationNumber()))
         self.solve_times.append(_max_time(self.space.V.mesh.comm, time.perf_counter() - t0))
 
+    def solve_all(self, cases, functions, *, block=True):
+        """Solve for several right-hand sides of the same matrix at once, back-substitute each.
+
+        Every right-hand side is assembled first (``cases[j]()`` sets the constants of the
+        linear form for case j); with a CG solver and ``block`` they are then solved together
+        by :func:`block_cg` with the KSP's preconditioner and tolerances, else one by one with
+        the KSP (LU factors or CG). ``iterations`` gets one entry per case (the block
+        iteration at which that case converged), ``solve_times`` one entry for the lot.
+
+        Args:
+            cases: callables, one per load case, each setting the constants of ``L``.
+            functions: Functions on ``space.mpc.function_space`` (overwritten), one per case.
+            block: use block CG when the KSP is CG.
+
+        Raises:
+            fenicsvoid.solvers.SolverError: a solve that did not converge.
+        """
+        import time
+
+        from petsc4py import PETSc
+
+        import dolfinx_mpc
+        from dolfinx.fem import petsc as fpetsc
+
+        from fenicsvoid import compat, solvers
+
+        comm = self.space.V.mesh.comm
+        if len(cases) != len(functions):
+            raise ValueError(f"solve_all: expected one Function per case ({len(cases)}), found "
+                             f"{len(functions)}")
+        t0 = time.perf_counter()
+        mpc = self.space.mpc
+        n = self.A.getLocalSize()[0]
+        B = np.zeros((n, len(cases)), order="F")
+        for j, set_case in enumerate(cases):
+            set_case()
+            dolfinx_mpc.assemble_vector(self._L, mpc, b=self.b)
+            dolfinx_mpc.apply_lifting(self.b, [self._a], [self.space.bcs], mpc)
+            self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            fpetsc.set_bc(self.b, self.space.bcs)
+            B[:, j] = self.b.getArray(readonly=True)
+        if block and self.ksp.getType() == "cg" and len(cases) > 1:
+            rtol, _, _, max_it = self.ksp.getTolerances()  # atol 0 (iterative_defaults)
+            X, its = block_cg(self.A, self.ksp.getPC(), B, rtol=rtol, max_it=max_it,
+                              name=self.ksp.getOptionsPrefix())
+        else:
+            X, its = np.zeros_like(B), []
+            b, x = self.A.createVecLeft(), self.A.createVecLeft()
+            for j in range(B.shape[1]):
+                b.setArray(B[:, j])
+                solvers.solve(self.ksp, b, x)
+                X[:, j] = x.getArray(readonly=True)
+                its.append(int(self.ksp.getIterationNumber()))
+            b.destroy()
+            x.destroy()
+        for j, u in enumerate(functions):
+            u.x.array[:n] = X[:, j]
+            u.x.scatter_forward()
+            compat.mpc_backsubstitution(mpc, u)
+        self.iterations.extend(int(i) for i in its)
+        self.solve_times.append(_max_time(comm, time.perf_counter() - t0))
+
     def destroy(self):
         """Free the PETSc objects."""
         self.ksp.destroy()
         self.A.destroy()
         self.b.destroy()
+
+
+def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10, pc_matapply=False):
+    """Block preconditioned conjugate gradients for ``A X = B``, all columns at once.
+
+    Spec 04 §2.13 (the seven elastic right-hand sides share one matrix). O'Leary's block CG
+    with the search block kept A-orthonormal and rank-revealing, and converged columns
+    deflated (the variable-block form of Ji & Li's breakdown-free block CG)::
+
+        R = B, Z = M R, P = orth_A(Z)
+        repeat:  α = Pᵀ R;  X += P α;  R −= (A P) α;  Z = M R    (active columns)
+                 stop column j when ‖Z_j‖ ≤ rtol ‖M B_j‖
+                 P = orth_A(Z − P (A P)ᵀ Z)
+
+    ``orth_A(W)`` scales the columns of W to unit A-norm, diagonalises their A-Gram matrix
+    and drops the directions whose eigenvalue is below ``drop`` times the largest (singular
+    values below √drop = 1e-5 of a unit column): exactly or nearly dependent right-hand sides
+    (for a two-phase isotropic RVE the expansion load is a combination of the three normal
+    ones, Levin's relation, spec V4) cost nothing and do not break the recurrence. Each
+    iteration applies A once to the whole block (``MatMatMult``, one pass over A instead of
+    one per column) and the preconditioner to every active column; the Krylov space of all
+    columns together converges in fewer iterations than each column alone (about 19 instead
+    of 28 for the seven elastic cases). The stopping test is PETSc's default for CG
+    (preconditioned residual norm relative to that of the right-hand side, atol 0), per
+    column, so each column meets the tolerance of a single-RHS CG.
+
+    The effective moduli are bilinear outputs b_iᵀ A⁻¹ b_j (the stress average of case j is
+    the load vector of case i applied to ũ_j). With the residual of column j orthogonal to a
+    search space that holds the approximate solution x_i of every other column, the output
+    error is b_iᵀ e_j = e_iᵀ A e_j: quadratic in the solver error, where a separate CG per
+    column leaves x_iᵀ r_j, linear in it. Measured (24³ sphere, 8³/12³ three phases with soft
+    voids, against LU or rtol 1e-12): block rtol 1e-4 changes C_ij by ≤ 3.3e-8 of itself, α by
+    ≤ 4.6e-7, κ by ≤ 3.8e-9; per-case CG needs rtol 1e-6 for 2.6e-7, 4.5e-7, 2.7e-8. Hence
+    :data:`BLOCK_RTOL`.
+
+    Args:
+        A: assembled SPD ``PETSc.Mat``.
+        pc: the set-up SPD preconditioner (``PETSc.PC``).
+        B: right-hand sides, owned rows, shape (n_local, s).
+        rtol: relative tolerance of the preconditioned residual norm, per column.
+        max_it: most block iterations.
+        name: solver name (options prefix) for error messages.
+        drop: relative eigenvalue threshold of the rank-revealing A-orthonormalisation.
+        pc_matapply: apply the preconditioner to the block by ``PCMatApply`` (for PCMG the
+            grid transfers become ``MatMatMult``; the smoothers still go column by column)
+            instead of one ``PCApply`` per column.
+
+    Returns:
+        (X, iterations): solutions (n_local, s) and, per column, the block iteration at which
+        it converged (0 for a zero right-hand side).
+
+    Raises:
+        fenicsvoid.solvers.SolverError: not converged within ``max_it``, or breakdown.
+
+    References:
+        D. P. O'Leary, The block conjugate gradient algorithm and related methods, Linear
+        Algebra Appl. 29 (1980) 293–322, doi:10.1016/0024-3795(80)90247-5.
+        H. Ji, Y. Li, A breakdown-free block conjugate gradient method, BIT 57 (2017)
+        379–403, doi:10.1007/s10543-016-0631-z.
+    """
+    from petsc4py import PETSc
+
+    from fenicsvoid.solvers import SolverError
+
+    comm = A.getComm().tompi4py()
+    n, s = B.shape
+    size = A.getSize()[0]
+
+    def gram(X, Y):
+        return comm.allreduce(X.T @ Y, op=_sum())
+
+    def norms(X):
+        return np.sqrt(comm.allreduce(np.einsum("ij,ij->j", X, X), op=_sum()))
+
+    def dense(X):
+        return PETSc.Mat().createDense(((n, size), (PETSc.DECIDE, X.shape[1])), array=X,
+                                       comm=A.getComm())
+
+    def apply_A(P):
+        P = np.asfortranarray(P)
+        Pm = dense(P)
+        Qm = A.matMult(Pm)
+        Q = np.array(Qm.getDenseArray(), order="F")
+        Pm.destroy()
+        Qm.destroy()
+        return Q
+
+    xv, yv = A.createVecLeft(), A.createVecLeft()
+
+    def apply_M(R):
+        Z = np.empty_like(R, order="F")
+        if pc_matapply:
+            Rm, Zm = dense(R), dense(Z)
+            pc.matApply(Rm, Zm)
+            Rm.destroy()
+            Zm.destroy()
+            return Z
+        for j in range(R.shape[1]):
+            xv.setArray(R[:, j])
+            pc.apply(xv, yv)
+            Z[:, j] = yv.getArray(readonly=True)
+        return Z
+
+    def orth(W, Q):
+        G = gram(W, Q)
+        d = np.sqrt(np.abs(np.diag(G)))
+        d[d == 0] = 1.0
+        lam, V = np.linalg.eigh(0.5 * (G + G.T) / np.outer(d, d))
+        keep = lam > drop * max(lam.max(), 0.0)
+        T = (V[:, keep] / np.sqrt(lam[keep])) / d[:, None]
+        return W @ T, Q @ T
+
+    scale = norms(B)
+    scale[scale == 0] = 1.0
+    R = np.asfortranarray(B / scale)
+    X = np.zeros((n, s), order="F")
+    iterations = np.zeros(s, dtype=int)
+    Z = apply_M(R)
+    z0 = norms(Z)
+    active = np.flatnonzero(z0 > 0)
+    P = Q = None
+    if active.size:
+        P, Q = orth(Z[:, active], apply_A(Z[:, active]))
+    it = 0
+    while active.size:
+        if P.shape[1] == 0:
+            raise SolverError(f"block CG {name}: breakdown (search block empty) after {it} "
+                              f"iterations, {active.size} columns unconverged")
+        it += 1
+        alpha = gram(P, R[:, active])
+        X[:, active] += P @ alpha
+        R[:, active] -= Q @ alpha
+        Z = apply_M(R[:, active])
+        ratio = norms(Z) / z0[active]
+        done = ratio <= rtol
+        iterations[active[done]] = it
+        if done.all():
+            break
+        if it >= max_it:
+            raise SolverError(f"block CG {name} did not converge: {int((~done).sum())} of {s} "
+                              f"columns above rtol {rtol:g} after {it} iterations (largest "
+                              f"relative residual {ratio.max():.2e})")
+        active, Z = active[~done], Z[:, ~done]
+        W = Z - P @ gram(Q, Z)
+        P, Q = orth(W, apply_A(W))
+    xv.destroy()
+    yv.destroy()
+    return X * scale, iterations
 
 
 class LinearAverages:
@@ -325,6 +538,20 @@ def iterative_defaults(rtol, *, elasticity):
             "pc_gamg_agg_nsmooths": 1, "mg_levels_ksp_type": "chebyshev",
             "mg_levels_pc_type": "jacobi", "mg_levels_ksp_max_it": 2,
             "ksp_error_if_not_converged": True}
+
+
+BLOCK_RTOL = 1e-4
+"""Default CG tolerance with block CG (functional errors quadratic in it; :func:`block_cg`)."""
+
+SEQUENTIAL_RTOL = 1e-6
+"""Default CG tolerance with one CG per load case (errors linear in it)."""
+
+
+def default_rtol(rtol, block):
+    """``rtol`` if given, else :data:`BLOCK_RTOL` (block CG) or :data:`SEQUENTIAL_RTOL`."""
+    if rtol is not None:
+        return float(rtol)
+    return BLOCK_RTOL if block else SEQUENTIAL_RTOL
 
 
 def choose_defaults(method, dofs, rtol, *, elasticity, lu_max_dofs=12_000):
