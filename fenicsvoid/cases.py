@@ -851,10 +851,15 @@ class RveMaterialsTable:
 
 @dataclasses.dataclass(frozen=True)
 class RveSolverTable:
-    """``[solver]`` of the rve scene (spec 04 §2.4, §2.13, §7)."""
+    """``[solver]`` of the rve scene (spec 04 §2.4, §2.13, §7).
+
+    ``rtol``: CG tolerance of the block CG over the load cases (1e-4 holds |ΔC_ij| ≤ 1e-6
+    |C_ij|: the moduli's error is quadratic in it, :func:`fenicsvoid.homogenization.periodic.
+    block_cg`).
+    """
 
     method: str = "auto"
-    rtol: float = _field(1e-6, unit="-")
+    rtol: float = _field(1e-4, unit="-")
     cell: str = "hexahedron"
     degree: int = _field(1, unit="-")
     void_stiffness_ratio: float = _field(1e-4, unit="-")
