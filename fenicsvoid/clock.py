@@ -18,19 +18,30 @@ Steal is ``None`` where ``/proc/stat`` does not exist or has no steal field.
 import os
 import time
 
-__all__ = ["Clock", "steal_seconds"]
+__all__ = ["Clock", "cpu_ticks", "steal_seconds"]
+
+
+def cpu_ticks():
+    """Machine-wide ``/proc/stat`` ``cpu`` line: (steal, total) clock ticks, or None.
+
+    Total is the sum of the first eight fields (user … steal); divide by
+    ``os.sysconf("SC_CLK_TCK")`` for seconds.
+    """
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        values = [int(v) for v in fields[1:9]]
+    except (OSError, ValueError):
+        return None
+    if fields[0] != "cpu" or len(values) < 8:
+        return None
+    return values[7], sum(values)
 
 
 def steal_seconds():
     """Machine-wide steal time so far (s, summed over cores), or None if not available."""
-    try:
-        with open("/proc/stat") as f:
-            fields = f.readline().split()
-    except OSError:
-        return None
-    if len(fields) < 9 or fields[0] != "cpu":
-        return None
-    return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    ticks = cpu_ticks()
+    return None if ticks is None else ticks[0] / os.sysconf("SC_CLK_TCK")
 
 
 class Clock:

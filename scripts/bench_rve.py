@@ -32,6 +32,7 @@ from mpi4py import MPI
 
 import numpy as np
 
+from fenicsvoid.clock import cpu_ticks
 from fenicsvoid.homogenization import bounds, effective, generator, tensors
 from fenicsvoid.homogenization.conduction import solve_conduction
 from fenicsvoid.homogenization.elasticity import ElasticPhase, solve_mechanics
@@ -43,25 +44,11 @@ FIBRE = ElasticPhase.isotropic(230e9, 0.20, -0.61e-6)
 KAPPA = [0.175, 3.06]
 
 
-def _cpu_ticks():
-    """Machine-wide /proc/stat ``cpu`` line: (steal, total) in clock ticks (Linux only).
-
-    Steal (the 8th value) is time the hypervisor ran something else while this VM's CPUs
-    wanted to run; under load it inflates the wall time but not the process CPU time.
-    """
-    try:
-        with open("/proc/stat") as f:
-            values = [int(v) for v in f.readline().split()[1:]]
-    except (OSError, ValueError):
-        return None
-    return values[7], sum(values[:8])
-
-
 def _steal(comm, before):
     """Steal seconds (all CPUs) and steal fraction of all CPU ticks since ``before`` (rank 0)."""
     import os
 
-    after = _cpu_ticks() if comm.rank == 0 else None
+    after = cpu_ticks() if comm.rank == 0 else None
     out = None
     if before is not None and after is not None:
         d_steal, d_total = after[0] - before[0], after[1] - before[1]
@@ -78,7 +65,7 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=None, fraction=0.1, block
     """All ten load cases on an n³ sphere RVE; timings, iterations and effective moduli."""
     labels = generator.centred_sphere(n, fraction).astype(np.int32)
     c = float(labels.mean())
-    ticks = _cpu_ticks() if comm.rank == 0 else None
+    ticks = cpu_ticks() if comm.rank == 0 else None
     c0 = time.process_time()
     t0 = time.perf_counter()
     vm = voxel_mesh(comm, labels, cell=cell)
