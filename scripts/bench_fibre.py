@@ -21,7 +21,39 @@ Optionally (``--3d``) coarse 3D rungs: a prolate spheroid r_e = 6 in a ball R = 
 unit solutions, the rate error at φ = 0 and π/2 and the tip-pressure error at φ = π/4 against
 Jeffery (spec 05 §10 table), both for the P1 vertex value (``tip_error_p1``) and the recovered
 surface pressure (``tip_error``, :class:`fenicsvoid.fibre.stokes.SurfaceTraction`). Rungs 3d-c
-and 3d-d refine only the tips, for the tip-pressure convergence curve.
+and 3d-d refine only the tips, for the tip-pressure convergence curve; 3d-e refines the rest of
+the surface at 3d-c's tip size, 3d-f surface and growth together (for the iterative solver:
+MUMPS needs > 7 GB beyond ~150k DOFs). Each 3D rung also reports the in-plane orbit errors by
+superposition (:func:`_orbit_3d`): ``rate_error_max`` (max |φ̇ − φ̇_J| / max |φ̇_J|, as in 2D),
+``period_error`` (quadrature of dφ/φ̇ over 2π) and ``tip_error_max(_p1)`` over the orbit.
+
+Measured (serial, OPENBLAS_NUM_THREADS=1, LU, machine shared with other jobs: load 3–8 on
+2 cores, so wall ≈ 2–4× CPU; CPU s of mesh + factorisation + 14 solves):
+
+======  ======  =====  ===  =====  ========  ================  ================
+rung    h_tip   DOFs   sol  CPU s  rate π/2  p_tip P1 (tips)   recovered (tips)
+======  ======  =====  ===  =====  ========  ================  ================
+3d-a    0.25    99k    LU   116    1.65 %    −51 %             −94 %
+3d-b    0.125   129k   LU   155    1.64 %    −7.1 %            −72 %
+3d-c    0.0625  140k   LU   193    1.25 %    +10.3 %           −6.3 %
+3d-d    0.031   151k   LU   215    1.02 %    +12.1 %           +2.5 %
+3d-e    0.0625  166k   it   258    1.00 %    +28 % / +0.9 %    +16 % / −49 %
+3d-h    0.0156  164k   it   273    0.99 %    −6.0 % / −3.6 %   −6.8 % / −10.8 %
+======  ======  =====  ===  =====  ========  ================  ================
+
+(rate π/2 = relative error of Ψ̇ with the fibre along the flow, the slowest orientation;
+rate errors at φ = 0 and π/4 are 3e-4 and < 1e-3; over the orbit ``rate_error_max`` is 2.8e-4
+and the period error +0.49 % at 3d-e; p_tip at φ = π/4, mean of both tips unless two values are
+given; "it" = MINRES, 57–59 iterations per unit solve.) Peak RSS 13.4 GB at 3d-d (MUMPS with
+ICNTL(14) = 80) against 1.3 GB for MINRES at 3d-e. The mean tip value seemed to level off near
++12 %, but 3d-e shows the two tips of one mesh at −19.8 and −15.7 (P1): the pole value depends
+on the irregular fan of cells at each pole. The exact surface pressure is quadratic in the
+normal (spec 05 §3.3) and falls by ~25 % of the tip value within 0.1b of the axis
+(|n_⊥| = 0.5), so h_tip = b/16 puts one or two cells on the cap. At h_tip = b/64 (3d-h, no
+more DOFs than 3d-e) the two poles agree within 2.5 % and the P1 mean is −4.8 % (recovered
+−8.8 %): the pole noise is gone and the error now comes from below, set by the cap beyond the
+pole (growth 0.3, surface 0.333b), which 3d-g (tip growth 0.2) and 3d-i (b/128) are meant to
+separate (not yet measured).
 
 ``--linear iterative`` (or ``iterative-gamg``) solves the 3D unit problems by MINRES with the
 block preconditioner of :func:`fenicsvoid.fibre.stokes.block_solver` (AMG on the velocity, the
@@ -90,6 +122,13 @@ LADDER_3D = [
     ("3d-b", 10.0, 0.125, 0.333, 6.0, 0.3),
     ("3d-c", 10.0, 0.0625, 0.333, 6.0, 0.3),   # tip refinement only (tip-pressure curve)
     ("3d-d", 10.0, 0.03125, 0.333, 6.0, 0.3),
+    ("3d-e", 10.0, 0.0625, 0.25, 6.0, 0.3),    # finer surface at 3d-c's tip: what sets p_tip
+    ("3d-f", 10.0, 0.03125, 0.2, 6.0, 0.2),    # surface and growth together (iterative only)
+    ("3d-g", 10.0, 0.0625, 0.333, 6.0, 0.3, 0.2),  # tip ramp growth 0.2: dofs on the tip caps
+    # the tip cap: p falls by ~25 % within 0.1b of the axis (|n_⊥| = 0.5), so h_tip ≪ 0.1b; a
+    # halving of h_tip adds only ~(4π/g³) ln 2 cells per tip (≈ +11k DOFs)
+    ("3d-h", 10.0, 0.015625, 0.333, 6.0, 0.3),
+    ("3d-i", 10.0, 0.0078125, 0.333, 6.0, 0.3),
 ]
 
 
@@ -159,6 +198,52 @@ def _gnf_step_2d(problem, sup, n=0.5):
     return _wall(comm, start), gnf.snes_iterations - snes0, gnf.continuations
 
 
+def _gnf_step_3d(problem, sup, n=0.5, options=None):
+    """One in-plane RK4 step of a power law (n = ``n``) in 3D; times against one factorisation.
+
+    As :func:`_gnf_step_2d`: the orientation φ (θ = −π/2) advances by RK4 with φ̇ = (Z ω)·e1 of
+    the torque-free ω of :class:`fenicsvoid.fibre.stokes.NonlinearStokes`, each stage warm-started
+    by the previous one; the first solve (from the Newtonian superposition, continuation if
+    needed) is timed separately. ``options`` go to the SNES (e.g. ``stokes.FROZEN_LU_OPTIONS``).
+
+    Returns:
+        dict: ``first_time``, ``step_time`` (wall s), ``step_cpu`` (CPU s, max over ranks),
+        SNES iterations and refactorisations of the step.
+    """
+    comm = problem.comm
+    law = stokes.ScaledLaw(rheology.PowerLaw(1.0, n, 1e-3), 1.0)
+    gnf = stokes.NonlinearStokes(problem, sup, law, options=options)
+
+    def local(phi):
+        Z = kinematics.rotation_matrix(phi, -0.5 * math.pi, 0.0)
+        return Z, kinematics.local_gradient(SHEAR3, Z)
+
+    phi0 = 0.7762
+    Z0, L0 = local(phi0)
+    warm = {"omega": sup.velocity(L0)[3:], "w": None}
+
+    def rate(phi):
+        Z, L_loc = local(phi)
+        omega, w, _ = gnf.solve(L_loc, warm["omega"], warm["w"])
+        warm["omega"], warm["w"] = omega, w
+        return float((Z @ omega)[0])
+
+    start = time.perf_counter()
+    k1 = rate(phi0)
+    first = _wall(comm, start)
+    snes0, refact0 = gnf.snes_iterations, gnf.refactorisations
+    start, cpu = time.perf_counter(), time.process_time()
+    k2 = rate(phi0 + 0.5 * DT * k1)
+    k3 = rate(phi0 + 0.5 * DT * k2)
+    k4 = rate(phi0 + DT * k3)
+    rate(phi0 + DT / 6 * (k1 + 2 * k2 + 2 * k3 + k4))  # next step's first stage
+    return {"first_time": first, "step_time": _wall(comm, start),
+            "step_cpu": comm.allreduce(time.process_time() - cpu, op=MPI.MAX),
+            "snes_iterations": gnf.snes_iterations - snes0,
+            "refactorisations": gnf.refactorisations - refact0,
+            "continuations": gnf.continuations}
+
+
 def rung_2d(comm, name, m, tip, surface, far, growth, *, gnf_max_dofs=math.inf):
     """Measure one 2D rung; returns a dict of sizes, times and errors.
 
@@ -203,20 +288,61 @@ def rung_2d(comm, name, m, tip, surface, far, growth, *, gnf_max_dofs=math.inf):
     return out
 
 
-def rung_3d(comm, name, m, tip, surface, far, growth):
-    """Coarse 3D rung: one unit-solution set; rate errors at φ = 0, π/2, tip error at π/4."""
-    sizes = geometry.MeshSizes(tip=tip, surface=surface, far=far, growth=growth)
+def _orbit_3d(problem, sup, n_rate=4000, n_tip=360):
+    """In-plane 3D orbit (θ = −π/2) by superposition: errors of φ̇, period and tip pressure.
+
+    For an in-plane orbit φ̇ = ω·e1 (ω = Z Ψ̇) depends on φ only, so the period is the
+    quadrature ``∫₀^{2π} dφ/φ̇`` (trapezoid rule on n_rate points: spectrally accurate for the
+    periodic integrand; it gives the Jeffery period (5.68) to 1e-12 from the exact φ̇). The rate
+    error is ``max |φ̇ − φ̇_J| / max |φ̇_J|`` as in 2D; the tip pressure (mean of both tips) is
+    compared over n_tip orientations, ``max |p − p_J| / max |p_J|``, P1 and recovered.
+    """
+    axes = np.array([R_E, 1.0, 1.0])
+    phis = np.linspace(0.0, 2 * math.pi, n_rate, endpoint=False)
+    rate_fe, rate_j = np.empty(n_rate), np.empty(n_rate)
+    for k, phi in enumerate(phis):
+        Z = kinematics.rotation_matrix(phi, -0.5 * math.pi, 0.0)
+        L_loc = kinematics.local_gradient(SHEAR3, Z)
+        rate_fe[k] = (Z @ sup.velocity(L_loc)[3:])[0]
+        rate_j[k] = (Z @ orbits.angular_velocity(SHEAR3, Z, axes))[0]
+    period_fe = 2 * math.pi * np.mean(1.0 / np.abs(rate_fe))
+    period_jq = 2 * math.pi * np.mean(1.0 / np.abs(rate_j))
+    tips = {"p1": [], "rec": [], "exact": []}
+    for phi in np.linspace(0.0, math.pi, n_tip, endpoint=False):
+        Z = kinematics.rotation_matrix(phi, -0.5 * math.pi, 0.0)
+        L_loc = kinematics.local_gradient(SHEAR3, Z)
+        tips["p1"].append(problem.extremes(sup.surface_pressure(L_loc))["tips"].mean())
+        tips["rec"].append(sup.surface.extremes(sup.recovered_pressure(L_loc))["tips"].mean())
+        tips["exact"].append(float(pressure.spheroid_tip_pressure(L_loc, axes)))
+    exact = np.array(tips["exact"])
+    scale = np.abs(exact).max()
+    period_j = orbits.tumbling_period(R_E)
+    return {"period": float(period_fe), "period_error": float(period_fe / period_j - 1.0),
+            "period_quadrature_check": float(period_jq / period_j - 1.0),
+            "rate_error_max": float(np.abs(rate_fe - rate_j).max() / np.abs(rate_j).max()),
+            "tip_error_max_p1": float(np.abs(np.array(tips["p1"]) - exact).max() / scale),
+            "tip_error_max": float(np.abs(np.array(tips["rec"]) - exact).max() / scale)}
+
+
+def rung_3d(comm, name, m, tip, surface, far, growth, tip_growth=None):
+    """One 3D rung: one unit-solution set; rate errors at φ = 0, π/2, tip error at π/4, and
+    the in-plane orbit errors of :func:`_orbit_3d` (``tip_growth``: growth of the tip ramp)."""
+    sizes = geometry.MeshSizes(tip=tip, surface=surface, far=far, growth=growth,
+                               tip_growth=tip_growth)
     start, cpu = time.perf_counter(), time.process_time()
     problem, sup, mesh_time, setup_time = _build(comm, 3, m, sizes)
+    cpu_setup = time.process_time() - cpu
     axes = np.array([R_E, 1.0, 1.0])
     out = {"name": name, "dim": 3, "domain_factor": m, "h_tip": tip, "h_surface": surface,
-           "h_far": far, "growth": growth, "cells": problem.pmesh.n_cells,
+           "h_far": far, "growth": growth, "tip_growth": tip_growth,
+           "cells": problem.pmesh.n_cells,
            "dofs": problem.dofs, "mesh_time": mesh_time, "factor_time": sup.factor_time,
            "solve_time": sup.solve_time, "setup_time": setup_time, "linear": sup.linear,
            "iterations": [int(n) for n in sup.iterations],
            # the orbit by superposition: the unit solves plus microseconds per RK4 stage
            "orbit_time": setup_time - mesh_time,
-           "setup_cpu": comm.allreduce(time.process_time() - cpu, op=MPI.MAX)}
+           "setup_cpu": comm.allreduce(cpu_setup, op=MPI.MAX),
+           "setup_cpu_per_rank": comm.allgather(cpu_setup)}
     for label, phi in (("0", 0.0), ("_pi2", 0.5 * math.pi), ("_pi4", 0.25 * math.pi)):
         Z = kinematics.rotation_matrix(phi, -0.5 * math.pi, 0.0)
         L_loc = kinematics.local_gradient(SHEAR3, Z)
@@ -230,11 +356,15 @@ def rung_3d(comm, name, m, tip, surface, far, growth):
             tip_rec = sup.surface.extremes(sup.recovered_pressure(L_loc))["tips"]
             tip_exact = float(pressure.spheroid_tip_pressure(L_loc, axes))
             out["tip_pressure_p1"] = float(tip_fe.mean())
+            out["tip_pressures_p1"] = [float(t) for t in tip_fe]
             out["tip_error_p1"] = float(tip_fe.mean() / tip_exact - 1.0)
             out["tip_pressure"] = float(tip_rec.mean())  # recovered (SurfaceTraction)
+            out["tip_pressures"] = [float(t) for t in tip_rec]
             out["tip_pressure_exact"] = tip_exact
             out["tip_error"] = float(tip_rec.mean() / tip_exact - 1.0)
+    out.update(_orbit_3d(problem, sup))
     out["run_time"] = _wall(comm, start)
+    out["run_cpu"] = comm.allreduce(time.process_time() - cpu, op=MPI.MAX)
     return out
 
 

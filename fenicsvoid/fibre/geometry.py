@@ -14,7 +14,8 @@ Choices the spec leaves open (spec 05 §5 [CHOICE], §10 lessons):
   that its poles lie on x1, dilated to (a, b, b) and cut from the ball, so the tips (±a, 0, 0)
   are the poles, hence vertices; the far pole (0, 0, R) is a vertex too.
 * Mesh size: the minimum of two linear ramps, ``h_surface + g·d_particle`` and
-  ``h_tip + g·d_tips`` (d = distance; g = ``growth``), capped at ``h_far`` up to the distance
+  ``h_tip + g_t·d_tips`` (d = distance; g = ``growth``, g_t = ``tip_growth``, default g),
+  capped at ``h_far`` up to the distance
   ``a`` from the particle, beyond which the cap grows linearly to ``h_outer`` at the far field
   (default ``max(h_far, R/8)``). §10: the accuracy is set by how fast the mesh coarsens near the
   particle, so the near cap should be about a.
@@ -60,6 +61,8 @@ class MeshSizes:
         growth: size increase per unit distance (dimensionless), > 0.
         outer: size at the far-field boundary; None for ``max(far, R/8)``.
         samples: points per curve (2D) for gmsh's distance field.
+        tip_growth: growth of the ramp from the tips (None: ``growth``); a slower one spends
+            elements on the tip caps only (spec 05 §10: the tip pressure needs them).
     """
 
     tip: float = 0.1
@@ -68,12 +71,16 @@ class MeshSizes:
     growth: float = 0.3
     outer: float | None = None
     samples: int = 400
+    tip_growth: float | None = None
 
     def __post_init__(self):
         for name in ("tip", "surface", "far", "growth"):
             value = getattr(self, name)
             if not (value > 0 and math.isfinite(value)):
                 raise ValueError(f"{name}: expected a positive size, found {value!r}")
+        if self.tip_growth is not None and not (self.tip_growth > 0
+                                                and math.isfinite(self.tip_growth)):
+            raise ValueError(f"tip_growth: expected a positive growth, found {self.tip_growth!r}")
         if self.outer is not None and not self.outer >= self.far:
             raise ValueError(f"outer: expected a size ≥ far = {self.far}, found {self.outer}")
         if not self.tip <= self.surface <= self.far:
@@ -125,15 +132,26 @@ def _size_field(model, particle_entities, tip_points, a, b, R, sizes, dim):
         compat.gmsh_distance_sampling(dist_p, max(40, int(4 * a / (sizes.surface * b))))
     dist_t = field.add("Distance")
     field.setNumbers(dist_t, "PointsList", tip_points)
-    ramps = []
-    for dist, h0 in ((dist_p, h["surface"]), (dist_t, h["tip"])):
+    def threshold(dist, h0, d0, g):
+        """h0 up to the distance d0, then h0 + g·(d − d0) up to h_outer."""
         ramp = field.add("Threshold")
         field.setNumber(ramp, "InField", dist)
         field.setNumber(ramp, "SizeMin", h0)
         field.setNumber(ramp, "SizeMax", h_outer)
-        field.setNumber(ramp, "DistMin", 0.0)
-        field.setNumber(ramp, "DistMax", (h_outer - h0) / sizes.growth)
-        ramps.append(ramp)
+        field.setNumber(ramp, "DistMin", d0)
+        field.setNumber(ramp, "DistMax", d0 + (h_outer - h0) / g)
+        return ramp
+
+    g, g_t = sizes.growth, sizes.growth if sizes.tip_growth is None else sizes.tip_growth
+    ramps = [threshold(dist_p, h["surface"], 0.0, g), threshold(dist_t, h["tip"], 0.0, g_t)]
+    if g_t < g and h["tip"] < h["surface"]:
+        # a slow tip ramp only until it reaches h_surface (at d1), then the growth g:
+        # max(h_tip + g_t·d, h_surface + g·(d − d1)), so it does not fill the whole domain
+        d1 = (h["surface"] - h["tip"]) / g_t
+        fast = threshold(dist_t, h["tip"], d1 - (h["surface"] - h["tip"]) / g, g)
+        both = field.add("Max")
+        field.setNumbers(both, "FieldsList", [ramps[1], fast])
+        ramps[1] = both
     cap = field.add("Threshold")
     field.setNumber(cap, "InField", dist_p)
     field.setNumber(cap, "SizeMin", h["far"])

@@ -59,7 +59,8 @@ import numpy as np
 from fenicsvoid import compat, solvers
 from fenicsvoid.fibre import geometry
 
-__all__ = ["FROZEN_LU_OPTIONS", "LINEAR_SOLVERS", "NonlinearStokes", "ScaledLaw",
+__all__ = ["FROZEN_LU_OPTIONS", "LINEAR_SOLVERS", "PRESSURE_MASS_OPTIONS",
+           "NonlinearStokes", "ScaledLaw",
            "StokesProblem",
            "Superposition", "SurfaceTraction", "block_solver", "far_field_basis",
            "rigid_modes", "rigid_near_nullspace", "velocity_index_sets"]
@@ -418,18 +419,50 @@ LINEAR_SOLVERS = ("lu", "iterative", "iterative-hypre", "iterative-gamg")
 (:func:`block_solver`; ``iterative`` = ``iterative-hypre``, BoomerAMG on the velocity block,
 ``iterative-gamg`` GAMG with the rigid-body near-nullspace).
 
-Measured (3D r_e = 6 spheroid, 59k DOFs, one unit solve to rtol 1e-8, serial CPU seconds on
-a loaded 2-core machine): block-diagonal MINRES with BoomerAMG 2.2 s set-up + 13 s solve
-(136 iterations), with GAMG 6 s + 14 s (143); GAMG with 4 Chebyshev sweeps 120 iterations,
-no cheaper; lower-triangular FGMRES 181–186 iterations; the vector Laplacian instead of the
-strain block 174; an inner CG(GAMG) velocity solve 113 outer iterations at 5× the cost. The
-iteration count is flat in the velocity preconditioner and nearly flat in the mesh (120 at 7k
-DOFs for rtol 1e-10), so the pressure-mass Schur approximation on the graded mesh sets it.
-The same 59k-DOF mesh by MUMPS: 51.5 CPU s for the factorisation and all 14 back-substitutions,
-against ~184 CPU s for 14 iterative unit solves (3.6× more). With LU growing about as N²
-(spec 05 §10: 83 s at 250k DOFs) and MINRES as N, the cross-over is near 10⁶ DOFs, where
-MUMPS no longer fits in memory; so LU stays the default in 2D and 3D, and the iterative path
-is for meshes beyond LU's memory (O(N) storage)."""
+Measured (3D r_e = 6 spheroid, R = 10a, one rotation unit solve to rtol 1e-8, serial):
+
+* pressure block: Jacobi on the pressure mass matrix (one diagonal scaling) 80 MINRES
+  iterations at 81k and at 129k DOFs; four Chebyshev–Jacobi sweeps
+  (:data:`PRESSURE_MASS_OPTIONS`, an almost exact mass inverse) 56 at both sizes, 25 % less
+  CPU per solve; an exact mass solve (inner CG to 1e-10) also 56. The count does not grow
+  with refinement (81k → 129k DOFs); the coarse r_e = 2, R = 5a test mesh (7k DOFs, growth
+  0.8) takes 78 (Jacobi 101).
+* velocity block: an exact velocity solve (LU of K) instead of one BoomerAMG V-cycle gives
+  45 iterations (with the exact mass), at 8× the cost; BoomerAMG nodal coarsening 58, GAMG
+  105: one BoomerAMG V-cycle stays the default.
+* pressure gauge: the pin (BC2, an identity row in A and P) and, instead, no pin with the
+  constant pressure as the null space of A (``MatSetNullSpace``, its component removed from
+  the right-hand side; the discrete outer flux is 1e-15, so the system is consistent) take the
+  same iterations (80/82, 56/56): the pin only adds one isolated eigenvalue. The pin stays.
+* the remaining 45 iterations with both blocks exact are the discrete inf-sup constant of the
+  ball-minus-spheroid mesh (MINRES with exact blocks would take 3 if M_p were the Schur
+  complement).
+
+Cost against MUMPS (one factorisation + 14 back-substitutions; 2-core machine under load, CPU
+seconds): 81k DOFs 7.6 s per iterative unit solve (≈ 105 s for 14) against ≈ 116 s for LU at
+99k; 129k DOFs 12.2 s (≈ 170 s) against 155 s; the whole 3D rung (mesh, set-up, 14 solves of
+57–59 iterations) 258 s at 166k DOFs with a peak of 1.3 GB, against 215 s and 13.4 GB for LU at
+151k. The iterative cost grows as N and the LU cost faster than N^1.5 (spec 05 §10), so the
+iterative path wins above ~150k DOFs and is the only one beyond LU's memory; LU stays the
+default for the smaller meshes."""
+
+PRESSURE_MASS_OPTIONS = {
+    "fieldsplit_p_ksp_type": "chebyshev", "fieldsplit_p_ksp_max_it": 4,
+    "fieldsplit_p_ksp_chebyshev_eigenvalues": "0.5,2.5",
+    "fieldsplit_p_ksp_norm_type": "none", "fieldsplit_p_pc_type": "jacobi"}
+"""Pressure block of :func:`block_solver`: four Chebyshev sweeps with Jacobi on ``M_p/μ``.
+
+The spectrum of ``diag(M)⁻¹M`` of a P1 mass matrix lies in the element bounds [1/2, 5/2]
+(tetrahedra; [1/2, 2] for triangles), independent of the mesh, so a fixed Chebyshev
+polynomial in those bounds is a fixed, symmetric positive definite approximation of ``M⁻¹``
+(four sweeps reduce the error by 1/T_4(3/2) = 1/23.5), as MINRES requires. It stays positive
+definite for any eigenvalue up to 3.5 (where T_4 reaches T_4(3/2)), which covers the slightly
+non-affine cells of the curved P2 geometry and the pin's unit row.
+
+References:
+    A. J. Wathen, T. Rees, Chebyshev semi-iteration in preconditioning for problems including
+    the mass matrix, Electron. Trans. Numer. Anal. 34 (2009) 125–135.
+"""
 
 
 def velocity_index_sets(problem):
@@ -502,8 +535,9 @@ def block_solver(problem, A, options=None, *, velocity_pc="hypre", viscosity=1.0
 
     Preconditioning matrix ``P = diag(K, M_p/μ)``: K the viscous block ``∫ 2μ D(u):D(v)`` of
     (5.101) with the same boundary conditions as A (one AMG V-cycle; GAMG gets the rigid-body
-    near-nullspace), and the viscosity-weighted pressure mass matrix ``∫ p q/μ`` (Jacobi), the
-    standard spectrally equivalent approximation of the Schur complement ``B K⁻¹ Bᵀ``; the
+    near-nullspace), and the viscosity-weighted pressure mass matrix ``∫ p q/μ`` (four
+    Chebyshev–Jacobi sweeps, :data:`PRESSURE_MASS_OPTIONS`), the standard spectrally
+    equivalent approximation of the Schur complement ``B K⁻¹ Bᵀ``; the
     pinned pressure row (BC2) is the identity in both. A and P are symmetric (Dirichlet rows
     and columns removed), so MINRES applies. One set-up (the AMG hierarchy) serves every
     right-hand side.
@@ -511,8 +545,8 @@ def block_solver(problem, A, options=None, *, velocity_pc="hypre", viscosity=1.0
     Args:
         problem: :class:`StokesProblem`.
         A: the assembled matrix of (5.101) with ``problem.bcs``.
-        options: PETSc options over :func:`fenicsvoid.solvers.saddle_point_options`
-            (prefix ``fenicsvoid_fibre_stokes_``).
+        options: PETSc options over :func:`fenicsvoid.solvers.saddle_point_options` and
+            :data:`PRESSURE_MASS_OPTIONS` (prefix ``fenicsvoid_fibre_stokes_``).
         velocity_pc: ``"gamg"`` or ``"hypre"``.
         viscosity: μ of the viscous block and the pressure weight (UFL expression or number).
         velocity_block: ``"strain"`` (K as in A) or ``"laplacian"`` (``∫ μ ∇u:∇v``, spectrally
@@ -542,8 +576,10 @@ def block_solver(problem, A, options=None, *, velocity_pc="hypre", viscosity=1.0
     P.assemble()
     is_u, is_p, order = velocity_index_sets(pr)
     nsp = rigid_near_nullspace(pr, order) if velocity_pc == "gamg" else None
+    opts = dict(PRESSURE_MASS_OPTIONS)
+    opts.update(options or {})
     ksp = solvers.saddle_point_solver(A, P, pr.comm, solvers.prefix("fibre", "stokes"),
-                                      [("u", is_u), ("p", is_p)], nsp, options,
+                                      [("u", is_u), ("p", is_p)], nsp, opts,
                                       velocity_pc=velocity_pc)
     return ksp, P
 
