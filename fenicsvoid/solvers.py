@@ -176,8 +176,21 @@ def linear_solver(A, comm, options_prefix, options=None):
     """
     ksp = PETSc.KSP().create(comm)
     ksp.setOperators(A)
-    configure(ksp, options_prefix, default_direct_options(), options)
+    configure(ksp, options_prefix, _without_factor_options(default_direct_options(), options),
+              options)
     return ksp
+
+
+def _without_factor_options(defaults, user):
+    """The direct defaults without their factorisation keys when ``user`` picks another PC.
+
+    Options stay in the database until set-up (:func:`configure`); factor keys a Krylov
+    solver never reads would be reported by PETSc as unused.
+    """
+    if (user or {}).get("pc_type", defaults.get("pc_type")) in ("lu", "cholesky"):
+        return defaults
+    return {k: v for k, v in defaults.items()
+            if not k.startswith(("pc_factor_", "mat_mumps_", "mat_superlu_"))}
 
 
 def solve(ksp, b, x):

@@ -49,3 +49,20 @@ def test_no_option_leaks_into_the_next_solver_of_the_same_prefix():
     assert np.allclose(x.getArray(), 1.0 / (2.0 + np.arange(start, end)), rtol=1e-14)
     solvers.clear_options(prefix)
     assert not any(k.startswith(prefix) for k in PETSc.Options().getAll())
+
+
+def test_a_krylov_solver_gets_no_factorisation_options():
+    """CG + Jacobi from the direct defaults: no LU-package keys left for PETSc to call unused."""
+    prefix = solvers.prefix("test", "krylov")
+    A = _diagonal()
+    ksp = solvers.linear_solver(A, MPI.COMM_WORLD, prefix, {"ksp_type": "cg", "pc_type": "jacobi",
+                                                            "ksp_rtol": 1e-12})
+    ksp.setUp()
+    keys = [k for k in PETSc.Options().getAll() if k.startswith(prefix)]
+    assert keys and not any("factor" in k or "mumps" in k or "superlu" in k for k in keys)
+    b, x = A.createVecs()
+    b.set(1.0)
+    solvers.solve(ksp, b, x)
+    start, end = A.getOwnershipRange()
+    assert np.allclose(x.getArray(), 1.0 / (2.0 + np.arange(start, end)), rtol=1e-10)
+    solvers.clear_options(prefix)
