@@ -93,6 +93,20 @@ def configure(obj, options_prefix, defaults, user=None):
     Returns:
         The options applied (dict).
     """
+    opts = _write_options(obj, options_prefix, defaults, user)
+    obj.setFromOptions()
+    if isinstance(obj, PETSc.SNES):
+        obj.getKSP().setFromOptions()
+        obj.getKSP().getPC().setFromOptions()
+    return opts
+
+
+def _write_options(obj, options_prefix, defaults, user):
+    """Defaults + user options under ``options_prefix`` in the database, stale ones cleared.
+
+    Every ``*error_if_not_converged`` is forced on (a silent non-convergence is never wanted).
+    Returns the options written (dict); :func:`configure` then calls ``setFromOptions``.
+    """
     opts = dict(defaults)
     opts.update(user or {})
     for key in list(opts):
@@ -103,10 +117,6 @@ def configure(obj, options_prefix, defaults, user=None):
     obj.setOptionsPrefix(options_prefix)
     for key, value in opts.items():
         database[f"{options_prefix}{key}"] = _value(value)
-    obj.setFromOptions()
-    if isinstance(obj, PETSc.SNES):
-        obj.getKSP().setFromOptions()
-        obj.getKSP().getPC().setFromOptions()
     return opts
 
 
@@ -284,9 +294,10 @@ def saddle_point_solver(A, P, comm, options_prefix, fields, near_nullspace=None,
 
     The fields are given as PETSc index sets (global rows of A); the first is the velocity,
     whose near-nullspace (e.g. rigid-body modes, in the order of its index set) is composed
-    on its index set, where PCFieldSplit passes it on to the velocity block's AMG. The KSP is
-    set up (AMG hierarchy built) before the options are removed from the database, since the
-    sub-solvers read their options only then. One set-up serves any number of right-hand sides.
+    on its index set, where PCFieldSplit passes it on to the velocity block's AMG. The options
+    are written as :func:`configure` writes them (kept until the prefix is configured again)
+    and the KSP is set up here, since the sub-solvers read their options only then. One set-up
+    serves any number of right-hand sides.
 
     Args:
         A: the assembled operator.
@@ -303,25 +314,13 @@ def saddle_point_solver(A, P, comm, options_prefix, fields, near_nullspace=None,
     """
     ksp = PETSc.KSP().create(comm)
     ksp.setOperators(A, P)
-    opts = saddle_point_options(velocity_pc)
-    opts.update(options or {})
-    for key in list(opts):
-        if key.endswith("error_if_not_converged"):
-            opts[key] = True
     if near_nullspace is not None:
         fields[0][1].compose("nearnullspace", near_nullspace)
-    ksp.setOptionsPrefix(options_prefix)
-    database = PETSc.Options()
-    for key, value in opts.items():
-        database[f"{options_prefix}{key}"] = _value(value)
-    try:
-        pc = ksp.getPC()
-        pc.setType(opts.get("pc_type", "fieldsplit"))
-        if pc.getType() == "fieldsplit":
-            pc.setFieldSplitIS(*fields)
-        ksp.setFromOptions()
-        ksp.setUp()  # PCFieldSplit creates its sub-solvers here, reading their options
-    finally:
-        for key in opts:
-            del database[f"{options_prefix}{key}"]
+    opts = _write_options(ksp, options_prefix, saddle_point_options(velocity_pc), options)
+    pc = ksp.getPC()
+    pc.setType(opts.get("pc_type", "fieldsplit"))
+    if pc.getType() == "fieldsplit":
+        pc.setFieldSplitIS(*fields)
+    ksp.setFromOptions()
+    ksp.setUp()  # PCFieldSplit creates its sub-solvers here, reading their options
     return ksp

@@ -20,6 +20,15 @@ def _diagonal(n=12):
     return A
 
 
+def _assert_solves_diagonal(ksp, A, rtol):
+    """``ksp`` solves ``diag(2 + i) x = 1`` to ``rtol``."""
+    b, x = A.createVecs()
+    b.set(1.0)
+    solvers.solve(ksp, b, x)
+    start, end = A.getOwnershipRange()
+    assert np.allclose(x.getArray(), 1.0 / (2.0 + np.arange(start, end)), rtol=rtol)
+
+
 @pytest.mark.skipif(solvers.default_direct_options()["pc_factor_mat_solver_type"] != "mumps",
                     reason="PETSc without MUMPS")
 def test_mumps_workspace_option_reaches_the_factorisation():
@@ -42,11 +51,7 @@ def test_no_option_leaks_into_the_next_solver_of_the_same_prefix():
     ksp = solvers.linear_solver(A, MPI.COMM_WORLD, prefix)
     assert ksp.getType() == "preonly" and ksp.getPC().getType() == "lu"
     assert not any(k.startswith(prefix + "ksp_rtol") for k in PETSc.Options().getAll())
-    b, x = A.createVecs()
-    b.set(1.0)
-    solvers.solve(ksp, b, x)
-    start, end = A.getOwnershipRange()
-    assert np.allclose(x.getArray(), 1.0 / (2.0 + np.arange(start, end)), rtol=1e-14)
+    _assert_solves_diagonal(ksp, A, 1e-14)
     solvers.clear_options(prefix)
     assert not any(k.startswith(prefix) for k in PETSc.Options().getAll())
 
@@ -60,9 +65,5 @@ def test_a_krylov_solver_gets_no_factorisation_options():
     ksp.setUp()
     keys = [k for k in PETSc.Options().getAll() if k.startswith(prefix)]
     assert keys and not any("factor" in k or "mumps" in k or "superlu" in k for k in keys)
-    b, x = A.createVecs()
-    b.set(1.0)
-    solvers.solve(ksp, b, x)
-    start, end = A.getOwnershipRange()
-    assert np.allclose(x.getArray(), 1.0 / (2.0 + np.arange(start, end)), rtol=1e-10)
+    _assert_solves_diagonal(ksp, A, 1e-10)
     solvers.clear_options(prefix)

@@ -222,17 +222,11 @@ class ConstrainedSystem:
 
         from petsc4py import PETSc
 
-        import dolfinx_mpc
-        from dolfinx.fem import petsc as fpetsc
-
         from fenicsvoid import compat, solvers
 
         t0 = time.perf_counter()
         mpc = self.space.mpc
-        dolfinx_mpc.assemble_vector(self._L, mpc, b=self.b)
-        dolfinx_mpc.apply_lifting(self.b, [self._a], [self.space.bcs], mpc)
-        self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        fpetsc.set_bc(self.b, self.space.bcs)
+        self._assemble_rhs()
         x = compat.petsc_vector(u)
         solvers.solve(self.ksp, self.b, x)
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -240,14 +234,27 @@ class ConstrainedSystem:
         self.iterations.append(int(self.ksp.getIterationNumber()))
         self.solve_times.append(_max_time(self.space.V.mesh.comm, time.perf_counter() - t0))
 
-    def solve_all(self, cases, functions, *, block=True):
-        """Solve for several right-hand sides of the same matrix at once, back-substitute each.
+    def _assemble_rhs(self):
+        """Assemble the current linear form into ``self.b`` (constraint, lifting, BCs)."""
+        from petsc4py import PETSc
 
-        Every right-hand side is assembled first (``cases[j]()`` sets the constants of the
-        linear form for case j); with a CG solver and ``block`` they are then solved together
-        by :func:`block_cg` with the KSP's preconditioner and tolerances, else one by one with
-        the KSP (LU factors or CG). ``iterations`` gets one entry per case (the block
-        iteration at which that case converged), ``solve_times`` one entry for the lot.
+        import dolfinx_mpc
+        from dolfinx.fem import petsc as fpetsc
+
+        mpc = self.space.mpc
+        dolfinx_mpc.assemble_vector(self._L, mpc, b=self.b)
+        dolfinx_mpc.apply_lifting(self.b, [self._a], [self.space.bcs], mpc)
+        self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fpetsc.set_bc(self.b, self.space.bcs)
+
+    def solve_all(self, cases, functions, *, block=True):
+        """Solve for several right-hand sides of the same matrix, back-substitute each.
+
+        ``cases[j]()`` sets the constants of the linear form for case j. With a CG solver and
+        ``block`` every right-hand side is assembled first and they are solved together by
+        :func:`block_cg` with the KSP's preconditioner and tolerances (``iterations`` gets the
+        block iteration at which each case converged, ``solve_times`` one entry for the lot);
+        otherwise each case goes through :meth:`solve` in turn (LU factors or CG).
 
         Args:
             cases: callables, one per load case, each setting the constants of ``L``.
@@ -259,48 +266,32 @@ class ConstrainedSystem:
         """
         import time
 
-        from petsc4py import PETSc
+        from fenicsvoid import compat
 
-        import dolfinx_mpc
-        from dolfinx.fem import petsc as fpetsc
-
-        from fenicsvoid import compat, solvers
-
-        comm = self.space.V.mesh.comm
         if len(cases) != len(functions):
             raise ValueError(f"solve_all: expected one Function per case ({len(cases)}), found "
                              f"{len(functions)}")
+        if not (block and self.ksp.getType() == "cg" and len(cases) > 1):
+            for set_case, u in zip(cases, functions, strict=True):
+                set_case()
+                self.solve(u)
+            return
         t0 = time.perf_counter()
-        mpc = self.space.mpc
         n = self.A.getLocalSize()[0]
         B = np.zeros((n, len(cases)), order="F")
         for j, set_case in enumerate(cases):
             set_case()
-            dolfinx_mpc.assemble_vector(self._L, mpc, b=self.b)
-            dolfinx_mpc.apply_lifting(self.b, [self._a], [self.space.bcs], mpc)
-            self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-            fpetsc.set_bc(self.b, self.space.bcs)
+            self._assemble_rhs()
             B[:, j] = self.b.getArray(readonly=True)
-        if block and self.ksp.getType() == "cg" and len(cases) > 1:
-            rtol, _, _, max_it = self.ksp.getTolerances()  # atol 0 (iterative_defaults)
-            X, its = block_cg(self.A, self.ksp.getPC(), B, rtol=rtol, max_it=max_it,
-                              name=self.ksp.getOptionsPrefix())
-        else:
-            X, its = np.zeros_like(B), []
-            b, x = self.A.createVecLeft(), self.A.createVecLeft()
-            for j in range(B.shape[1]):
-                b.setArray(B[:, j])
-                solvers.solve(self.ksp, b, x)
-                X[:, j] = x.getArray(readonly=True)
-                its.append(int(self.ksp.getIterationNumber()))
-            b.destroy()
-            x.destroy()
+        rtol, _, _, max_it = self.ksp.getTolerances()  # atol 0 (iterative_defaults)
+        X, its = block_cg(self.A, self.ksp.getPC(), B, rtol=rtol, max_it=max_it,
+                          name=self.ksp.getOptionsPrefix())
         for j, u in enumerate(functions):
             u.x.array[:n] = X[:, j]
             u.x.scatter_forward()
-            compat.mpc_backsubstitution(mpc, u)
+            compat.mpc_backsubstitution(self.space.mpc, u)
         self.iterations.extend(int(i) for i in its)
-        self.solve_times.append(_max_time(comm, time.perf_counter() - t0))
+        self.solve_times.append(_max_time(self.space.V.mesh.comm, time.perf_counter() - t0))
 
     def destroy(self):
         """Free the PETSc objects."""
