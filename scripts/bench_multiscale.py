@@ -121,7 +121,7 @@ def lip_study(comm, divisors, n_lines, out):
             if ln.label not in ("psi1", f"psi{n_lines}"):
                 continue
             r = summ[ln.label]
-            dist = np.min(np.linalg.norm(ln.x[:, None, :] - corners[None, :2], axis=2), axis=1)
+            _, dist = pb.corner_mask(ln.x, corners[:2], radius)  # distance to the two lips
             norm = np.linalg.norm(ln.L, axis=(1, 2))
             edge[ln.label] = {
                 "p_fibre_min": r["p_fibre_min"], "min_in_corner": r["min_in_corner"],
