@@ -113,3 +113,26 @@ def test_block_equals_sequential_cg(labels, phases, kappas):
     # the block Krylov space of all cases converges no later than each case alone
     assert max(out["block"][3]) <= max(out["seq"][3])
     assert max(out["block"][4]) <= max(out["seq"][4])
+
+
+def test_unsmoothed_aggregation_for_large_elasticity():
+    """Above ``UNSMOOTHED_MIN_DOFS`` elasticity GAMG drops prolongator smoothing (memory), and
+    that preconditioner still gives C_eff and α_eff to the stated accuracy against LU."""
+    from fenicsvoid.homogenization.periodic import UNSMOOTHED_MIN_DOFS, choose_defaults
+
+    def smooths(dofs, elasticity):
+        return choose_defaults("cg", dofs, 1e-4, elasticity=elasticity)[1]["pc_gamg_agg_nsmooths"]
+
+    assert smooths(UNSMOOTHED_MIN_DOFS - 1, True) == 1
+    assert smooths(UNSMOOTHED_MIN_DOFS, True) == 0
+    assert smooths(10 * UNSMOOTHED_MIN_DOFS, False) == 1  # scalar AMG: smoothed stays lean
+    vm = voxel_mesh(MPI.COMM_WORLD, generator.centred_sphere(10, 0.1).astype(np.int32))
+    out = {}
+    for name, kw in (("lu", {"method": "lu"}),
+                     ("lean", {"method": "cg", "options": {"pc_gamg_agg_nsmooths": 0}})):
+        mech = solve_mechanics(vm, [MATRIX, FIBRE], **kw)
+        C = effective.fit_stiffness(mech.stress, mech.strain)["C_full"]
+        out[name] = (C, effective.cte_from_stress(mech.thermal_stress, mech.delta_T, C)[1])
+    (C0, a0), (C, alpha) = out["lu"], out["lean"]
+    assert np.abs(C - C0).max() < ACCURACY * np.abs(C0).max()
+    assert np.abs(alpha - a0).max() < ACCURACY * np.abs(a0).max()

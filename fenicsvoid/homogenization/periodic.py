@@ -504,7 +504,21 @@ def _max_time(comm, seconds):
     return comm.allreduce(seconds, op=MPI.MAX)
 
 
-def iterative_defaults(rtol, *, elasticity):
+UNSMOOTHED_MIN_DOFS = 4_000_000
+"""Elasticity dofs from which GAMG aggregates without smoothing the prolongator.
+
+Smoothed aggregation's Galerkin products dominate the memory of a large RVE: measured peak
+resident memory summed over 2 ranks, 4.7 kB per dof at 96³ (2.74M dofs: 1.6 GB per rank mesh +
+constraint, 2.0 after assembly, 5.5 after GAMG set-up, 6.45 after the block solves), so 128³
+(6.4M dofs) would need ≈ 28–31 GB. Unsmoothed aggregation (``pc_gamg_agg_nsmooths 0``) at 64³:
+peak 1957 → 1312 MB per rank (−33 %), set-up 34 → 11 s, block-CG iterations 15 → 32, CPU
++18 %, stresses equal to 1e-8. Below the threshold the faster smoothed variant is kept (96³
+fits in 13 GB); above it the leaner one (128³ in 24 GiB). ``[solver] pc_gamg_agg_nsmooths``
+overrides either choice.
+"""
+
+
+def iterative_defaults(rtol, *, elasticity, dofs=0):
     """CG + GAMG defaults (spec 04 §7 prototype: threshold 0.01, Chebyshev/Jacobi smoothing).
 
     The elasticity matrix from ``dolfinx_mpc.assemble_matrix`` already carries block size 3, so
@@ -514,19 +528,24 @@ def iterative_defaults(rtol, *, elasticity):
     Chebyshev sweeps 1: 1.4 | 4.0 (40), 3: 1.4 | 4.0 (24); unsmoothed aggregation
     (agg_nsmooths 0) with one sweep: 0.5 | 5.8 (67). These CPU times were taken on a loaded
     machine and repeat to about ±20 %; within that the variants tie, except for the clearly
-    worse no-dropping and unsmoothed ones, so the prototype's set stays. The per-iteration cost
-    is memory-bound matrix traffic (spec 04 §7).
+    worse no-dropping and unsmoothed ones, so the prototype's set stays, except that the
+    unsmoothed variant, slower but a third leaner, takes over for large elasticity problems
+    (:data:`UNSMOOTHED_MIN_DOFS`). The per-iteration cost is memory-bound matrix traffic
+    (spec 04 §7).
 
     Args:
         rtol: relative residual tolerance of CG (see :mod:`.elasticity` for its justification).
         elasticity: True for the vector problem (GAMG with the rigid-body near-null space).
+        dofs: global dofs; elasticity from :data:`UNSMOOTHED_MIN_DOFS` on aggregates without
+            prolongator smoothing, to fit the memory.
 
     Returns:
         dict of PETSc options.
     """
+    lean = elasticity and dofs >= UNSMOOTHED_MIN_DOFS
     return {"ksp_type": "cg", "ksp_rtol": rtol, "ksp_atol": 0.0, "ksp_max_it": 2000,
             "pc_type": "gamg", "pc_gamg_threshold": 0.01 if elasticity else 0.02,
-            "pc_gamg_agg_nsmooths": 1, "mg_levels_ksp_type": "chebyshev",
+            "pc_gamg_agg_nsmooths": 0 if lean else 1, "mg_levels_ksp_type": "chebyshev",
             "mg_levels_pc_type": "jacobi", "mg_levels_ksp_max_it": 2,
             "ksp_error_if_not_converged": True}
 
@@ -557,4 +576,4 @@ def choose_defaults(method, dofs, rtol, *, elasticity, lu_max_dofs=12_000):
         raise ValueError(f"solver method: expected 'auto', 'lu' or 'cg', found {method!r}")
     if method == "lu" or (method == "auto" and dofs <= lu_max_dofs):
         return "lu", solvers.default_direct_options()
-    return "cg", iterative_defaults(rtol, elasticity=elasticity)
+    return "cg", iterative_defaults(rtol, elasticity=elasticity, dofs=dofs)
