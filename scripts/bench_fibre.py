@@ -265,7 +265,8 @@ def rung_2d(comm, name, m, tip, surface, far, growth, *, gnf_max_dofs=math.inf):
         exact = orbits.planar_angular_velocity(SHEAR2, phi, R_E)
         point[label] = float(sup.velocity(_local2(phi))[2] / exact - 1.0)
     L4 = _local2(0.25 * math.pi)
-    tip_fe = problem.extremes(sup.surface_pressure(L4))["tips"]
+    ext4 = problem.extremes(sup.surface_pressure(L4))
+    tip_fe, tip_fit = ext4["tips"], ext4["tips_fit"]
     tip_exact = float(pressure.ellipse_pressure_extrema(L4, (R_E, 1.0)).p_tip)  # −(1 + r_e)
     out = {
         "name": name, "dim": 2, "domain_factor": m, "h_tip": tip, "h_surface": surface,
@@ -279,6 +280,8 @@ def rung_2d(comm, name, m, tip, surface, far, growth, *, gnf_max_dofs=math.inf):
         "tip_pressure": float(tip_fe.mean()), "tip_pressure_exact": tip_exact,
         "tip_error": float(tip_fe.mean() / tip_exact - 1.0),
         "tip_error_max": float(np.max(np.abs(tips_fe - tip_j)) / np.max(np.abs(tip_j))),
+        "tip_pressures_fit": [float(t) for t in tip_fit],
+        "tip_error_fit": float(tip_fit.mean() / tip_exact - 1.0),
     }
     if problem.dofs <= gnf_max_dofs:
         step, its, cont = _gnf_step_2d(problem, sup)
@@ -307,11 +310,13 @@ def _orbit_3d(problem, sup, n_rate=4000, n_tip=360):
         rate_j[k] = (Z @ orbits.angular_velocity(SHEAR3, Z, axes))[0]
     period_fe = 2 * math.pi * np.mean(1.0 / np.abs(rate_fe))
     period_jq = 2 * math.pi * np.mean(1.0 / np.abs(rate_j))
-    tips = {"p1": [], "rec": [], "exact": []}
+    tips = {"p1": [], "fit": [], "rec": [], "exact": []}
     for phi in np.linspace(0.0, math.pi, n_tip, endpoint=False):
         Z = kinematics.rotation_matrix(phi, -0.5 * math.pi, 0.0)
         L_loc = kinematics.local_gradient(SHEAR3, Z)
-        tips["p1"].append(problem.extremes(sup.surface_pressure(L_loc))["tips"].mean())
+        ext = problem.extremes(sup.surface_pressure(L_loc))
+        tips["p1"].append(ext["tips"].mean())
+        tips["fit"].append(ext["tips_fit"].mean())
         tips["rec"].append(sup.surface.extremes(sup.recovered_pressure(L_loc))["tips"].mean())
         tips["exact"].append(float(pressure.spheroid_tip_pressure(L_loc, axes)))
     exact = np.array(tips["exact"])
@@ -321,6 +326,7 @@ def _orbit_3d(problem, sup, n_rate=4000, n_tip=360):
             "period_quadrature_check": float(period_jq / period_j - 1.0),
             "rate_error_max": float(np.abs(rate_fe - rate_j).max() / np.abs(rate_j).max()),
             "tip_error_max_p1": float(np.abs(np.array(tips["p1"]) - exact).max() / scale),
+            "tip_error_max_fit": float(np.abs(np.array(tips["fit"]) - exact).max() / scale),
             "tip_error_max": float(np.abs(np.array(tips["rec"]) - exact).max() / scale)}
 
 
@@ -352,12 +358,15 @@ def rung_3d(comm, name, m, tip, surface, far, growth, tip_growth=None):
         err = np.linalg.norm(Y[3:] - exact) / np.linalg.norm(exact)
         out[f"rate_error_phi{label}"] = float(err)
         if label == "_pi4":
-            tip_fe = problem.extremes(sup.surface_pressure(L_loc))["tips"]
+            ext = problem.extremes(sup.surface_pressure(L_loc))
+            tip_fe, tip_fit = ext["tips"], ext["tips_fit"]
             tip_rec = sup.surface.extremes(sup.recovered_pressure(L_loc))["tips"]
             tip_exact = float(pressure.spheroid_tip_pressure(L_loc, axes))
             out["tip_pressure_p1"] = float(tip_fe.mean())
             out["tip_pressures_p1"] = [float(t) for t in tip_fe]
             out["tip_error_p1"] = float(tip_fe.mean() / tip_exact - 1.0)
+            out["tip_pressures_fit"] = [float(t) for t in tip_fit]
+            out["tip_error_fit"] = float(tip_fit.mean() / tip_exact - 1.0)
             out["tip_pressure"] = float(tip_rec.mean())  # recovered (SurfaceTraction)
             out["tip_pressures"] = [float(t) for t in tip_rec]
             out["tip_pressure_exact"] = tip_exact
@@ -371,7 +380,7 @@ def rung_3d(comm, name, m, tip, surface, far, growth, tip_growth=None):
 def _table(rows):
     head = (f"{'rung':6} {'m':>4} {'h_tip':>7} {'DOFs':>8} {'fact s':>7} {'orbit s':>8} "
             f"{'run s':>7} {'GNF step s':>10} {'period':>9} {'rate max':>9} {'rate 0':>9} "
-            f"{'rate π/2':>9} {'p_tip π/4':>9} {'p_tip err':>9}")
+            f"{'rate π/2':>9} {'p_tip π/4':>9} {'p_tip err':>9} {'fit err':>9}")
     lines = [head, "-" * len(head)]
 
     def f(v, spec):
@@ -384,7 +393,7 @@ def _table(rows):
             f"{f(r.get('gnf_step_time'), '10.2f')} {f(r.get('period_error'), '+9.2e')} "
             f"{f(r.get('rate_error_max'), '9.2e')} {f(r.get('rate_error_phi0'), '+9.2e')} "
             f"{f(r.get('rate_error_phi_pi2'), '+9.2e')} {r['tip_pressure']:9.4f} "
-            f"{r['tip_error']:+9.2e}")
+            f"{r['tip_error']:+9.2e} {f(r.get('tip_error_fit'), '+9.2e')}")
     return "\n".join(lines)
 
 
@@ -423,6 +432,8 @@ def _figures(rows, out):
         h = [r["h_tip"] for r in rs]
         line, = ax.loglog(h, [abs(r["tip_error"]) for r in rs], marker="o" if dim == 2 else "s",
                           label=f"{dim}D, R = {m:g}a: tip pressure at φ = π/4")
+        ax.loglog(h, [abs(r["tip_error_fit"]) for r in rs], marker="^", ls="-.",
+                  color=line.get_color(), label=f"{dim}D, R = {m:g}a: tip pressure, cap fit")
         key = "rate_error_phi_pi2" if dim == 2 else "rate_error_phi0"
         ax.loglog(h, [abs(r[key]) for r in rs], marker="x", ls="--", color=line.get_color(),
                   label=f"{dim}D, R = {m:g}a: rate error ({key[11:]})")

@@ -143,3 +143,14 @@ def test_serial_equals_parallel():
     np.testing.assert_allclose(ext["tips"], ref[1], atol=1e-9)
     assert ext["min"] == pytest.approx(ref[2], abs=1e-9)
     assert ext["max"] == pytest.approx(ref[3], abs=1e-9)
+
+
+def test_transposed_far_field_by_rotation_equals_a_direct_solve(ellipse10):
+    """E₁₀ = E₀₁ − 2A is built from E₀₁'s solution and the unit rotation, not solved: it must
+    equal a direct solve of that far field with the particle at rest (velocity, pressure)."""
+    problem, sup = ellipse10
+    assert sup.n_solves == 5  # 3 rigid + 2 of the 3 far-field elements
+    k = next(k for k, E in enumerate(sup.basis) if E[1, 0] == 1.0)
+    w = sup.direct_solve(sup.basis[k], np.zeros(sup.n_rigid))
+    scale = np.abs(w.x.array).max()
+    np.testing.assert_allclose(sup.far[k].x.array, w.x.array, atol=1e-10 * scale)

@@ -86,6 +86,11 @@ def test_f4_sphere_pole_pressure(sphere_in_ball):
     rec = sup.surface.extremes(sup.recovered_pressure(L_loc))
     np.testing.assert_allclose(p1["tips"], exact, rtol=5e-2)
     np.testing.assert_allclose(rec["tips"], exact, rtol=5e-2)
+    # the confined solution is quadratic in n too, so the cap fit (fenicsvoid.fibre.tip, ~107
+    # vertices per pole) is exact but for the discretisation: measured −0.05/−0.56 % (P1 vertex
+    # +1.6/−1.1 %), the two poles within 0.5 % of each other (vertex 2.7 %)
+    np.testing.assert_allclose(p1["tips_fit"], exact, rtol=1.5e-2)
+    assert abs(p1["tips_fit"][0] - p1["tips_fit"][1]) < 1e-2 * abs(exact)
     # the free sphere does not rotate or translate in pure strain (symmetry)
     np.testing.assert_allclose(sup.velocity(L_loc), 0.0, atol=1e-3)
 
@@ -121,3 +126,16 @@ def test_cylinder_with_hemispherical_ends_geometry():
     np.testing.assert_allclose(pm.tips, [[3.5, 0, 0], [-3.5, 0, 0]])
     problem = stokes.StokesProblem(pm)  # raises unless the tips are pressure vertices
     assert problem.comm.allreduce(len(problem.surface_w), op=MPI.SUM) > 100
+
+
+def test_transposed_far_fields_by_rotation_equal_direct_solves(sphere_in_ball):
+    """The three transposed far-field elements (E₁₀, E₂₀, E₂₁) come from their partners and
+    the unit rotations without a solve: each equals a direct solve with the particle at rest."""
+    _, sup = sphere_in_ball
+    assert sup.n_solves == 11  # 6 rigid + 5 of the 8 far-field elements
+    derived = [k for k, E in enumerate(sup.basis) if np.any(np.tril(E, -1))]
+    assert len(derived) == 3
+    for k in derived:
+        w = sup.direct_solve(sup.basis[k], np.zeros(sup.n_rigid))
+        np.testing.assert_allclose(sup.far[k].x.array, w.x.array,
+                                   atol=1e-9 * np.abs(w.x.array).max())

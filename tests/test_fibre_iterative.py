@@ -48,7 +48,7 @@ def test_iterative_unit_solutions_equal_lu(problem, lu):
     of that tolerance; 1e-7 of each quantity's scale leaves room for the condition number.
     """
     it = stokes.Superposition(problem, linear="iterative", options={"ksp_rtol": RTOL})
-    assert it.linear == "iterative" and len(it.iterations) == 14
+    assert it.linear == "iterative" and it.n_solves == len(it.iterations) == 11
     assert all(1 < n < 1000 for n in it.iterations)
     scale = np.abs(lu.resistance).max()
     np.testing.assert_allclose(it.resistance, lu.resistance, rtol=0, atol=1e-7 * scale)

@@ -53,6 +53,55 @@ def test_newtonian_2d_orbit_against_jeffery(tmp_path):
         assert (out / png).stat().st_size > 10_000
 
 
+SPHEROID_CASE = """scene = "fibre"
+title = "3D spheroid r_e = 2, coarse mesh, Newtonian quarter orbit"
+[particle]
+shape = "spheroid"
+aspect_ratio = 2.0
+semi_minor = 10e-6
+[fluid]
+model = "newtonian"
+viscosity = 1.0
+[solver]
+domain_factor = 5.0
+h_tip = 0.05
+h_surface = 0.3
+h_far = 2.0
+growth = 0.5
+[time]
+t_end = 4.0
+n_steps = 16
+"""
+
+
+def test_newtonian_3d_scene_fitted_tips(tmp_path):
+    """3D scene: tip pressures from the cap fit (fenicsvoid.fibre.tip) against Jeffery.
+
+    Coarse r_e = 2 spheroid in R = 5a (30k DOFs): the differences include the confinement.
+    Measured: rate 0.67 %; tip pressure, fit 2.6 % (vertex 6.7 %); the two tips, equal by
+    central symmetry, 3.6 % apart with the fit (vertex 6.0 %).
+    """
+    root = _shared_tmp(tmp_path)
+    path = root / "spheroid.toml"
+    if MPI.COMM_WORLD.rank == 0:
+        path.write_text(SPHEROID_CASE)
+    MPI.COMM_WORLD.barrier()
+    out = root / "run"
+    cli.run_case(cases.load_case(path), out, MPI.COMM_WORLD)
+    doc = json.loads((out / "summary.json").read_text())
+    for key in CONTRACT + ("p_tip_vertex_min", "p_tip_vertex_max",
+                           "jeffery_tip_pressure_vertex_difference"):
+        assert key in doc and key in doc["units"], key
+    assert doc["tip_pressure_method"] == "fit"
+    assert doc["jeffery_rate_difference"] < 1.5e-2
+    assert doc["jeffery_tip_pressure_difference"] < 5e-2
+    with open(out / "history.csv") as f:
+        rows = list(csv.DictReader(f))
+    scale = max(abs(float(r["jeffery_p_tip"])) for r in rows)
+    spread = max(abs(float(r["p_tip"]) - float(r["p_tip_2"])) for r in rows) / scale
+    assert spread < 6e-2
+
+
 def test_power_law_2d_scene_steps(tmp_path):
     case = cases.load_case(REPO / "cases" / "fibre_power_law_2d.toml")
     doc = cli.run_case(case, _shared_tmp(tmp_path) / "gnf", MPI.COMM_WORLD)

@@ -101,6 +101,7 @@ class ParticleMesh:
         tips: the tip points (2, gdim).
         pin: the far-field point where the pressure is pinned (gdim,).
         n_cells: global number of cells.
+        shape: ``"ellipsoid"`` (ellipse or spheroid) or ``"cylinder"``.
     """
 
     mesh: object
@@ -111,6 +112,7 @@ class ParticleMesh:
     tips: np.ndarray
     pin: np.ndarray
     n_cells: int
+    shape: str = "ellipsoid"
 
     @property
     def dim(self):
@@ -330,7 +332,7 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
     pin = np.zeros(dim)
     pin[0 if dim == 2 else 2] = radius
     return ParticleMesh(mesh, cell_tags, facet_tags, semi_axes, float(radius), tips, pin,
-                        int(n_cells))
+                        int(n_cells), "cylinder" if shape == "cylinder" else "ellipsoid")
 
 
 def ellipse_in_disk(comm, a, b, radius, sizes=MeshSizes(), *, order=2):

@@ -20,7 +20,11 @@ Choices the spec leaves open:
 * Default step Δt = 0.1/γ̇_c; ``t_end = 0`` runs one full period (tumbling) or until the stall
   (``stall_tolerance`` on |φ̇|), at most three Jeffery periods.
 * ``p_tip_*`` are over both tips (±a e1) and all steps; pressures are absolute
-  (``p0 = [fluid] reference_pressure`` is the far-field mean, spec §5 gauge).
+  (``p0 = [fluid] reference_pressure`` is the far-field mean, spec §5 gauge). The tip value is
+  the cap fit of :mod:`fenicsvoid.fibre.tip` in 3D (``tip_pressure_method = "fit"``; the P1
+  vertex value at a 3D pole is several per cent off on meshes that give the rate to 0.03 %),
+  with the vertex values as ``p_tip_vertex_*``; in 2D, or without a fit (a cap with too few
+  vertices), both are the vertex values (``"vertex"``; in 3D a note says why).
 * Jeffery differences (Newtonian runs): ``jeffery_rate_difference = max_t |φ̇ − φ̇_J| /
   max_t |φ̇_J|`` and ``jeffery_tip_pressure_difference = max_t |p_tip − p_tip,J| /
   max_t |p_tip,J|`` (both signals cross zero, so they are normalised by their amplitude), with
@@ -43,18 +47,20 @@ from mpi4py import MPI
 import numpy as np
 
 from fenicsvoid import kinematics, output
-from fenicsvoid.fibre import geometry, motion, stokes
+from fenicsvoid.fibre import geometry, motion, stokes, tip
 from fenicsvoid.jeffery import orbits, pressure
 
 UNITS = {
     "period": "s", "half_period": "s", "stall_angle": "rad", "stall_time": "s",
     "p_tip_min": "Pa", "p_tip_max": "Pa", "p_surface_min": "Pa", "p_surface_max": "Pa",
+    "p_tip_vertex_min": "Pa", "p_tip_vertex_max": "Pa", "tip_pressure_method": "",
     "pbar_tip_min": "", "pbar_tip_max": "", "pbar_surface_min": "", "pbar_surface_max": "",
     "t_p_surface_min": "s", "x_p_surface_min": "m", "dofs": "", "cells": "", "steps": "",
     "dimension": "", "domain_factor": "", "shear_rate_c": "1/s", "reference_viscosity": "Pa s",
     "factor_time": "s", "solve_time": "s", "orbit_time": "s", "model": "",
     "jeffery_period": "s", "jeffery_period_difference": "", "jeffery_rate_difference": "",
-    "jeffery_tip_pressure_difference": "", "snes_iterations": "", "continuations": "",
+    "jeffery_tip_pressure_difference": "", "jeffery_tip_pressure_vertex_difference": "",
+    "snes_iterations": "", "continuations": "",
 }
 
 DEFAULTS = {2: {"domain_factor": 40.0, "h_tip": 0.025, "h_surface": 0.1, "h_far": 3.0,
@@ -129,10 +135,20 @@ def _local(s, state):
     return kinematics.local_gradient(s.L, R) / s.rate
 
 
+def _fitted(problem):
+    """True if the tip values are the cap fit: 3D ellipsoids.
+
+    The 3D pole vertex is the noisy value; a 2D tip vertex is not (bench_fibre 2d-d: +0.07 %
+    against the fit's +0.25 %).
+    """
+    return problem.dim == 3 and problem.tip_fit is not None
+
+
 def _record(problem, p_surface):
     ext = problem.extremes(p_surface)
-    return {"tips": ext["tips"], "min": ext["min"], "max": ext["max"],
-            "x_min": ext["x_min"], "x_max": ext["x_max"]}
+    return {"tips": ext["tips_fit"] if _fitted(problem) else ext["tips"],
+            "tips_vertex": ext["tips"],
+            "min": ext["min"], "max": ext["max"], "x_min": ext["x_min"], "x_max": ext["x_max"]}
 
 
 def _initial_state(s):
@@ -240,6 +256,7 @@ def run(case, comm, out=None):
     scale = s.mu_ref * s.rate
     t = orb.t / s.rate
     tips = np.array([r["tips"] for r in orb.records]) * scale
+    tips_vertex = np.array([r["tips_vertex"] for r in orb.records]) * scale
     p_min = np.array([r["min"] for r in orb.records]) * scale
     p_max = np.array([r["max"] for r in orb.records]) * scale
     x_min = np.array([r["x_min"] for r in orb.records]) * s.b
@@ -252,6 +269,8 @@ def run(case, comm, out=None):
         for k in range(3):
             history[f"omega{k + 1}"] = orb.omega[:, k] * s.rate
     history.update({"p_tip": s.p0 + tips[:, 0], "p_tip_2": s.p0 + tips[:, 1],
+                    "p_tip_vertex": s.p0 + tips_vertex[:, 0],
+                    "p_tip_vertex_2": s.p0 + tips_vertex[:, 1],
                     "p_min": s.p0 + p_min, "p_max": s.p0 + p_max,
                     "pbar_tip": tips[:, 0] / scale, "pbar_min": p_min / scale,
                     "pbar_max": p_max / scale})
@@ -263,6 +282,9 @@ def run(case, comm, out=None):
         "stall_angle": orb.stall_angle, "stall_time":
             None if orb.stall_time is None else orb.stall_time / s.rate,
         "p_tip_min": s.p0 + tips.min(), "p_tip_max": s.p0 + tips.max(),
+        "p_tip_vertex_min": s.p0 + tips_vertex.min(),
+        "p_tip_vertex_max": s.p0 + tips_vertex.max(),
+        "tip_pressure_method": "fit" if _fitted(problem) else "vertex",
         "p_surface_min": s.p0 + p_min.min(), "p_surface_max": s.p0 + p_max.max(),
         "pbar_tip_min": tips.min() / scale, "pbar_tip_max": tips.max() / scale,
         "pbar_surface_min": p_min.min() / scale, "pbar_surface_max": p_max.max() / scale,
@@ -275,7 +297,7 @@ def run(case, comm, out=None):
         "snes_iterations": None if gnf is None else gnf.snes_iterations,
         "continuations": None if gnf is None else gnf.continuations,
     }
-    res.update(_jeffery_differences(s, orb, history, tips, newtonian))
+    res.update(_jeffery_differences(s, orb, history, tips, newtonian, tips_vertex))
     # figure data (collective gathers) and fields
     L_min = _local(s, orb.Z[k_min] if s.dim == 3 else orb.phi[k_min])
     if newtonian:
@@ -304,6 +326,12 @@ def run(case, comm, out=None):
         field_dir = comm.bcast(field_dir, root=0)
         _write_fields(problem, [(float(t[k_min]), w_min), (float(t[-1]), w_end)], field_dir)
     notes = list(case.flow.notes)
+    if _fitted(problem):
+        notes.append(f"p_tip: quadratic-in-the-normal fit over each tip cap |n_⊥| < "
+                     f"{tip.CAP:g} ({' and '.join(str(c) for c in problem.tip_fit.counts)} "
+                     f"vertices; fenicsvoid.fibre.tip); p_tip_vertex_*: the P1 vertex values")
+    elif s.dim == 3:
+        notes.append(f"p_tip: the P1 tip vertex values ({problem.tip_fit_note})")
     if s.dim == 2:
         notes.append("2D: the flow enters through its in-plane (X2, X3) deviator (spec 05 §9)")
     units = {k: UNITS[k] for k in res}
@@ -311,7 +339,7 @@ def run(case, comm, out=None):
                   field_dir)
 
 
-def _jeffery_differences(s, orb, history, tips, newtonian):
+def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex):
     """Jeffery's φ̇ and tip pressure at the FEA orientations, and the largest differences."""
     axes = np.array([s.r_e, 1.0] if s.dim == 2 else [s.r_e, 1.0, 1.0]) * s.b
     mu = s.mu_ref
@@ -329,7 +357,8 @@ def _jeffery_differences(s, orb, history, tips, newtonian):
     history["jeffery_p_tip"] = s.p0 + tip_j
     history["jeffery_pbar_tip"] = tip_j / (s.mu_ref * s.rate)
     out = {"jeffery_period": None, "jeffery_period_difference": None,
-           "jeffery_rate_difference": None, "jeffery_tip_pressure_difference": None}
+           "jeffery_rate_difference": None, "jeffery_tip_pressure_difference": None,
+           "jeffery_tip_pressure_vertex_difference": None}
     try:
         L3 = s.L if s.dim == 3 else np.pad(s.L, ((1, 0), (1, 0)))
         ref = orbits.orbit(L3, s.r_e, s.angles0, 1.0, planar=s.dim == 2, n_steps=1)
@@ -340,9 +369,9 @@ def _jeffery_differences(s, orb, history, tips, newtonian):
         return out
     out["jeffery_rate_difference"] = float(np.max(np.abs(history["phi_rate"] - rate_j))
                                            / np.max(np.abs(rate_j)))
-    fe_tip = tips.mean(axis=1)
-    out["jeffery_tip_pressure_difference"] = float(np.max(np.abs(fe_tip - tip_j))
-                                                   / np.max(np.abs(tip_j)))
+    for key, values in (("jeffery_tip_pressure_difference", tips),
+                        ("jeffery_tip_pressure_vertex_difference", tips_vertex)):
+        out[key] = float(np.max(np.abs(values.mean(axis=1) - tip_j)) / np.max(np.abs(tip_j)))
     period = None if orb.period is None else orb.period / s.rate
     if period is not None and out["jeffery_period"]:
         out["jeffery_period_difference"] = period / out["jeffery_period"] - 1.0

@@ -23,6 +23,8 @@ Choices the spec leaves open:
   of trace-free ``L_loc`` (2D: 3; 3D: 8, symmetric and antisymmetric) with the particle fixed.
   ``Ẏ = −R⁻¹ F_L c`` with R the (negative definite) resistance matrix, and the surface pressure
   is the same linear combination of the unit pressures: an orbit costs back-substitutions only.
+  The basis' transposed pairs E_ij, E_ji differ by a far-field rotation, whose solution is the
+  rigid motion minus the unit rotations: 11 solves in 3D (5 in 2D), not 14 (6).
 * **Gauge** (spec §5 BC2 [CHOICE]): pressures are reported shifted so that the mean over the
   far-field boundary is 0 (the scene adds p0).
 * **Surface pressure** is the P1 pressure at the particle-surface vertices (spec §5 outputs).
@@ -32,6 +34,8 @@ Choices the spec leaves open:
   value within ~1 % for the 2D Newtonian tip and the circle, does not improve the coarse sphere
   poles of F4 (P1 −5.97/−4.60, recovered −5.75/−4.62, exact −5.25), and oscillates between
   vertex and mid-edge nodes in the tip layer of a power law n = 0.2 (so the scene keeps P1).
+  The tip value is also fitted over each tip cap (:class:`fenicsvoid.fibre.tip.TipFit`,
+  ``extremes(...)["tips_fit"]``): the P1 vertex value at a 3D pole is the noisiest one.
 * **Quadrature**: one fixed degree (default 4) for the Newtonian and the nonlinear forms, so that
   a power law with n = 1 reproduces the Newtonian solution to solver tolerance.
 * **GNF** (spec §5 (c)): SNES Newton on the nonlinear Stokes problem at given particle velocity,
@@ -58,6 +62,7 @@ import numpy as np
 
 from fenicsvoid import compat, solvers
 from fenicsvoid.fibre import geometry
+from fenicsvoid.fibre.tip import TipFit
 
 __all__ = ["FROZEN_LU_OPTIONS", "LINEAR_SOLVERS", "PRESSURE_MASS_OPTIONS",
            "NonlinearStokes", "ScaledLaw",
@@ -222,6 +227,14 @@ class StokesProblem:
         if np.any(counts != 1):
             raise RuntimeError(f"surface pressure: the tips {self.pmesh.tips.tolist()} are not "
                                f"pressure vertices (found {counts.tolist()} owners)")
+        # the fitted tip pressure (ellipsoids only; a cap with too few vertices: none, why)
+        self.tip_fit, self.tip_fit_note = None, "the particle is not an ellipsoid"
+        if self.pmesh.shape == "ellipsoid":
+            try:
+                self.tip_fit = TipFit(self.surface_x, self.pmesh.semi_axes, self.comm)
+                self.tip_fit_note = ""
+            except ValueError as exc:  # raised on every rank (global counts)
+                self.tip_fit_note = str(exc)
 
     def set_far_field(self, L_loc):
         """Far-field BC1 ``u = L_loc x`` (L_loc (d, d), non-dimensional)."""
@@ -269,9 +282,14 @@ class StokesProblem:
             p_surface: owned surface values (n_local,), already gauge-shifted.
 
         Returns:
-            dict with ``min``, ``x_min``, ``max``, ``x_max`` and ``tips`` (2,).
+            dict with ``min``, ``x_min``, ``max``, ``x_max``, ``tips`` (2,, the P1 vertex
+            values) and ``tips_fit`` (2,, :class:`fenicsvoid.fibre.tip.TipFit`; NaN without a
+            fit, ``tip_fit_note`` says why).
         """
-        return _extremes(self.comm, p_surface, self.surface_x, self.tip_local)
+        out = _extremes(self.comm, p_surface, self.surface_x, self.tip_local)
+        out["tips_fit"] = (self.tip_fit(p_surface) if self.tip_fit is not None
+                           else np.full(2, np.nan))
+        return out
 
 
 def _extremes(comm, p_surface, x, tip_local):
@@ -602,7 +620,10 @@ class Superposition:
         factor_time: wall time of assembly + factorisation, or of assembly + preconditioner
             set-up for the iterative solver (s, max over ranks).
         solve_time: mean wall time of one back-substitution or iterative solve (s).
-        iterations: Krylov iterations of each unit solve (1 each for LU).
+        iterations: Krylov iterations of each unit solve (1 each for LU): one per rigid mode
+            and one per far-field basis element except the transposes, which differ from an
+            earlier element by a rotation (:meth:`_far_rotation`; ``n_solves`` = 11 in 3D,
+            5 in 2D); later direct solves append theirs.
     """
 
     def __init__(self, problem, *, options=None, traction_options=None, linear="lu"):
@@ -645,12 +666,17 @@ class Superposition:
             pr.set_far_field(np.zeros((dim, dim)))
             pr.set_rigid(np.eye(n_rigid)[j])
             self.rigid.append(self._solve())
-        for E in self.basis:
-            pr.set_far_field(E)
-            pr.set_rigid(np.zeros(n_rigid))
-            self.far.append(self._solve())
-        n_solves = n_rigid + len(self.basis)
-        self.solve_time = pr.comm.allreduce(time.perf_counter() - start, op=MPI.MAX) / n_solves
+        for m, E in enumerate(self.basis):
+            k = next((k for k in range(m) if np.array_equal(self.basis[k], E.T)), None)
+            if k is None:
+                pr.set_far_field(E)
+                pr.set_rigid(np.zeros(n_rigid))
+                self.far.append(self._solve())
+            else:  # E = E_kᵀ = E_k + (E − E_k), the second part a rotation: no solve
+                self.far.append(self._far_rotation(E - self.basis[k], self.far[k]))
+        self.n_solves = len(self.iterations)
+        self.solve_time = (pr.comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+                           / self.n_solves)
         # test functions ξ_k: unit rigid velocities with the pressure part zeroed
         self.xi = []
         for w in self.rigid:
@@ -674,6 +700,28 @@ class Superposition:
     def n_rigid(self):
         """Number of rigid modes (3 in 2D, 6 in 3D)."""
         return len(self.rigid)
+
+    def _far_rotation(self, W, base):
+        """Unit solution of the far field ``(W + E_k) x`` from that of E_k, W antisymmetric.
+
+        A far-field rotation ``W x = ω × x`` with the particle turning at ω is the rigid motion
+        u = W x, p = 0 of the whole domain, which the discrete problem holds exactly (linear
+        velocity in P2, divergence-free, the pin at p = 0). By linearity the far-field solution
+        with the particle at rest is ``W x − Σ_j ω_j u_j``, u_j the unit rotations: one solve
+        of the 3D basis' three transposed pairs (2D: one pair) is saved each, for any shape.
+        """
+        from dolfinx import fem
+
+        pr, dim = self.problem, self.problem.dim
+        omega = [W[1, 0]] if dim == 2 else [W[2, 1], W[0, 2], W[1, 0]]
+        rigid_v = fem.Function(pr.V)
+        rigid_v.interpolate(lambda x: W @ x[:dim])
+        w = base.copy()
+        w.x.array[np.asarray(pr.V_to_W)] += rigid_v.x.array
+        rotations = self.rigid[-len(omega):]
+        for om, u_j in zip(omega, rotations, strict=True):
+            w.x.array[:] -= om * u_j.x.array
+        return w
 
     def _solve(self):
         from dolfinx import fem
