@@ -21,9 +21,9 @@ Three ladders, each rung a scaling factor f of the default mesh sizes (f = 1: th
 For every rung: DOFs, wall and CPU time (max over ranks, mesh generation included) and the
 machine's steal time over the rung (:mod:`fenicsvoid.clock`), SNES iterations and
 free-surface iterations. Writes ``DIR/bench_deposition.json`` and
-``DIR/bench_deposition.png`` (error against CPU time per rank), and, from the finest deposition rungs,
-``DIR/bench_deposition_profiles.png`` (Newtonian vs shear-thinning velocity profiles across the
-nozzle, spec 07 Fig. 7.1b).
+``DIR/bench_deposition.png`` (error against CPU time per rank), and, from the finest deposition
+rungs, ``DIR/bench_deposition_profiles.png`` (Newtonian vs shear-thinning velocity profiles
+across the nozzle, spec 07 Fig. 7.1b).
 
 Run from the tree root: ``mpirun -n 2 .venv/bin/python scripts/bench_deposition.py [--out DIR]
 [--quick] [--ladders poiseuille swell deposition]``. ``--quick``: two rungs each (minutes).

@@ -50,8 +50,8 @@ Choices the spec leaves open:
   the contact point, ≤ 6.9e-4 on the top side. Outside larger disks (β = 0.5, 1e-5 D, max
   1.48e-3 at D/20): 9.7e-4 at D/16.7, 6.7e-4 at D/13.3, 4.5e-4 at D/10. So the contact region
   of the moving contact line reaches beyond D/20: on that mesh the spec's criterion holds
-  outside D/16.7, not outside D/20 — reported, not met. The power law n = 0.45 on that mesh (β = 0.7, 1e-4 D):
-  RMS 7.2e-4, max 2.0e-3, at the left side 0.18 mm from the contact point.
+  outside D/16.7, not outside D/20 — reported, not met. The power law n = 0.45 on that mesh
+  (β = 0.7, 1e-4 D): RMS 7.2e-4, max 2.0e-3, at the left side 0.18 mm from the contact point.
 * Under-relaxation β = 0.5 (spec: 0.3–0.7) and a cap on each move of ``max_step``·D (0.05):
   robust against the large linearised steps next to the lips, where u → 0.
 * The contact point of the left side with the moving substrate (a moving-contact-line
