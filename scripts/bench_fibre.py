@@ -55,6 +55,23 @@ more DOFs than 3d-e) the two poles agree within 2.5 % and the P1 mean is −4.8 
 pole (growth 0.3, surface 0.333b), which 3d-g (tip growth 0.2) and 3d-i (b/128) are meant to
 separate (not yet measured).
 
+The cap fit of the tip pressure (``tip_error_fit``, :mod:`fenicsvoid.fibre.tip`) removes the
+pole noise. Measured on 2 ranks, MINRES (11 unit solves, 55–100 iterations each), quiet
+machine (wall ≈ CPU per rank); run = mesh + unit solves + the orbit quadratures:
+
+======  ======  =====  =====  ========  ======  ================  ================  ========
+rung    h_tip   DOFs   run s  rate max  period  p_tip P1 (tips)   fit (tips)        fit max
+======  ======  =====  =====  ========  ======  ================  ================  ========
+3d-d    b/32    151k   85     2.8e-4    +0.50%  +1.0 / +23.3 %    −0.8 / +1.0 %     0.94 %
+3d-h    b/64    164k   106    2.7e-4    +0.48%  −6.0 / −3.6 %     +1.3 / +0.3 %     0.81 %
+3d-i    b/128   174k   129    2.5e-4    +0.44%  +1.7 / −0.4 %     −0.06 / −0.21 %   0.15 %
+======  ======  =====  =====  ========  ======  ================  ================  ========
+
+(rate max = max |φ̇ − φ̇_J| / max |φ̇_J| over the orbit, the relative error at φ = π/2 being
+1.0 / 0.99 / 0.90 %; tips at φ = π/4; fit max = the largest difference over the orbit of the
+mean fitted tip over max |p_tip,J|.) The issue's 3D target (rate < 0.5 %, tip < 2 %, < 3 min)
+holds from 3d-d on.
+
 ``--linear iterative`` (or ``iterative-gamg``) solves the 3D unit problems by MINRES with the
 block preconditioner of :func:`fenicsvoid.fibre.stokes.block_solver` (AMG on the velocity, the
 pressure mass matrix on the Schur block; one set-up for the 14 right-hand sides) instead of LU;
@@ -129,6 +146,8 @@ LADDER_3D = [
     # halving of h_tip adds only ~(4π/g³) ln 2 cells per tip (≈ +11k DOFs)
     ("3d-h", 10.0, 0.015625, 0.333, 6.0, 0.3),
     ("3d-i", 10.0, 0.0078125, 0.333, 6.0, 0.3),
+    # coarse, for the shear-thinning step against one factorisation (LU, ≤ --gnf-max-dofs)
+    ("3d-z", 10.0, 0.25, 0.5, 6.0, 0.8),
 ]
 
 
@@ -330,9 +349,12 @@ def _orbit_3d(problem, sup, n_rate=4000, n_tip=360):
             "tip_error_max": float(np.abs(np.array(tips["rec"]) - exact).max() / scale)}
 
 
-def rung_3d(comm, name, m, tip, surface, far, growth, tip_growth=None):
+def rung_3d(comm, name, m, tip, surface, far, growth, tip_growth=None, *,
+            gnf_max_dofs=math.inf):
     """One 3D rung: one unit-solution set; rate errors at φ = 0, π/2, tip error at π/4, and
-    the in-plane orbit errors of :func:`_orbit_3d` (``tip_growth``: growth of the tip ramp)."""
+    the in-plane orbit errors of :func:`_orbit_3d` (``tip_growth``: growth of the tip ramp);
+    with LU and at most ``gnf_max_dofs`` DOFs also one shear-thinning RK4 step
+    (:func:`_gnf_step_3d`, plain Newton and the frozen LU), against one factorisation."""
     sizes = geometry.MeshSizes(tip=tip, surface=surface, far=far, growth=growth,
                                tip_growth=tip_growth)
     start, cpu = time.perf_counter(), time.process_time()
@@ -373,6 +395,11 @@ def rung_3d(comm, name, m, tip, surface, far, growth, tip_growth=None):
             out["tip_error"] = float(tip_rec.mean() / tip_exact - 1.0)
     out.update(_orbit_3d(problem, sup))
     out["run_time"] = _wall(comm, start)
+    if problem.dofs <= gnf_max_dofs and sup.linear == "lu":
+        for label, opts in (("gnf", None), ("gnf_frozen", stokes.FROZEN_LU_OPTIONS)):
+            step = _gnf_step_3d(problem, sup, options=opts)
+            out.update({f"{label}_{k}": v for k, v in step.items()})
+            out[f"{label}_step_over_factor"] = step["step_time"] / max(sup.factor_time, 1e-300)
     out["run_cpu"] = comm.allreduce(time.process_time() - cpu, op=MPI.MAX)
     return out
 
@@ -404,21 +431,31 @@ def _figures(rows, out):
     import matplotlib.pyplot as plt
 
     rows2 = sorted((r for r in rows if r["dim"] == 2), key=lambda r: r["run_time"])
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    t = [r["run_time"] for r in rows2]
-    for key, label, marker in (("period_error", "period", "o"),
-                               ("rate_error_max", "φ̇ (max over orbit)", "s"),
-                               ("tip_error", "p_tip at φ = π/4", "^")):
-        ax.loglog(t, [abs(r[key]) for r in rows2], marker=marker, label=label)
-    for r in rows2:
-        ax.annotate(r["name"], (r["run_time"], abs(r["tip_error"])), fontsize=7,
-                    textcoords="offset points", xytext=(3, 3))
-    ax.axhline(5e-3, color="grey", lw=0.8, ls="--", label="0.5 % target")
-    ax.axvline(10.0, color="grey", lw=0.8, ls=":", label="10 s target")
-    ax.set_xlabel("wall time of a whole Newtonian orbit run (mesh + LU + RK4), s")
-    ax.set_ylabel("relative error against Jeffery")
-    ax.set_title("2D ellipse r_e = 6, simple shear: error against cost")
-    ax.legend(fontsize=8)
+    rows3 = sorted((r for r in rows if r["dim"] == 3), key=lambda r: r["run_time"])
+    panels = [p for p in (
+        (rows2, (("period_error", "period", "o"), ("rate_error_max", "φ̇ (max over orbit)", "s"),
+                 ("tip_error", "p_tip at φ = π/4", "^")),
+         ((5e-3, "0.5 % target"),), 10.0, "2D ellipse r_e = 6"),
+        (rows3, (("rate_error_max", "φ̇ (max over orbit)", "s"),
+                 ("tip_error_p1", "p_tip at π/4, P1 vertex", "v"),
+                 ("tip_error_fit", "p_tip at π/4, cap fit", "^")),
+         ((5e-3, "0.5 % rate target"), (2e-2, "2 % tip target")), 180.0, "3D spheroid r_e = 6"),
+    ) if p[0]]
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.6), squeeze=False)
+    for ax, (rs, series, targets, t_target, title) in zip(axes[0], panels, strict=True):
+        t = [r["run_time"] for r in rs]
+        for key, label, marker in series:
+            ax.loglog(t, [abs(r.get(key, math.nan)) for r in rs], marker=marker, label=label)
+        for r in rs:
+            ax.annotate(r["name"], (r["run_time"], abs(r[series[-1][0]])), fontsize=7,
+                        textcoords="offset points", xytext=(3, 3))
+        for level, label in targets:
+            ax.axhline(level, color="grey", lw=0.8, ls="--", label=label)
+        ax.axvline(t_target, color="grey", lw=0.8, ls=":", label=f"{t_target:g} s target")
+        ax.set_xlabel("wall time of a whole Newtonian orbit run (mesh + unit solves + RK4), s")
+        ax.set_ylabel("relative error against Jeffery")
+        ax.set_title(f"{title}, simple shear: error against cost")
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "bench_fibre_pareto.png", dpi=150)
     plt.close(fig)
@@ -488,7 +525,7 @@ def main(argv=None):
             print(_table(rows[-1:]).splitlines()[-1], flush=True)
     if ladder_3d:
         for rung in ladder_3d:
-            rows.append(rung_3d(comm, *rung))
+            rows.append(rung_3d(comm, *rung, gnf_max_dofs=args.gnf_max_dofs))
             if comm.rank == 0:
                 print(json.dumps(rows[-1]), flush=True)
     if comm.rank == 0 and rows:

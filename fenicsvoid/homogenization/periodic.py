@@ -513,8 +513,10 @@ constraint, 2.0 after assembly, 5.5 after GAMG set-up, 6.45 after the block solv
 (6.4M dofs) would need ≈ 28–31 GB. Unsmoothed aggregation (``pc_gamg_agg_nsmooths 0``) at 64³:
 peak 1957 → 1312 MB per rank (−33 %), set-up 34 → 11 s, block-CG iterations 15 → 32, CPU
 +18 %, stresses equal to 1e-8. Below the threshold the faster smoothed variant is kept (96³
-fits in 13 GB); above it the leaner one (128³ in 24 GiB). ``[solver] pc_gamg_agg_nsmooths``
-overrides either choice.
+fits in 13 GB); above it the leaner one. Measured at 128³ (6.44M dofs, sphere c = 0.1, 2 ranks,
+all ten load cases): peak 9.5 GB per rank (19.1 GB together, within 24 GiB), 49 block-CG
+iterations (elastic) and 6 (conduction), 1114 s CPU on the busier rank. ``[solver]
+pc_gamg_agg_nsmooths`` overrides either choice.
 """
 
 
