@@ -124,6 +124,28 @@ def test_power_law_n1_equals_newtonian(ellipse10):
     np.testing.assert_allclose(p, sup.surface_pressure(L_loc), atol=1e-6)
 
 
+def test_frozen_lu_newton_krylov_equals_newton(ellipse10):
+    """Power law n = 0.5: the frozen-LU Newton–Krylov SNES (stokes.FROZEN_LU_OPTIONS, the 3D
+    scene's default) reaches the same torque-free state as plain Newton, warm-started along
+    three orientations as the RK4 stages are, with one factorisation for all of them."""
+    problem, sup = ellipse10
+    law = stokes.ScaledLaw(rheology.PowerLaw(1.0, 0.5, 1e-3), 1.0)
+    plain = stokes.NonlinearStokes(problem, sup, law)
+    frozen = stokes.NonlinearStokes(problem, sup, law, options=stokes.FROZEN_LU_OPTIONS)
+    states = {}
+    for name, gnf in (("plain", plain), ("frozen", frozen)):
+        omega, w, out = [sup.velocity(_local(0.7762))[2]], None, []
+        for phi in (0.7762, 0.80, 0.83):
+            omega, w, _ = gnf.solve(_local(phi), omega, w)
+            out.append((omega[0], problem.surface_pressure(w) - problem.gauge(w)))
+        states[name] = out
+    assert frozen.refactorisations <= 1 + frozen.continuations
+    for (o_p, p_p), (o_f, p_f) in zip(states["plain"], states["frozen"], strict=True):
+        # both stop at the torque tolerance 1e-8 a² (|Δω| ~ 1e-8) and SNES rtol
+        assert o_f == pytest.approx(o_p, rel=1e-6)
+        np.testing.assert_allclose(p_f, p_p, atol=1e-5 * np.abs(p_p).max())
+
+
 def test_serial_equals_parallel():
     """The same gmsh mesh solved on COMM_SELF (rank 0) and on all ranks: the same answers."""
     sizes = geometry.MeshSizes(tip=0.05, surface=0.2, far=3.0, growth=0.2)

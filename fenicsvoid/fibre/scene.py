@@ -17,6 +17,9 @@ Choices the spec leaves open:
   confinement decays only as (a/R)²: −7.7 % on φ̇(π/2) at R = 10a, −0.5 % at 40a), h_tip = 0.025,
   h_surface = 0.1, h_far = 3, growth 0.2; 3D ``domain_factor = 10`` (spec), h_tip = b/8,
   h_surface = b/3, h_far = a, growth 0.3.
+* Shear-thinning SNES: plain Newton (one LU per step) in 2D, the frozen-LU Newton–Krylov
+  variant (:data:`fenicsvoid.fibre.stokes.FROZEN_LU_OPTIONS`) in 3D, unless ``[solver.snes]``
+  is given.
 * Default step Δt = 0.1/γ̇_c; ``t_end = 0`` runs one full period (tumbling) or until the stall
   (``stall_tolerance`` on |φ̇|), at most three Jeffery periods.
 * ``p_tip_*`` are over both tips (±a e1) and all steps; pressures are absolute
@@ -220,7 +223,9 @@ def run(case, comm, out=None):
     newtonian = s.law.newtonian
     gnf = None
     if not newtonian:
-        gnf = stokes.NonlinearStokes(problem, sup, s.law, options=dict(case.solver.snes),
+        # 3D: one LU kept across Newton steps and RK4 stages (stokes.FROZEN_LU_OPTIONS)
+        snes = dict(case.solver.snes) or (dict(stokes.FROZEN_LU_OPTIONS) if s.dim == 3 else {})
+        gnf = stokes.NonlinearStokes(problem, sup, s.law, options=snes,
                                      torque_tolerance=case.solver.torque_tolerance
                                      * s.r_e ** s.dim,
                                      continuation_step=case.solver.continuation_step)

@@ -47,8 +47,8 @@ Choices the spec leaves open:
   After each outer step the next SNES starts from the first-order predictor
   ``w + Σ_j ∂w/∂ω_j Δω_j`` (the tangent solutions of the torque Jacobian), so that it needs
   about one Newton step; one Jacobian matrix and SNES serve every power index (the MUMPS
-  analysis of the fixed sparsity is kept). :data:`FROZEN_LU_OPTIONS` is an opt-in
-  Newton–Krylov variant that reuses one LU across steps.
+  analysis of the fixed sparsity is kept). :data:`FROZEN_LU_OPTIONS` is a Newton–Krylov
+  variant that reuses one LU across steps (the 3D scene's default).
 """
 
 import dataclasses
@@ -833,7 +833,11 @@ and recomputed when the power index changes or a solve with it fails (GMRES not 
 ``ksp_max_it``, or a line-search failure), after which that solve is repeated. Not the
 default: in 2D a factorisation costs only ~15 back-substitutions, and the frozen LU needed
 ~30 GMRES iterations per Newton step (measured, 10k DOFs, n = 0.5: 124 factorisation times per
-RK4 step against ~30 for plain Newton). It is meant for 3D, where one LU costs ~60 solves.
+RK4 step against ~30 for plain Newton). It is meant for 3D, where one LU costs ~100 solves:
+measured (bench_fibre 3d-z, r_e = 6, 67k DOFs, 2 ranks, n = 0.5, one RK4 step = three new stages
+and the next step's first, 18 SNES iterations either way) 143 s wall / 81 s CPU per rank against
+460 s / 446 s for plain Newton, i.e. 4.3 (wall) and 2.5 (CPU) times the 33 s of one Newtonian
+factorisation, against 13.9 times.
 """
 
 
