@@ -40,6 +40,8 @@ def test_fit_is_exact_for_jeffery_spheroid(flow):
     fit = TipFit(x, axes, MPI.COMM_WORLD)
     exact = float(pressure.spheroid_tip_pressure(L_loc, axes))
     np.testing.assert_allclose(fit(p), [exact, exact], rtol=1e-10)
+    # the fitted caps reproduce exact data: smoothing changes nothing
+    np.testing.assert_allclose(fit.smoothed(p), p, atol=1e-10 * abs(exact))
     assert fit.counts.min() > 12
 
 

@@ -26,16 +26,18 @@ import numpy as np
 
 from fenicsvoid import kinematics
 
-__all__ = ["Orbit", "integrate"]
+__all__ = ["Orbit", "integrate", "nearest_rotation"]
 
 
 def _skew(w):
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def _polar(Z):
-    U, _, Vt = np.linalg.svd(Z)
+def nearest_rotation(Z):
+    """The orthogonal polar factor of Z (the rotation nearest to it in the Frobenius norm)."""
+    U, _, Vt = np.linalg.svd(np.asarray(Z, dtype=float))
     return U @ Vt
+
 
 
 @dataclasses.dataclass
@@ -138,7 +140,7 @@ def integrate(rate, start, *, dt, t_end, stall_tolerance, stop_at_period=False,
         def advance(state, k, h):
             return state + h * k
 
-        state = _polar(np.asarray(start, dtype=float))
+        state = nearest_rotation(start)
         p = state[:, 0]
         phi_ref = math.atan2(p[2], p[1]) if phi0 is None else float(phi0)
 
@@ -166,7 +168,7 @@ def integrate(rate, start, *, dt, t_end, stall_tolerance, stop_at_period=False,
         k4, _ = deriv(advance(state, k3, dt))
         new = state + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         if not planar:
-            new = _polar(new)
+            new = nearest_rotation(new)
         t += dt
         k1_new, info = deriv(new)
         phi_new, phidot_new, w, rec = observe(new, info)

@@ -26,8 +26,10 @@ Choices the spec leaves open:
   (``p0 = [fluid] reference_pressure`` is the far-field mean, spec §5 gauge). The tip value is
   the cap fit of :mod:`fenicsvoid.fibre.tip` in 3D (``tip_pressure_method = "fit"``; the P1
   vertex value at a 3D pole is several per cent off on meshes that give the rate to 0.03 %),
-  with the vertex values as ``p_tip_vertex_*``; in 2D, or without a fit (a cap with too few
-  vertices), both are the vertex values (``"vertex"``; in 3D a note says why).
+  with the vertex values as ``p_tip_vertex_*``; ``p_surface_*`` are then the extremes with each
+  tip cap's values replaced by its fit (the pole outlier otherwise sets the minimum). In 2D, or
+  without a fit (a cap with too few vertices), all are the vertex values (``"vertex"``; in 3D
+  a note says why).
 * Jeffery differences (Newtonian runs): ``jeffery_rate_difference = max_t |φ̇ − φ̇_J| /
   max_t |φ̇_J|`` and ``jeffery_tip_pressure_difference = max_t |p_tip − p_tip,J| /
   max_t |p_tip,J|`` (both signals cross zero, so they are normalised by their amplitude), with
@@ -133,8 +135,13 @@ def build(case, comm):
 
 
 def _local(s, state):
-    """Non-dimensional local gradient at an orientation state (φ in 2D, Z in 3D)."""
-    R = orbits.planar_rotation(state) if s.dim == 2 else state
+    """Non-dimensional local gradient at an orientation state (φ in 2D, Z in 3D).
+
+    In 3D the RK4 stage states ``Z + h k`` are rotations only to first order in h, and
+    ``Zᵀ L Z`` of a non-orthogonal Z has a trace (measured 1e-10 of |L| at Δt = 0.25/γ̇ on
+    Debian 13, refused by the superposition); the stage orientation is its polar factor.
+    """
+    R = orbits.planar_rotation(state) if s.dim == 2 else motion.nearest_rotation(state)
     return kinematics.local_gradient(s.L, R) / s.rate
 
 
@@ -148,9 +155,9 @@ def _fitted(problem):
 
 
 def _record(problem, p_surface):
-    ext = problem.extremes(p_surface)
-    return {"tips": ext["tips_fit"] if _fitted(problem) else ext["tips"],
-            "tips_vertex": ext["tips"],
+    vertex = problem.extremes(p_surface)
+    ext = vertex["fit"] if _fitted(problem) else vertex
+    return {"tips": ext["tips"], "tips_vertex": vertex["tips"],
             "min": ext["min"], "max": ext["max"], "x_min": ext["x_min"], "x_max": ext["x_max"]}
 
 
@@ -334,7 +341,8 @@ def run(case, comm, out=None):
     if _fitted(problem):
         notes.append(f"p_tip: quadratic-in-the-normal fit over each tip cap |n_⊥| < "
                      f"{tip.CAP:g} ({' and '.join(str(c) for c in problem.tip_fit.counts)} "
-                     f"vertices; fenicsvoid.fibre.tip); p_tip_vertex_*: the P1 vertex values")
+                     f"vertices; fenicsvoid.fibre.tip), p_surface_* with the caps fitted; "
+                     f"p_tip_vertex_*: the P1 vertex values")
     elif s.dim == 3:
         notes.append(f"p_tip: the P1 tip vertex values ({problem.tip_fit_note})")
     if s.dim == 2:

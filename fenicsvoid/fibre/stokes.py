@@ -283,12 +283,16 @@ class StokesProblem:
 
         Returns:
             dict with ``min``, ``x_min``, ``max``, ``x_max``, ``tips`` (2,, the P1 vertex
-            values) and ``tips_fit`` (2,, :class:`fenicsvoid.fibre.tip.TipFit`; NaN without a
-            fit, ``tip_fit_note`` says why).
+            values), and ``tips_fit`` and ``fit`` (the dict of the same extremes of the values
+            with each tip cap replaced by its fit, :meth:`fenicsvoid.fibre.tip.TipFit.smoothed`;
+            NaN and None without a fit, ``tip_fit_note`` says why).
         """
         out = _extremes(self.comm, p_surface, self.surface_x, self.tip_local)
-        out["tips_fit"] = (self.tip_fit(p_surface) if self.tip_fit is not None
-                           else np.full(2, np.nan))
+        out["tips_fit"], out["fit"] = np.full(2, np.nan), None
+        if self.tip_fit is not None:
+            fit = _extremes(self.comm, self.tip_fit.smoothed(p_surface), self.surface_x,
+                            self.tip_local)
+            out["tips_fit"], out["fit"] = fit["tips"], fit
         return out
 
 

@@ -71,7 +71,7 @@ class TipFit:
         n = x / axes**2
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), np.finfo(float).tiny)
         self.comm = comm
-        self.rows, self.weights, counts = [], [], []
+        self.rows, self.basis, self.inverse, counts = [], [], [], []
         for sign in (1.0, -1.0):  # tip +a e1, then −a e1 (ParticleMesh.tips)
             t = sign * n  # tip frame: the tip normal is +e1 (the reflection keeps the basis)
             rows = np.flatnonzero((t[:, 0] > 0) & (np.linalg.norm(t[:, 1:], axis=1) < cap))
@@ -82,14 +82,31 @@ class TipFit:
                 raise ValueError(f"tip fit: {count} surface vertices on the cap |n_⊥| < {cap} "
                                  f"of the tip {sign * axes[0]:+g} e1; the fit needs at least "
                                  f"{2 * B.shape[1]} spread over it (refine the tip)")
-            # p_tip = e0ᵀ G⁻¹ Bᵀ p: the weights of the owned rows
             self.rows.append(rows)
-            self.weights.append(B @ np.linalg.solve(G, np.eye(B.shape[1])[0]))
+            self.basis.append(B)
+            self.inverse.append(np.linalg.inv(G))
             counts.append(count)
         self.counts = np.array(counts)
 
+    def coefficients(self, p_surface):
+        """Fitted coefficients (2, n_basis) of owned surface values (one allreduce)."""
+        p = np.asarray(p_surface)
+        local = np.array([B.T @ p[r] for r, B in zip(self.rows, self.basis, strict=True)])
+        moments = self.comm.allreduce(local, op=MPI.SUM)
+        return np.array([G @ m for G, m in zip(self.inverse, moments, strict=True)])
+
     def __call__(self, p_surface):
         """Fitted tip values (2,) of owned surface values ``p_surface`` (N,), same gauge."""
-        p = np.asarray(p_surface)
-        local = np.array([w @ p[r] for r, w in zip(self.rows, self.weights, strict=True)])
-        return self.comm.allreduce(local, op=MPI.SUM)
+        return self.coefficients(p_surface)[:, 0]
+
+    def smoothed(self, p_surface):
+        """A copy of ``p_surface`` with each cap's values replaced by the fitted ones.
+
+        The surface extremes of this field do not see the pole outlier (the exact surface
+        minimum over a shear orbit of r_e = 6 is the tip value; the P1 vertex minimum on the
+        b/32 mesh is 23 % below it, at one pole).
+        """
+        out = np.array(p_surface, dtype=float, copy=True)
+        for r, B, c in zip(self.rows, self.basis, self.coefficients(p_surface), strict=True):
+            out[r] = B @ c
+        return out
