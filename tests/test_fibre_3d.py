@@ -139,3 +139,21 @@ def test_transposed_far_fields_by_rotation_equal_direct_solves(sphere_in_ball):
         w = sup.direct_solve(sup.basis[k], np.zeros(sup.n_rigid))
         np.testing.assert_allclose(sup.far[k].x.array, w.x.array,
                                    atol=1e-9 * np.abs(w.x.array).max())
+
+
+def test_f4_rotation_resistance_converges_at_the_element_order():
+    """Sphere in a ball (spec 05 §8 F4, λ = 0.2): the rotational resistance −8πμa³/(1 − λ³) on two
+    meshes, every size and the growth halved. P2/P1 on P2 geometry: the energy error is O(h²),
+    and the torque, a residual-form functional, at least as fast: ≥ 4× per halving. Measured
+    (max over the three axes) 11.2 % (h = 0.8a, 4.6k DOFs) → 1.9 % (0.4a, 26k) → 0.18 % (0.2a,
+    89k, too slow for the suite): ×5.9, then ×10.3, towards the O(h⁴) of a smooth functional.
+    """
+    torque = -8 * math.pi / (1 - LAM**3)
+    errors = []
+    for h, growth in ((0.8, 1.6), (0.4, 0.8)):
+        sizes = geometry.MeshSizes(tip=h, surface=h, far=2 * h, growth=growth)
+        pm = geometry.spheroid_in_ball(MPI.COMM_WORLD, 1.0, 1.0, 1.0 / LAM, sizes)
+        sup = stokes.Superposition(stokes.StokesProblem(pm))
+        errors.append(np.abs(np.diag(sup.resistance)[3:] / torque - 1).max())
+    assert errors[1] < 2.5e-2
+    assert errors[0] / errors[1] > 4.0
