@@ -100,6 +100,8 @@ def test_newtonian_3d_scene_fitted_tips(tmp_path):
     scale = max(abs(float(r["jeffery_p_tip"])) for r in rows)
     spread = max(abs(float(r["p_tip"]) - float(r["p_tip_2"])) for r in rows) / scale
     assert spread < 6e-2
+    for png in ("history.png", "pressure.png"):  # pressure: the unrolled surface map
+        assert (out / png).stat().st_size > 10_000
 
 
 def test_power_law_2d_scene_steps(tmp_path):

@@ -85,12 +85,30 @@ def pressure_figure(data, path):
         ax.set_xlabel("x1 (m, particle frame)")
         ax.set_ylabel("x2 (m)")
     else:
+        # the surface unrolled: axial position against the azimuth about the particle axis
+        import matplotlib.tri as mtri
+
         x, p = data["surface"]
-        fig = plt.figure(figsize=(8, 4.5))
-        ax = fig.add_subplot(projection="3d")
-        sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=p / data["scale"], cmap="coolwarm", s=6)
-        ax.set_box_aspect((a, b, b))
-        fig.colorbar(sc, ax=ax, label=r"$(p - p_0)/(\mu_{ref}\dot\gamma_c)$", shrink=0.7)
+        s1 = x[:, 0] / a
+        radius = np.hypot(x[:, 1], x[:, 2])
+        azimuth = np.degrees(np.arctan2(x[:, 2], x[:, 1]))
+        # periodic in the azimuth: copies of a band on either side close the seam
+        band = np.abs(azimuth) > 150.0
+        s1 = np.concatenate([s1, s1[band]])
+        radius = np.concatenate([radius, radius[band]])
+        azimuth = np.concatenate([azimuth, azimuth[band] - 360.0 * np.sign(azimuth[band])])
+        p = np.concatenate([p, p[band]]) / data["scale"]
+        # triangulated on the unrolled surface (arc length r·azimuth), drawn against the angle
+        unrolled = mtri.Triangulation(s1 * a, radius * np.radians(azimuth))
+        tri = mtri.Triangulation(s1, azimuth, unrolled.triangles)
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        lim = np.abs(p).max()
+        cs = ax.tricontourf(tri, p, levels=41, cmap="coolwarm", vmin=-lim, vmax=lim)
+        ax.set_xlim(-1.0, 1.0)
+        ax.set_ylim(-180.0, 180.0)
+        ax.set_xlabel("x1 / a (particle frame; tips at ±1)")
+        ax.set_ylabel("azimuth about x1 from x2 (deg)")
+        fig.colorbar(cs, ax=ax, label=r"$(p - p_0)/(\mu_{ref}\dot\gamma_c)$")
     ax.set_title(f"pressure at t = {data['t']:.3g} s (surface minimum)")
     fig.tight_layout()
     fig.savefig(path, dpi=130)

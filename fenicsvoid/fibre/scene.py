@@ -324,7 +324,10 @@ def run(case, comm, out=None):
         if field is not None:
             figure["field"] = (field[0] * s.b, (field[1] - g) * scale)
     else:
-        surf = _gather_surface(problem, problem.surface_pressure(w_min) - problem.gauge(w_min))
+        p_min_surface = problem.surface_pressure(w_min) - problem.gauge(w_min)
+        if _fitted(problem):  # as the reported extremes: the tip caps fitted
+            p_min_surface = problem.tip_fit.smoothed(p_min_surface)
+        surf = _gather_surface(problem, p_min_surface)
         if surf is not None:
             figure["surface"] = (surf[0] * s.b, surf[1] * scale)
     field_dir = None
