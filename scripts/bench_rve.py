@@ -61,6 +61,12 @@ def _peak_mb(comm):
     return comm.allreduce(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, op=MPI.MAX)
 
 
+def _progress(comm, text):
+    """One progress line on rank 0 (a 128³ rung runs for half an hour)."""
+    if comm.rank == 0:
+        print(f"  {text}", flush=True)
+
+
 def rung(comm, n, *, cell="hexahedron", degree=1, rtol=None, fraction=0.1, block=True):
     """All ten load cases on an n³ sphere RVE; timings, iterations and effective moduli."""
     labels = generator.centred_sphere(n, fraction).astype(np.int32)
@@ -70,12 +76,16 @@ def rung(comm, n, *, cell="hexahedron", degree=1, rtol=None, fraction=0.1, block
     t0 = time.perf_counter()
     vm = voxel_mesh(comm, labels, cell=cell)
     t_mesh = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+    _progress(comm, f"{n}³ {cell}: mesh {t_mesh:.1f} s, peak {_peak_mb(comm):.0f} MB per rank; "
+                    f"elasticity (7 load cases) ...")
     t0 = time.perf_counter()
     c1 = time.process_time()
     mech = solve_mechanics(vm, [MATRIX, FIBRE], degree=degree, method="cg", rtol=rtol,
                            block=block)
     t_mech = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     cpu_mech = comm.allreduce(time.process_time() - c1, op=MPI.SUM)
+    _progress(comm, f"{n}³ {cell}: elasticity {t_mech:.1f} s ({max(mech.iterations)} "
+                    f"iterations), peak {_peak_mb(comm):.0f} MB per rank; conduction ...")
     t0 = time.perf_counter()
     c1 = time.process_time()
     cond = solve_conduction(vm, KAPPA, degree=degree, method="cg", rtol=rtol, block=block)
