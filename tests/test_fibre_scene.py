@@ -77,9 +77,10 @@ n_steps = 16
 def test_newtonian_3d_scene_fitted_tips(tmp_path):
     """3D scene: tip pressures from the cap fit (fenicsvoid.fibre.tip) against Jeffery.
 
-    Coarse r_e = 2 spheroid in R = 5a (30k DOFs): the differences include the confinement.
-    Measured: rate 0.67 %; tip pressure, fit 2.6 % (vertex 6.7 %); the two tips, equal by
-    central symmetry, 3.6 % apart with the fit (vertex 6.0 %).
+    Coarse r_e = 2 spheroid in R = 5a (30k DOFs): the differences include the confinement, and
+    the two gmsh versions mesh it differently. Measured (Debian 12 / Debian 13): rate 0.67 /
+    0.68 %; tip pressure, fit 2.6 / 5.6 % against the vertex values' 6.7 / 7.0 %; the two tips,
+    equal by central symmetry, 3.6 / 3.3 % apart with the fit against 6.0 / 6.6 %.
     """
     root = _shared_tmp(tmp_path)
     path = root / "spheroid.toml"
@@ -94,12 +95,13 @@ def test_newtonian_3d_scene_fitted_tips(tmp_path):
         assert key in doc and key in doc["units"], key
     assert doc["tip_pressure_method"] == "fit"
     assert doc["jeffery_rate_difference"] < 1.5e-2
-    assert doc["jeffery_tip_pressure_difference"] < 5e-2
+    assert doc["jeffery_tip_pressure_difference"] < 8e-2
+    assert doc["jeffery_tip_pressure_difference"] < doc["jeffery_tip_pressure_vertex_difference"]
     with open(out / "history.csv") as f:
         rows = list(csv.DictReader(f))
     scale = max(abs(float(r["jeffery_p_tip"])) for r in rows)
     spread = max(abs(float(r["p_tip"]) - float(r["p_tip_2"])) for r in rows) / scale
-    assert spread < 6e-2
+    assert spread < 5e-2
     for png in ("history.png", "pressure.png"):  # pressure: the unrolled surface map
         assert (out / png).stat().st_size > 10_000
 
