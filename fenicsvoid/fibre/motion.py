@@ -39,7 +39,6 @@ def nearest_rotation(Z):
     return U @ Vt
 
 
-
 @dataclasses.dataclass
 class Orbit:
     """History of an FEA orbit (non-dimensional time unless the caller scales it).
@@ -103,8 +102,9 @@ def integrate(rate, start, *, dt, t_end, stall_tolerance, stop_at_period=False,
 
     Args:
         rate: ``rate(state) -> (omega, record)``: 2D state φ (float) → ω (float); 3D state Z
-            (3, 3) → local Ψ̇ (3,). ``record`` is a dict kept in the history, or a callable
-            returning it, called only for the instants kept (not for the inner RK4 stages).
+            (3, 3, a rotation: the RK4 stages pass their polar factor) → local Ψ̇ (3,).
+            ``record`` is a dict kept in the history, or a callable returning it, called only
+            for the instants kept (not for the inner RK4 stages).
         start: φ0 (2D, float) or Z0 (3D, (3, 3)).
         dt: step (> 0).
         t_end: final time; the run may stop earlier (below).
@@ -134,7 +134,9 @@ def integrate(rate, start, *, dt, t_end, stall_tolerance, stop_at_period=False,
         phi_ref = state
     else:
         def deriv(state):
-            w, rec = rate(state)
+            # the stage states Z + h k are rotations to first order only; Zᵀ L Z of such a Z
+            # has a trace (1e-10 |L| measured at Δt = 0.25/γ̇), so rate sees the polar factor
+            w, rec = rate(nearest_rotation(state))
             return state @ _skew(w), (np.asarray(w, float), rec)
 
         def advance(state, k, h):

@@ -135,13 +135,8 @@ def build(case, comm):
 
 
 def _local(s, state):
-    """Non-dimensional local gradient at an orientation state (φ in 2D, Z in 3D).
-
-    In 3D the RK4 stage states ``Z + h k`` are rotations only to first order in h, and
-    ``Zᵀ L Z`` of a non-orthogonal Z has a trace (measured 1e-10 of |L| at Δt = 0.25/γ̇ on
-    Debian 13, refused by the superposition); the stage orientation is its polar factor.
-    """
-    R = orbits.planar_rotation(state) if s.dim == 2 else motion.nearest_rotation(state)
+    """Non-dimensional local gradient at an orientation state (φ in 2D, Z in 3D)."""
+    R = orbits.planar_rotation(state) if s.dim == 2 else state
     return kinematics.local_gradient(s.L, R) / s.rate
 
 

@@ -460,7 +460,8 @@ Measured (3D r_e = 6 spheroid, R = 10a, one rotation unit solve to rtol 1e-8, se
   ball-minus-spheroid mesh (MINRES with exact blocks would take 3 if M_p were the Schur
   complement).
 
-Cost against MUMPS (one factorisation + 14 back-substitutions; 2-core machine under load, CPU
+Cost against MUMPS (one factorisation + 14 back-substitutions, measured before the rotation
+identity cut them to 11 (:meth:`Superposition._far_rotation`); 2-core machine under load, CPU
 seconds): 81k DOFs 7.6 s per iterative unit solve (≈ 105 s for 14) against ≈ 116 s for LU at
 99k; 129k DOFs 12.2 s (≈ 170 s) against 155 s; the whole 3D rung (mesh, set-up, 14 solves of
 57–59 iterations) 258 s at 166k DOFs with a peak of 1.3 GB, against 215 s and 13.4 GB for LU at

@@ -300,7 +300,7 @@ class ConstrainedSystem:
         self.b.destroy()
 
 
-def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10, pc_matapply=False):
+def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10):
     """Block preconditioned conjugate gradients for ``A X = B``, all columns at once.
 
     Spec 04 §2.13 (the seven elastic right-hand sides share one matrix). O'Leary's block CG
@@ -341,9 +341,6 @@ def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10, pc_matapply=False):
         max_it: most block iterations.
         name: solver name (options prefix) for error messages.
         drop: relative eigenvalue threshold of the rank-revealing A-orthonormalisation.
-        pc_matapply: apply the preconditioner to the block by ``PCMatApply`` (for PCMG the
-            grid transfers become ``MatMatMult``; the smoothers still go column by column)
-            instead of one ``PCApply`` per column.
 
     Returns:
         (X, iterations): solutions (n_local, s) and, per column, the block iteration at which
@@ -387,14 +384,8 @@ def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10, pc_matapply=False):
 
     xv, yv = A.createVecLeft(), A.createVecLeft()
 
-    def apply_M(R):
+    def apply_M(R):  # column by column (PCMatApply of GAMG measured no faster, .elasticity)
         Z = np.empty_like(R, order="F")
-        if pc_matapply:
-            Rm, Zm = dense(R), dense(Z)
-            pc.matApply(Rm, Zm)
-            Rm.destroy()
-            Zm.destroy()
-            return Z
         for j in range(R.shape[1]):
             xv.setArray(R[:, j])
             pc.apply(xv, yv)
@@ -410,41 +401,43 @@ def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10, pc_matapply=False):
         T = (V[:, keep] / np.sqrt(lam[keep])) / d[:, None]
         return W @ T, Q @ T
 
-    scale = norms(B)
-    scale[scale == 0] = 1.0
-    R = np.asfortranarray(B / scale)
-    X = np.zeros((n, s), order="F")
-    iterations = np.zeros(s, dtype=int)
-    Z = apply_M(R)
-    z0 = norms(Z)
-    active = np.flatnonzero(z0 > 0)
-    P = Q = None
-    if active.size:
-        P, Q = orth(Z[:, active], apply_A(Z[:, active]))
-    it = 0
-    while active.size:
-        if P.shape[1] == 0:
-            raise SolverError(f"block CG {name}: breakdown (search block empty) after {it} "
-                              f"iterations, {active.size} columns unconverged")
-        it += 1
-        alpha = gram(P, R[:, active])
-        X[:, active] += P @ alpha
-        R[:, active] -= Q @ alpha
-        Z = apply_M(R[:, active])
-        ratio = norms(Z) / z0[active]
-        done = ratio <= rtol
-        iterations[active[done]] = it
-        if done.all():
-            break
-        if it >= max_it:
-            raise SolverError(f"block CG {name} did not converge: {int((~done).sum())} of {s} "
-                              f"columns above rtol {rtol:g} after {it} iterations (largest "
-                              f"relative residual {ratio.max():.2e})")
-        active, Z = active[~done], Z[:, ~done]
-        W = Z - P @ gram(Q, Z)
-        P, Q = orth(W, apply_A(W))
-    xv.destroy()
-    yv.destroy()
+    try:
+        scale = norms(B)
+        scale[scale == 0] = 1.0
+        R = np.asfortranarray(B / scale)
+        X = np.zeros((n, s), order="F")
+        iterations = np.zeros(s, dtype=int)
+        Z = apply_M(R)
+        z0 = norms(Z)
+        active = np.flatnonzero(z0 > 0)
+        P = Q = None
+        if active.size:
+            P, Q = orth(Z[:, active], apply_A(Z[:, active]))
+        it = 0
+        while active.size:
+            if P.shape[1] == 0:
+                raise SolverError(f"block CG {name}: breakdown (search block empty) after "
+                                  f"{it} iterations, {active.size} columns unconverged")
+            it += 1
+            alpha = gram(P, R[:, active])
+            X[:, active] += P @ alpha
+            R[:, active] -= Q @ alpha
+            Z = apply_M(R[:, active])
+            ratio = norms(Z) / z0[active]
+            done = ratio <= rtol
+            iterations[active[done]] = it
+            if done.all():
+                break
+            if it >= max_it:
+                raise SolverError(f"block CG {name} did not converge: {int((~done).sum())} of "
+                                  f"{s} columns above rtol {rtol:g} after {it} iterations "
+                                  f"(largest relative residual {ratio.max():.2e})")
+            active, Z = active[~done], Z[:, ~done]
+            W = Z - P @ gram(Q, Z)
+            P, Q = orth(W, apply_A(W))
+    finally:
+        xv.destroy()
+        yv.destroy()
     return X * scale, iterations
 
 
