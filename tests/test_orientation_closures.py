@@ -105,7 +105,9 @@ def test_registry_lists_every_closure_of_the_spec():
 
 def test_names_are_case_insensitive_and_aliases_resolve():
     assert cl.closure(" ibof ") == cl.closure("IBOF")
-    assert cl.closure("Hybrid").name == "HYB1"
+    assert cl.closure("hyb1").name == "HYB1"
+    with pytest.raises(ValueError, match="'HYBRID' is ambiguous: HYB2 .* HYB1"):
+        cl.closure("Hybrid")
     assert cl.closure("ort").name == "ORF"
     assert cl.closure("ORW2").name == "ORW"
     assert cl.closure("lin", dim=2) == cl.closure("LIN", dim=2, h1=1 / 24, h2=1 / 6)

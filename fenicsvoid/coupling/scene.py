@@ -246,7 +246,7 @@ def options_from_case(case):
     m = case.multiscale
     return MultiscaleOptions(
         n_streamlines=m.n_streamlines, initial_angles=m.initial_angles,
-        viscosity=case.fluid.viscosity,
+        viscosity=case.fluid.value("viscosity"),
         domain_factor=m.domain_factor if m.domain_factor > 0 else None,
         volume_fraction=m.volume_fraction, aspect_ratio=m.aspect_ratio,
         semi_major=m.semi_major, feature_fea=m.feature_fea,

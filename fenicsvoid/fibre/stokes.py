@@ -135,8 +135,8 @@ class ScaledLaw:
 
     @property
     def power_index(self):
-        """The power index n of the law (1 for Newtonian)."""
-        return getattr(self.law, "power_index", 1.0)
+        """The power index n of the law (1 for a Newtonian law, declared by the law)."""
+        return 1.0 if self.law.is_newtonian else self.law.power_index
 
     def with_power_index(self, n):
         """The same law with power index n (continuation), same μ_ref."""

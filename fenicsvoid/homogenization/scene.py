@@ -253,7 +253,7 @@ def _labels_and_info(case, comm):
     if m.voxels:
         raw = None
         if comm.rank == 0:
-            from fenicsvoid.cases import load_rve_labels
+            from fenicsvoid.homogenization.case import load_rve_labels
 
             raw = load_rve_labels(case)
         raw = comm.bcast(raw, root=0)

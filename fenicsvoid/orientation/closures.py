@@ -8,7 +8,8 @@ A closure maps the second-order orientation tensor ``a`` (symmetric, unit trace,
 solver needs for its Jacobian (spec §1: ``J[:, s] = vec5(dF[E_s])``).
 
 Closures (registry :data:`CLOSURES`; names are case-insensitive, :data:`ALIASES` maps the other
-names of the spec):
+names of the spec, :data:`AMBIGUOUS` refuses names that mean different closures in different
+codes):
 
 =========  =================================================  ======  =====  =====  ======
 name       formula (spec eq.)                                 dim     sym.   norm.  eigen
@@ -42,6 +43,21 @@ symmetries ``a_ijkl = a_jikl = a_ijlk = a_klij``. "norm." is the normalisation
 ``a_ijkk = a_ij`` (for unit trace). "eigen" marks closures built on the eigen-decomposition.
 Not implementable from the text (spec §3): ORL, the original Verleye–Dupret natural closure,
 neural-network closures and Jack's sixth-order IBOF.
+
+Other names (every alias, in one table; the README repeats it):
+
+==========  ===========  ===============================================================
+name        closure      meaning and source
+==========  ===========  ===============================================================
+ORT         ORF          Cintra–Tucker orthotropic fitted; "ORT" in the dissertation's
+                         Tables 6.5/6.15 and its code (id −2.1), spec 06 §3
+ORW2        ORW          Chung–Kwon's orthotropic closure, quadratic fit (ORW3 is the
+                         cubic one), spec 06 §3
+HYBRID      refused      ambiguous: HYB2 (f = 1 − 27 det a) is Advani–Tucker's (1990)
+                         hybrid and fiberoripy's ``"HYBRID"``; HYB1 (f = (3/2) a:a − 1/2,
+                         Eq. 6.75) was this project's earlier ``"HYBRID"``. Name HYB1 or
+                         HYB2.
+==========  ===========  ===============================================================
 
 Representation. Every closure is written as
 ``A4 = Σ_rs Bo_rs U_r⊗U_s + Bc_rs (U_r,ik U_s,jl + U_r,il U_s,jk)`` over three symmetric basis
@@ -1522,10 +1538,16 @@ CLOSURES: dict[str, Callable[..., Closure]] = {
     **{name: _orthotropic_factory(name) for name in _tables.ORTHOTROPIC},
 }
 
-#: Other names used in spec 06 and the code, mapped to the canonical names. "HYBRID" is the
-#: text's first hybrid (HYB1, Eq. 6.75); the ``1 − 27 det a`` weight that other codes call
-#: "hybrid" is HYB2 here.
-ALIASES = {"HYBRID": "HYB1", "ORT": "ORF", "ORW2": "ORW"}
+#: Other names used in spec 06 and the code, mapped to the canonical names (module docstring).
+ALIASES = {"ORT": "ORF", "ORW2": "ORW"}
+
+#: Names that mean different closures in different codes: refused with both meanings, so that
+#: a case ported from another code does not silently get another closure.
+AMBIGUOUS = {
+    "HYBRID": "'HYBRID' is ambiguous: HYB2 is Advani–Tucker's hybrid f = 1 − 27 det a "
+              "(fiberoripy's 'HYBRID'), HYB1 is f = (3/2) a:a − 1/2 (this project's earlier "
+              "'HYBRID')",
+}
 
 #: Closure ids of the author's MATLAB code (spec §8) — for reproducing its tables.
 CODE_IDS = {
@@ -1548,12 +1570,15 @@ def closure(name, *, dim=3, **params):
         The :class:`Closure`.
 
     Raises:
-        ValueError: Naming the closure or parameter if the name or a parameter is unknown, a
-            value is invalid, or the closure is not defined for ``dim``.
+        ValueError: Naming the closure or parameter if the name is unknown or ambiguous
+            (:data:`AMBIGUOUS`), a parameter is unknown, a value is invalid, or the closure is
+            not defined for ``dim``.
     """
     if not isinstance(name, str):
         raise ValueError(f"closure name must be a string; got {name!r}")
     key = name.strip().upper()
+    if key in AMBIGUOUS:
+        raise ValueError(AMBIGUOUS[key])
     key = ALIASES.get(key, key)
     if key not in CLOSURES:
         known = ", ".join([*CLOSURES, *ALIASES])

@@ -1,0 +1,238 @@
+# SPDX-License-Identifier: MIT
+"""Case tables of ``scene = "orientation"``.
+
+The tables: ``[flow]``, ``[orientation]``, ``[time]``, ``[output]``.
+
+* ``[flow]`` reads a flow type or a custom ``L`` as the shared table
+  (:class:`fenicsvoid.case_tables.FlowTable`), or ``L_file`` (an (N, 3, 3) .npy relative to the
+  case file, read and checked when the case is loaded by :func:`load_gradient_file`; it
+  excludes ``type`` and ``L``).
+* ``[orientation]``: model, closure, shape and the model's parameters, which are optional keys
+  accepted only for the models that have them. The closure is checked against the registry of
+  :mod:`fenicsvoid.orientation.closures` for the table's dimension (an ambiguous name such as
+  ``HYBRID`` is refused there, with both meanings).
+* ``[time]`` for the transient (``dt = 0``: DOP853, ``dt > 0``: RK4).
+
+Cross-table rules (:func:`check`): an ``L_file`` is readable, (N, 3, 3) and finite; with
+``dimension = 2`` an initial tensor lies in the (X2, X3) plane.
+"""
+
+import dataclasses
+import difflib
+import math
+from pathlib import Path
+
+import numpy as np
+
+from fenicsvoid.case_tables import FlowTable, OutputTable
+from fenicsvoid.cases import CaseError, Invalid, field
+
+
+@dataclasses.dataclass(frozen=True)
+class OrientationFlowTable(FlowTable):
+    """``[flow]`` of the orientation scene: a type, a custom L, or ``L_file`` = an (N, 3, 3) .npy.
+
+    ``L_file`` (a path relative to the case file) holds one velocity gradient per material point
+    (1/s); it excludes ``type`` and ``L``. The file itself is read and checked by
+    :func:`load_gradient_file` when the case is loaded (shape, finite values).
+    """
+
+    type: str | None = field(None, kind=str)
+    L_file: str | None = field(None, kind=str)
+
+    def __post_init__(self):
+        if self.L_file is not None:
+            if self.type not in (None, "file"):
+                raise Invalid("L_file", "either type or L_file, not both",
+                              f"type = '{self.type}' and L_file")
+            if self.L is not None:
+                raise Invalid("L_file", "either L or L_file, not both", "both")
+            if not self.L_file.endswith(".npy"):
+                raise Invalid("L_file", "a .npy file holding an (N, 3, 3) array",
+                              f"'{self.L_file}'")
+            object.__setattr__(self, "type", "file")
+            return
+        if self.type == "file":
+            raise Invalid("type", "L_file = '<file>.npy' with type = 'file'", "no L_file")
+        if self.type is None:
+            object.__setattr__(self, "type", "SS")
+        super().__post_init__()
+
+    @property
+    def velocity_gradient(self):
+        """The full L (3, 3), 1/s (not for L_file, which the scene reads)."""
+        if self.type == "file":
+            raise ValueError("L_file: the scene reads the per-point gradients from the file")
+        return super().velocity_gradient
+
+
+ORIENTATION_MODEL_KEYS = ("C_I", "k", "alpha_R", "beta_R", "b", "C_M", "iard_form", "Omega",
+                          "w", "D_z", "n_hat", "D_principal", "U0")
+"""Model parameters the ``[orientation]`` table accepts (each only for the models that have it)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class OrientationTable:
+    """``[orientation]``: model, closure, shape, the model's parameters, guess and options.
+
+    The model's own parameters (spec 06 §2) are optional keys; giving one the chosen model does
+    not have is an error. Parameters left out take the library defaults (which switch their
+    effect off, :mod:`fenicsvoid.orientation.models`), except ``C_I`` whose absence is kept as 0.
+    """
+
+    model: str = "FT"
+    closure: str = "IBOF"
+    dimension: int = 3
+    aspect_ratio: float | None = field(None, kind=float, unit="-")
+    shape_factor: float | None = field(None, kind=float, unit="-")
+    initial: object = field("isotropic", kind="str_or_mat3", unit="-")
+    transient: bool = False
+    tolerance: float = field(1e-10, unit="-")
+    max_iterations: int = 50
+    C_I: float | None = field(None, kind=float, unit="-")
+    k: float | None = field(None, kind=float, unit="-")
+    alpha_R: float | None = field(None, kind=float, unit="-")
+    beta_R: float | None = field(None, kind=float, unit="-")
+    b: tuple | None = field(None, kind="vector", unit="-")
+    C_M: float | None = field(None, kind=float, unit="-")
+    iard_form: str | None = field(None, kind=str)
+    Omega: float | None = field(None, kind=float, unit="-")
+    w: float | None = field(None, kind=float, unit="-")
+    D_z: float | None = field(None, kind=float, unit="-")
+    n_hat: tuple | None = field(None, kind="vec3", unit="-")
+    D_principal: tuple | None = field(None, kind="vector", unit="-")
+    U0: float | None = field(None, kind=float, unit="-")
+
+    def __post_init__(self):
+        from fenicsvoid.orientation import closures, models
+
+        if self.model not in models.MODELS:
+            close = difflib.get_close_matches(self.model, list(models.MODELS), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise Invalid("model", f"one of {', '.join(models.MODELS)}", f"'{self.model}'{hint}")
+        if self.dimension not in (2, 3):
+            raise Invalid("dimension", "2 or 3", self.dimension)
+        try:
+            closures.closure(self.closure, dim=self.dimension)
+        except ValueError as err:
+            raise Invalid("closure", f"a closure defined in {self.dimension}-D",
+                          str(err)) from None
+        if self.aspect_ratio is not None and self.shape_factor is not None:
+            raise Invalid("shape_factor", "either aspect_ratio or shape_factor, not both", "both")
+        if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
+            raise Invalid("tolerance", "a positive relative residual tolerance", self.tolerance)
+        if self.max_iterations < 1:
+            raise Invalid("max_iterations", "an integer ≥ 1", self.max_iterations)
+        allowed = models.model_parameters(self.model)
+        for key in ORIENTATION_MODEL_KEYS:
+            if getattr(self, key) is not None and key not in allowed:
+                raise Invalid(key, f"no '{key}' for model '{self.model}' (its parameters: "
+                              f"{', '.join(allowed) or 'none'})", getattr(self, key))
+        if isinstance(self.initial, str):
+            if self.initial != "isotropic":
+                raise Invalid("initial", "'isotropic' or a 3×3 orientation tensor",
+                              f"'{self.initial}'")
+        else:
+            a0 = np.array(self.initial)
+            lam = np.linalg.eigvalsh(0.5 * (a0 + a0.T))
+            if (not np.allclose(a0, a0.T, atol=1e-12) or abs(np.trace(a0) - 1) > 1e-10
+                    or lam.min() < -1e-12 or lam.max() > 1 + 1e-12):
+                raise Invalid("initial", "a symmetric 3×3 tensor with unit trace and "
+                              "eigenvalues in [0, 1]", [list(r) for r in self.initial])
+        try:
+            self.build_model()
+        except ValueError as err:
+            text = str(err)
+            key = text.split(":", 1)[0] if ":" in text else "model"
+            raise Invalid(key, "a valid model parameter", text) from None
+
+    @property
+    def model_parameters(self):
+        """The given model parameters as a dict (None values left out)."""
+        out = {k: getattr(self, k) for k in ORIENTATION_MODEL_KEYS if getattr(self, k) is not None}
+        return out
+
+    def build_model(self):
+        """The :class:`~fenicsvoid.orientation.models.OrientationModel` this table describes."""
+        from fenicsvoid.orientation import closures, models
+
+        shape = ({"shape_factor": self.shape_factor} if self.shape_factor is not None else
+                 {"aspect_ratio": self.aspect_ratio} if self.aspect_ratio is not None else {})
+        return models.model(self.model, closures.closure(self.closure, dim=self.dimension),
+                            dim=self.dimension, **shape, **self.model_parameters)
+
+
+@dataclasses.dataclass(frozen=True)
+class OrientationTimeTable:
+    """``[time]`` of the orientation scene: the transient (with ``transient = true``).
+
+    ``t_end = 0`` runs until the steady-state event (``‖R‖ < steady_tolerance·γ̇``) or
+    ``10⁴/γ̇``; ``dt = 0`` uses DOP853 (adaptive), ``dt > 0`` fixed-step RK4.
+    """
+
+    t_end: float = field(0.0, unit="s")
+    dt: float = field(0.0, unit="s")
+    steady_tolerance: float = field(1e-8, unit="-")
+
+    def __post_init__(self):
+        if not (self.t_end >= 0 and math.isfinite(self.t_end)):
+            raise Invalid("t_end", "a non-negative time (s; 0 = until steady)", self.t_end)
+        if not (self.dt >= 0 and math.isfinite(self.dt)):
+            raise Invalid("dt", "a non-negative step (s; 0 = adaptive DOP853)", self.dt)
+        if self.dt > 0 and self.t_end == 0:
+            raise Invalid("t_end", "a positive end time with a fixed step dt", self.t_end)
+        if not self.steady_tolerance > 0:
+            raise Invalid("steady_tolerance", "a positive tolerance", self.steady_tolerance)
+
+
+
+def load_gradient_file(case):
+    """The per-point velocity gradients of an orientation case's ``[flow] L_file``.
+
+    Args:
+        case: a :class:`Case` whose ``[flow]`` has ``L_file`` (relative to the case file).
+
+    Returns:
+        (N, 3, 3) array, 1/s.
+
+    Raises:
+        CaseError: unreadable file, wrong shape or non-finite values.
+    """
+    path = Path(case.flow.L_file)
+    if not path.is_absolute():
+        path = Path(case.path).resolve().parent / path
+    key = "[flow] L_file"
+    try:
+        L = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        raise CaseError(case.path, key, "a readable .npy file", f"{path}: {err}") from None
+    if L.ndim == 2:
+        L = L[None]
+    if L.ndim != 3 or L.shape[1:] != (3, 3) or L.shape[0] == 0:
+        raise CaseError(case.path, key, "an array of shape (N, 3, 3)", f"shape {L.shape}")
+    if not np.issubdtype(L.dtype, np.number) or not np.all(np.isfinite(L)):
+        raise CaseError(case.path, key, "finite numbers", "NaN, inf or non-numbers")
+    return np.asarray(L, dtype=float)
+
+
+
+TABLES = {"flow": OrientationFlowTable, "orientation": OrientationTable,
+          "time": OrientationTimeTable, "output": OutputTable}
+"""Tables of the orientation scene; a table not listed is an error."""
+
+
+def check(case):
+    """Cross-table rules of the orientation scene (module docstring).
+
+    Raises:
+        CaseError: an unreadable or invalid ``L_file``, or a 2-D initial tensor out of plane.
+    """
+    if case.flow.type == "file":
+        load_gradient_file(case)
+    opts = case.orientation
+    if opts.dimension == 2 and not isinstance(opts.initial, str):
+        a0 = np.array(opts.initial)
+        if np.abs(a0[0]).max() > 0 or abs(np.trace(a0[1:, 1:]) - 1) > 1e-10:
+            raise CaseError(case.path, "[orientation] initial", "for dimension = 2 a "
+                            "tensor in the (X2, X3) plane (zero first row and column)",
+                            [list(r) for r in opts.initial])
