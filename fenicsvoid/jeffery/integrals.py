@@ -23,7 +23,9 @@ Evaluation (choices the spec leaves open):
   ``log10(1/δ)`` digits when two axes differ by a relative ``δ``, so when ``0 < δ < 1e-3`` the
   constants are integrated by ``scipy.integrate.quad`` instead.
 * Spheroids (two equal axes ``x_e``, a distinct one ``x_d``; any axis may be the distinct one):
-  ``Ч_e = (2/Δ − Ч_d)/2`` from the identity below, and the closed forms
+  ``Ч_e = (2/Δ − Ч_d)/2`` from the identity below (prolate and near-sphere; for an oblate
+  spheroid with ``x_d/x_e < 0.75``, where Ч_d ≈ 2/Δ and the identity cancels — 2e-14 at
+  r_e = 1e-3 — Carlson's ``Ч_e = (2/3) R_D(x_d, x_e, x_e)`` instead), and the closed forms
   ``Ч'_e = (Ч_d − Ч_e)/(x_e − x_d)``,
   ``Ч''_e = (x_e Ч_e − x_d Ч_d)/(x_e − x_d)``,
   ``Ч'_d = (√x_d / x_e² − 1.5 Ч_e)/(2(x_d − x_e))`` (integration by parts, = the spec's α'_0) and
@@ -195,6 +197,9 @@ def _spheroid_to_infinity(xd, xe):
         na = (xep / xdp) / e**3 * (np.arccosh(r) - e)
         chi_d[prolate] = 2.0 * na / (np.sqrt(xdp) * xep)
     chi_e = 0.5 * (2.0 / (np.sqrt(xd) * xe) - chi_d)  # Σ_j Ч_j = 2/Δ
+    oblate = eps < -_SERIES_EPS
+    if np.any(oblate):  # there Ч_d ≈ 2/Δ: the identity cancels, so Carlson directly
+        chi_e[oblate] = (2.0 / 3.0) * elliprd(xd[oblate], xe[oblate], xe[oblate])
     # closed forms (valid away from the sphere)
     with np.errstate(divide="ignore", invalid="ignore"):
         chi1_e = (chi_d - chi_e) / (xe - xd)

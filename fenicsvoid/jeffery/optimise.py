@@ -37,16 +37,30 @@ Choices the spec leaves open, recorded here:
   are fixed on it by linear equalities and trust-constr (now the barrier-free equality SQP)
   re-converges; the polished point is kept only if it converged, is feasible, stays within the
   bounds and is not worse. This takes p̄ to rounding level.
-* The analytic shortcut (:func:`analytic_minimum`, spheroid and exact integrals): the global
-  minimum over orientations is at the tip with ``p = e_max(Γ_dev)``,
-  ``p̄ = −2(β0/β''0) λ_max/γ̇_c``; in-plane, ``e_max`` of the (X2, X3) block of Γ_dev.
+* The analytic shortcut (:func:`analytic_minimum`, spheroid and exact integrals): the minimum
+  over orientations *at the tip* is at ``p = e_max(Γ_dev)``, ``p̄ = −2(β0/β''0) λ_max/γ̇_c``;
+  in-plane, ``e_max`` of the (X2, X3) block of Γ_dev. It is the global minimum of a prolate
+  spheroid (r_e ≥ 1), not of an oblate one, whose minimum sits off the axis (at the rim of a
+  thin disc).
+* The exact global minimum (:func:`exact_minimum`, any spheroid, prolate or oblate, exact or
+  truncated integrals) needs no optimiser: for a fixed normal the surface pressure is linear in
+  Γ_loc, von Neumann's trace inequality gives its minimum over all orientations in closed form,
+  and the axial symmetry leaves one angle of the normal to search (grid + Brent). It costs
+  ~10 ms and is certified global; :func:`minimise_pressure` is local. Its starts (the tip
+  region, spread angles) suffice for prolate particles, but for an oblate one it converges to
+  the symmetric stationary orientation with the disc normal on the vorticity axis (θ = 0, where
+  the Euler angles also lock) — simple shear, r_e = 1e-3: p̄ = −850 against the global −1062 —
+  or exhausts its iterations: in the [Θ; X] variables the rim of a thin disc is a ridge of
+  curvature radius a1²/a2 (1e-6 a2 at r_e = 1e-3), where the objective is stiff in X. The
+  jeffery scene therefore reports :func:`exact_minimum`.
 """
 
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, NonlinearConstraint, minimize
+from scipy.optimize import Bounds, LinearConstraint, NonlinearConstraint, minimize, minimize_scalar
 
+from fenicsvoid import kinematics
 from fenicsvoid.jeffery import _taylor as ad
 from fenicsvoid.jeffery.integrals import jeffery_integrals, validate_axes
 from fenicsvoid.jeffery.pressure import (
@@ -63,8 +77,11 @@ from fenicsvoid.jeffery.pressure import (
 
 __all__ = [
     "AnalyticMinimum",
+    "ExactMinimum",
     "PressureMinimum",
     "analytic_minimum",
+    "canonical_start",
+    "exact_minimum",
     "minimise_pressure",
     "pressure_objective",
     "pressure_value",
@@ -73,6 +90,9 @@ __all__ = [
 
 _FEASIBILITY_TOL = 1e-8  # |Σ X²/a² − 1| accepted at a converged start
 _GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
+_EXACT_GRID = 181  # normal angles α ∈ [0, π/2] sampled by exact_minimum (0.5° apart)
+_EXACT_REFINE = 3  # grid minima refined by a bounded Brent search
+_EXACT_XATOL = 1e-13  # Brent tolerance on α (rad)
 
 
 def _check_L(L):
@@ -302,6 +322,177 @@ def analytic_minimum(L, axes, *, in_plane=False, viscosity=1.0):
                            pbar=float(pres / pressure_scale(L, viscosity=mu)))
 
 
+class ExactMinimum(NamedTuple):
+    """Result of :func:`exact_minimum` (spheroid; any integral truncation).
+
+    Attributes:
+        angles: (φ, θ, ψ) of the minimising orientation, rad (θ ∈ [0, π/2], φ, ψ ∈ [0, 2π)).
+        rotation: Z (local → global), shape (3, 3).
+        point: minimising surface point X (local, length units of ``axes``), shape (3,), X ≥ 0.
+        normal: unit outward normal there (local), shape (3,).
+        direction: particle axis ``p = Z e1`` (global), shape (3,).
+        pressure: ``p − p0`` (Pa).
+        pbar: ``pressure/(μ γ̇_c)`` with the full Γ.
+        n_evaluations: number of normals at which the reduced objective was evaluated.
+    """
+
+    angles: np.ndarray
+    rotation: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    direction: np.ndarray
+    pressure: float
+    pbar: float
+    n_evaluations: int
+
+
+def _normal_forms(alpha, a, W, c0, mu):
+    """Matrices B(n) with ``p_s − p0 = tr(B(n) Γ_loc)`` for ``n = (cos α, sin α, 0)``, (K, 3, 3).
+
+    The surface formula (spec §3.3) is ``p_s − p0 = 2μ ϖ·Д(n)`` with ``ϖ = W g`` (B.4) and
+    ``Д(n) = 2 diag(Ч_0) − (4/(a1a2a3)) n⊗n`` in the order of (5.24), so
+    ``p = g·c``, ``c = 2μ Wᵀ Д(n)``, ``g = (Γ11, Γ22, Γ33, Γ23, Γ13, Γ12)``.
+    """
+    alpha = np.atleast_1d(np.asarray(alpha, dtype=float))
+    n = np.stack([np.cos(alpha), np.sin(alpha), np.zeros_like(alpha)], axis=-1)
+    nn = np.stack([n[:, 0] ** 2, n[:, 1] ** 2, n[:, 2] ** 2, n[:, 1] * n[:, 2],
+                   n[:, 0] * n[:, 2], n[:, 0] * n[:, 1]], axis=-1)
+    dh = np.concatenate([2.0 * c0, np.zeros(3)]) - (4.0 / np.prod(a)) * nn
+    c = 2.0 * mu * dh @ W  # (K, 6) = 2μ Wᵀ Д
+    B = np.empty((len(alpha), 3, 3))
+    for i in range(3):
+        B[:, i, i] = c[:, i]
+    B[:, 1, 2] = B[:, 2, 1] = 0.5 * c[:, 3]
+    B[:, 0, 2] = B[:, 2, 0] = 0.5 * c[:, 4]
+    B[:, 0, 1] = B[:, 1, 0] = 0.5 * c[:, 5]
+    return B, n
+
+
+def exact_minimum(L, axes, *, viscosity=1.0, integral_upper=np.inf):
+    """Global minimum of Jeffery's surface pressure over surface point and orientation, exactly.
+
+    Three reductions (Notes) turn the six-variable problem (5.19)–(5.21) into a one-dimensional
+    search over the polar angle α of the surface normal, which a 0.5° grid followed by bounded
+    Brent searches (``xatol`` 1e-13 rad) around its best three minima settles to rounding:
+
+    * the surface pressure is linear in Γ_loc for a fixed normal n:
+      ``p_s − p0 = tr(B(n) Γ_loc)`` (spec §3.3 with (B.4));
+    * over all orientations, ``Γ_loc = Zᵀ Γ_dev Z``, the minimum of ``tr(Z B Zᵀ Γ_dev)`` is
+      ``Σ_i β_i γ_(4−i)`` (von Neumann's trace inequality for symmetric matrices: eigenvalues
+      β of B ascending against γ of Γ_dev descending), reached by the rotation that maps the
+      eigenvectors of B onto those of Γ_dev in reversed order (an eigenvector's sign is free,
+      so det Z = +1 can always be had);
+    * a spheroid ``(a, b, b)`` is symmetric about its axis and under ``n → −n``, and the
+      eigenvalues of B do not change under ``n2 → −n2``, so ``n = (cos α, sin α, 0)`` with
+      ``α ∈ [0, π/2]`` covers every normal (α = 0: the tip of a prolate spheroid, the centre of
+      the flat face of an oblate one; α = π/2: the equator or rim).
+
+    Unlike :func:`analytic_minimum` (the tip, which is the global minimum of a prolate spheroid
+    only) this holds for oblate spheroids too, whose minimum sits at the rim. The integrals may
+    be truncated (``integral_upper``), so the value bounds the scene's surface minima in both
+    modes.
+
+    Args:
+        L: global velocity gradient, shape (3, 3), 1/s (its symmetric trace-free part is used).
+        axes: semi-axes (a, b, b), shape (3,), length.
+        viscosity: μ, Pa·s.
+        integral_upper: truncation of Jeffery's integrals (units of min a_j²).
+
+    Returns:
+        :class:`ExactMinimum`.
+
+    Raises:
+        ValueError: if the particle is not a spheroid (a, b, b), or for bad arguments.
+    """
+    a = validate_axes(axes)
+    if a[1] != a[2]:
+        raise ValueError(
+            f"axes: the exact reduction needs a spheroid (a, b, b), found {a.tolist()}"
+        )
+    L = _check_L(L)
+    mu = _check_viscosity(viscosity)
+    scale = float(pressure_scale(L, viscosity=mu))
+    G = _deviatoric_strain(L)
+    gam, V = np.linalg.eigh(G)  # ascending
+    W = coefficient_matrix(a, integral_upper=integral_upper)
+    c0 = jeffery_integrals(a, 0.0, upper=integral_upper).chi
+    count = [0]
+
+    def reduced(alpha):
+        B, _ = _normal_forms(alpha, a, W, c0, mu)
+        count[0] += B.shape[0]
+        return np.linalg.eigvalsh(B) @ gam[::-1]
+
+    grid = np.linspace(0.0, 0.5 * np.pi, _EXACT_GRID)
+    values = reduced(grid)
+    padded = np.concatenate([[np.inf], values, [np.inf]])
+    local = np.flatnonzero((values <= padded[:-2]) & (values <= padded[2:]))
+    best_alpha, best = grid[int(np.argmin(values))], float(np.min(values))
+    for k in local[np.argsort(values[local])][:_EXACT_REFINE]:
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, _EXACT_GRID - 1)]
+        res = minimize_scalar(lambda t: float(reduced(t)[0]), bounds=(lo, hi), method="bounded",
+                              options={"xatol": _EXACT_XATOL})
+        if res.fun < best:
+            best_alpha, best = float(res.x), float(res.fun)
+    B, n = _normal_forms(best_alpha, a, W, c0, mu)
+    beta, U = np.linalg.eigh(B[0])
+    Vr = V[:, ::-1].copy()
+    Z = Vr @ U.T  # Z u_i = v_(4−i): Z B Zᵀ pairs β ascending with γ descending
+    if np.linalg.det(Z) < 0.0:
+        Vr[:, 0] = -Vr[:, 0]
+        Z = Vr @ U.T
+    Z, n = _proper_octant(Z, n[0])
+    point = a**2 * n / np.sqrt(np.sum((a * n) ** 2))
+    phi, theta, psi = kinematics.euler_angles(Z)
+    pres = float(np.trace(B[0] @ (Z.T @ G @ Z)))  # = best, up to rounding
+    return ExactMinimum(
+        angles=np.array([np.mod(phi, 2.0 * np.pi), theta, np.mod(psi, 2.0 * np.pi)]),
+        rotation=Z, point=point, normal=n, direction=Z[:, 0].copy(), pressure=pres,
+        pbar=pres / scale, n_evaluations=int(count[0]),
+    )
+
+
+def _proper_octant(Z, x):
+    """The same configuration with ``x ≥ 0`` and ``(Z e1)_1 ≥ 0`` where the symmetries allow.
+
+    ``(Z, x) → (Z D, D x)`` with D = diag(±1), det D = +1, is the same particle (a symmetry of the
+    ellipsoid), and ``x → −x`` has the same pressure (fore–aft symmetry); together they make
+    x ≥ 0 componentwise. A remaining ``D = diag(−1, −1, 1)`` (p → −p, θ → π − θ) is applied
+    when it keeps x ≥ 0 (x3 = 0 or x1 = x2 = 0).
+    """
+    s = np.where(x < 0.0, -1.0, 1.0)
+    if np.prod(s) < 0.0:
+        s = -s  # proper D; then D x ≤ 0 and the fore–aft symmetry flips it back
+    Z, x = Z * s, np.abs(x)
+    if Z[0, 0] < 0.0 and (x[2] == 0.0 or (x[0] == 0.0 and x[1] == 0.0)):
+        Z = Z * np.array([-1.0, -1.0, 1.0])
+    return Z, x
+
+
+def canonical_start(Z, point, axes):
+    """A start ``y = (φ, θ, ψ, X)`` for :func:`minimise_pressure` from an orientation and a point.
+
+    Uses the particle's symmetries (:func:`_proper_octant`) to move X into the positive octant
+    of the bounds (spec §4) without changing the pressure; θ ∈ [0, π] of
+    :func:`fenicsvoid.kinematics.euler_angles` is kept when it exceeds the bound π/2 (the start
+    is then clipped by the optimiser). The point is projected radially onto the surface.
+
+    Args:
+        Z: rotation local → global, shape (3, 3).
+        point: local point, shape (3,), length.
+        axes: semi-axes (3,), length.
+
+    Returns:
+        y, shape (6,).
+    """
+    a = validate_axes(axes)
+    x = np.asarray(point, dtype=float)
+    x = x / np.sqrt(np.sum((x / a) ** 2))
+    Z, x = _proper_octant(np.asarray(Z, dtype=float), x)
+    phi, theta, psi = kinematics.euler_angles(Z)
+    return np.array([np.mod(phi, 2.0 * np.pi), theta, np.mod(psi, 2.0 * np.pi), *x])
+
+
 def _default_starts(a, n_starts, in_plane):
     """Thesis start, then golden-ratio spread angles; X alternately near the tip and spread."""
     x_tip = np.array([0.975 * a[0], 0.15 * a[1], 0.15 * a[2]])  # (5.85, 0.15, 0.15) for (6, 1, 1)
@@ -327,7 +518,10 @@ def minimise_pressure(L, axes, *, in_plane=False, viscosity=1.0, integral_upper=
 
     ``scipy.optimize.minimize(method="trust-constr")`` on ``p̄(X, Θ)`` with the exact gradient
     and Hessian (:func:`pressure_objective`), the surface equality (5.20) (and θ = −π/2
-    in-plane), the bounds of spec §4, and several starts (module notes).
+    in-plane), the bounds of spec §4, and several starts (module notes). A local method: for
+    a spheroid, :func:`exact_minimum` is the certified global minimum it may miss (oblate
+    particles, module notes); :func:`canonical_start` turns a known orientation and point (an
+    orbit's best instant, say) into a start.
 
     Args:
         L: global velocity gradient, shape (3, 3), 1/s.

@@ -36,7 +36,11 @@ Choices the spec leaves open (recorded here):
   (``L12 = L13 = L21 = L31 = 0``): the spec's family (diagonal + L32) is the case ``L23 = 0``.
   Writing ``u = 2φ + δ`` the in-plane equation is ``u̇ = a + b cos u`` with ``a = L32 − L23``,
   ``b = κ sqrt((L23 + L32)² + (L22 − L33)²)``, ``δ = atan2(L22 − L33, L23 + L32)``; for the
-  family ``a = γ̇``, ``b = κγ̇√(1+D²)``, ``δ = atan D`` (5.72). Tumbling (``b² < a²``,
+  family ``a = γ̇``, ``b = κγ̇√(1+D²)``, ``δ = atan D`` (5.72). For a long fibre or a thin disc
+  ``|κ| → 1`` and ``a ∓ b``, ``1 − κ²`` cancel (1 − κ from a rounded κ is off by ε r²/2:
+  1e-10 at r = 1e3, and the SS period and φ(t) were 7e-12 and 4e-8 rad off); they are formed
+  from ``1 − κ = 2/(r² + 1)`` and ``1 + κ = 2r²/(r² + 1)`` instead, which keeps the period to
+  rounding and φ(t) to ``ε max(r, 1/r)`` for 1e-3 ≤ r ≤ 1e3. Tumbling (``b² < a²``,
   ``k² > 0``) uses the tangent solution (5.73)/(5.75) in an unwrapped form, stalling (``b² > a²``)
   the hyperbolic-tangent solution centred between the two fixed points of the basin of the start,
   and ``b² = a²`` the algebraic limit. θ follows from (5.76) written as
@@ -410,10 +414,26 @@ def shear_extension_parameters(L, *, rtol=1e-12):
     )
 
 
+def _one_minus_plus_kappa(aspect_ratio):
+    """``(1 − κ, 1 + κ) = (2/(r² + 1), 2r²/(r² + 1))`` without the cancellation of ``1 ∓ κ``.
+
+    ``1 − κ`` from a rounded κ has an absolute error of ε, i.e. a relative error ε r²/2 (1e-10
+    at r = 1e3); written in r it keeps full precision over the whole range of r.
+    """
+    r = np.asarray(aspect_ratio, dtype=float)
+    shape_factor(r)  # validates
+    s = r + 1.0 / r
+    return (2.0 / r) / s, (2.0 * r) / s
+
+
 def _kk(aspect_ratio, D):
-    """``|κ| k = sqrt(1 − κ²(1 + D²))`` squared, i.e. ``κ² k²`` (5.74); negative ⇔ stall."""
+    """``|κ| k = sqrt(1 − κ²(1 + D²))`` squared, i.e. ``κ² k²`` (5.74); negative ⇔ stall.
+
+    Evaluated as ``(1 − κ)(1 + κ) − κ² D²`` (:func:`_one_minus_plus_kappa`).
+    """
     kappa = shape_factor(aspect_ratio)
-    return 1.0 - kappa**2 * (1.0 + np.asarray(D, dtype=float) ** 2)
+    m, p = _one_minus_plus_kappa(aspect_ratio)
+    return m * p - kappa**2 * np.asarray(D, dtype=float) ** 2
 
 
 def stalls(aspect_ratio, D):
@@ -432,8 +452,9 @@ def stalls(aspect_ratio, D):
 def critical_D(aspect_ratio):
     """Stall threshold ``|D|_c = sqrt(1 − κ²)/|κ| = 2r/|r² − 1|`` (5.81); ∞ for a sphere."""
     kappa = np.abs(shape_factor(aspect_ratio))
+    m, p = _one_minus_plus_kappa(aspect_ratio)
     with np.errstate(divide="ignore"):
-        return np.sqrt(1.0 - kappa**2) / kappa
+        return np.sqrt(m * p) / kappa
 
 
 def critical_shear_to_extension(flow_type, aspect_ratio):
@@ -505,6 +526,8 @@ class _InPlane(NamedTuple):
     delta: float  # atan2(L22 − L33, L23 + L32) (rad)
     E1: float  # 2 L11 − L22 − L33 (1/s)
     kappa: float
+    P: float  # a + b, without cancellation (1/s)
+    Q: float  # a − b, without cancellation (1/s); a² − b² = P Q
 
 
 def _is_decoupled(L):
@@ -513,17 +536,31 @@ def _is_decoupled(L):
     return scale == 0.0 or np.max(off) <= _DECOUPLED * scale
 
 
-def _in_plane(L, kappa):
-    """Coefficients of the in-plane equation for a 3×3 X1-decoupled L (deviatoric or not)."""
+def _in_plane(L, aspect_ratio):
+    """Coefficients of the in-plane equation for a 3×3 X1-decoupled L (deviatoric or not).
+
+    ``a ± b = a ± κR`` cancel when ``|a| ≈ |κ|R`` with |κ| → 1 (simple shear of a long fibre or
+    a thin disc: ``a − κR = (1 − κ)γ̇``); they are formed as ``(a ∓ R) ± (1 ∓ κ)R`` (κ ≥ 0) or
+    ``(a ± R) ∓ (1 ± κ)R`` (κ < 0) with the accurate ``1 ∓ κ`` of :func:`_one_minus_plus_kappa`.
+    """
+    kappa = float(shape_factor(aspect_ratio))
+    m, p = (float(x) for x in _one_minus_plus_kappa(aspect_ratio))
     shear, stretch = L[1, 2] + L[2, 1], L[1, 1] - L[2, 2]
     R = math.hypot(shear, stretch)
+    a = float(L[2, 1] - L[1, 2])
+    if kappa >= 0.0:  # κR = R − (1 − κ)R
+        P, Q = (a + R) - m * R, (a - R) + m * R
+    else:  # κR = −R + (1 + κ)R
+        P, Q = (a - R) + p * R, (a + R) - p * R
     return _InPlane(
-        a=float(L[2, 1] - L[1, 2]),
+        a=a,
         b=float(kappa * R),
         R=float(R),
         delta=float(math.atan2(stretch, shear)),
         E1=float(2 * L[0, 0] - L[1, 1] - L[2, 2]),
-        kappa=float(kappa),
+        kappa=kappa,
+        P=float(P),
+        Q=float(Q),
     )
 
 
@@ -549,22 +586,25 @@ def _at_fixed_point(a, b, u0):
     return scale == 0.0 or abs(a + b * math.cos(u0)) <= 1e-13 * scale
 
 
-def _phase(a, b, u0, t):
+def _phase(a, b, u0, t, pq=None):
     """Solve ``u̇ = a + b cos u``, ``u(0) = u0`` in closed form.
+
+    ``pq``: ``(a + b, a − b)`` evaluated without cancellation (:func:`_in_plane`), else formed
+    here.
 
     Returns:
         ``(u, rate_sign, log_rate, at_rest)``: u(t), the sign of u̇ (constant along the
         trajectory), ``ln|u̇|(t)`` (−inf where u̇ = 0) and whether u0 is a fixed point.
     """
     t = np.asarray(t, dtype=float)
-    disc = a * a - b * b
+    P, Q = (a + b, a - b) if pq is None else pq
+    disc = P * Q
     if _at_fixed_point(a, b, u0):
         return np.full_like(t, u0), 0.0, np.full_like(t, -np.inf), True
     if b == 0.0:  # a sphere, or no in-plane strain: uniform rotation (a ≠ 0 here)
         return u0 + a * t, math.copysign(1.0, a), np.full_like(t, math.log(abs(a))), False
     if disc > 0.0:
         # tumbling, (5.73): tan(u/2) = β tan χ, χ̇ = sign(a) sqrt(a² − b²)/2
-        P, Q = a + b, a - b
         beta = math.sqrt(P / Q)
         chi = _unwrapped_atan(0.5 * u0, 1.0 / beta) + 0.5 * math.copysign(math.sqrt(disc), a) * t
         u = 2.0 * _unwrapped_atan(chi, beta)
@@ -609,15 +649,16 @@ def _first_root(a, b, u0):
 def _closed_form(params, angles0, t):
     """Closed-form angles and rates of an X1-decoupled spheroid flow (see module notes)."""
     phi0, theta0, psi0 = (float(x) for x in angles0)
-    a, b, R, delta, E1, kappa = params
+    a, b, R, delta, E1, kappa = params[:6]
+    pq = (params.P, params.Q)
     t = np.asarray(t, dtype=float)
 
     u0 = 2.0 * phi0 + delta
-    log_rate0 = float(_phase(a, b, u0, np.zeros(1))[2][0])
+    log_rate0 = float(_phase(a, b, u0, np.zeros(1), pq)[2][0])
     s0, c0 = math.sin(theta0), math.cos(theta0)
 
     def evaluate(tt):
-        u, sign, log_rate, at_rest = _phase(a, b, u0, tt)
+        u, sign, log_rate, at_rest = _phase(a, b, u0, tt, pq)
         phi = 0.5 * (u - delta)
         phidot = 0.5 * sign * np.exp(log_rate)
         # ln(tan θ / tan θ0) from (5.76); at a fixed point of φ its rate is constant
@@ -687,7 +728,7 @@ def closed_form_angles(t, L, aspect_ratio, angles0=(0.0, -0.5 * np.pi, 0.0)):
     if not _is_decoupled(L):
         raise ValueError("L: the closed form needs L12 = L13 = L21 = L31 = 0 (X1 decoupled)")
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    return _closed_form(_in_plane(L, float(shape_factor(aspect_ratio))), _angles(angles0), t)
+    return _closed_form(_in_plane(L, aspect_ratio), _angles(angles0), t)
 
 
 def stall_angle(aspect_ratio, D, phi0=0.0, *, shear_rate=1.0):
@@ -713,10 +754,9 @@ def stall_angle(aspect_ratio, D, phi0=0.0, *, shear_rate=1.0):
     gamma = float(shear_rate)
     if gamma == 0.0 or not math.isfinite(gamma):
         raise ValueError(f"shear_rate: expected a non-zero finite rate, found {shear_rate!r}")
-    kappa = float(shape_factor(aspect_ratio))
     L = np.zeros((3, 3))
     L[2, 1], L[1, 1], L[2, 2] = gamma, 0.5 * D * gamma, -0.5 * D * gamma
-    pl = _in_plane(L, kappa)
+    pl = _in_plane(L, aspect_ratio)
     u_s = _first_root(pl.a, pl.b, 2.0 * float(phi0) + pl.delta)
     return 0.5 * (u_s - pl.delta)
 
@@ -1348,8 +1388,7 @@ def orbit(L, aspect_ratio=None, angles0=(0.0, -0.5 * np.pi, 0.0), t_end=None, *,
     t = np.linspace(0.0, t_end, n_steps + 1)
 
     if resolved == "closed":
-        kappa = float(shape_factor(r_e))
-        angles, rates = _closed_form(_in_plane(L, kappa), angles0, t)
+        angles, rates = _closed_form(_in_plane(L, r_e), angles0, t)
     elif planar:
         L2 = L[1:, 1:]
         rate = _planar_rate(L2, r_e)
@@ -1401,11 +1440,10 @@ def _summary(L, r_e, angles0, planar, tolerance, closed_ok):
     }
     if family is not None and family.D != 0.0 and r_e != 1.0:
         out["onset_angle"] = onset_angle(r_e, family.D)
-    kappa = float(shape_factor(r_e))
-    pl = _in_plane(L, kappa) if closed_ok else None
+    pl = _in_plane(L, r_e) if closed_ok else None
     if regime.kind == "tumbling":
         if closed_ok:
-            period = 4.0 * math.pi / math.sqrt(pl.a**2 - pl.b**2)
+            period = 4.0 * math.pi / math.sqrt(pl.P * pl.Q)
         else:
             try:
                 period = measured_period(L, r_e, angles0)

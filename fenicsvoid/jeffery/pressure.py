@@ -26,10 +26,20 @@ Choices the spec leaves open, recorded here:
   This replaces a parametric grid plus local optimisation (which the benchmark keeps as the peer)
   by one batched ``eigh``: exact, and microseconds per instant. Both ±n give the same pressure
   (fore–aft symmetry); the reported point has its first non-zero normal component > 0.
-* λ(X) by a safeguarded Newton iteration on the bracket ``[|X|² − a_max², |X|² − a_min²]``,
-  starting from its lower end (or λ = 0 outside): ``f(λ) = Σ X_j²/(a_j²+λ) − 1`` is convex and
-  decreasing, so the iterates increase monotonically to the root; a step leaving the bracket is
-  replaced by bisection. Stops at ``|Δλ| ≤ 4 ε (|λ| + a_min²)``; raises after 100 iterations.
+* λ(X) (:func:`ellipsoidal_lambda`), robust for any axis ratios and any distance: with
+  ``t = λ + a_min²`` and ``b_j = a_j² − a_min² ≥ 0``, (5.5) reads ``S(t) = Σ X_j²/(b_j + t) = 1``
+  (the shift keeps ``a_j² + λ = b_j + t`` exact even where λ → −a_min²). ``S`` is convex and
+  decreasing, and ``G = 1/S − 1`` is concave and increasing (a "parallel sum" of the linear
+  ``(b_j + t)/X_j²``), so Newton's method on G converges monotonically from any point left of
+  the root, and the zero of a tangent of G at *any* t is such a point. The start is the largest
+  of ``|X|² − b_max``, ``max_j (X_j² − b_j)`` and the tangent zero at λ = 0 (which is exact to
+  first order near the surface). It stops when ``S − 1 ≤ 4ε`` or the step is below one ulp of
+  t, i.e. at the rounding floor of (5.5) itself (the old rule, a step relative to a_min², could
+  not be met near the tips of a long fibre, where λ is ill-conditioned by a factor a_max²/a_min²:
+  "Newton did not converge" at r_e = 30, 44, 45, 100). Measured over 2e5 random points on and
+  outside ellipsoids with ratios 1e-3 … 1e3: at most 12 iterations (mean < 1), ``|S − 1| ≤ 6ε``;
+  the returned λ must satisfy ``|S − 1| ≤ 16ε`` or a RuntimeError says so. Interior points
+  (the optimiser's analytic continuation) are accepted while ``|S − 1| ≤ 1e-8`` in the λ form.
 * The field formula is written once (:func:`_laplace_hessian`, :func:`_coefficients`) and runs on
   numpy arrays and on the forward-AD type of :mod:`fenicsvoid.jeffery._taylor`; that is how
   :mod:`fenicsvoid.jeffery.optimise` gets the exact gradient and Hessian.
@@ -73,7 +83,11 @@ __all__ = [
 ]
 
 _SURFACE_TOL = 1e-9
-_NEWTON_MAXIT = 100
+_EPS = np.finfo(float).eps
+_LAMBDA_MAXIT = 100
+_LAMBDA_STOP = 4  # S − 1 (units of eps) at which λ counts as converged
+_LAMBDA_ACCEPT = 16  # accepted |S − 1| (units of eps) of the returned λ on or outside
+_LAMBDA_INSIDE = 1e-8  # accepted |S − 1| of the analytic continuation inside (optimiser only)
 
 
 # --------------------------------------------------------------------------- validation
@@ -194,6 +208,12 @@ def pressure_scale(L, *, viscosity=1.0):
     return mu * rate
 
 
+def _rate_scale(L, mu):
+    """``μ γ̇_c`` of the full Γ like :func:`pressure_scale`, but 0 (not an error) for γ̇_c = 0."""
+    G = 0.5 * (L + np.swapaxes(L, -1, -2))
+    return mu * np.sqrt(2.0 * np.einsum("...ij,...ij->...", G, G))
+
+
 # --------------------------------------------------------------------------- λ(X)
 def _lambda_residual(X, lam, a2):
     """``f = Σ X_j²/(a_j²+λ) − 1`` and ``f' = −Σ X_j²/(a_j²+λ)²`` (5.5); generic."""
@@ -211,45 +231,108 @@ def _lambda_newton_step(X, lam, a2):
     return lam - f / fp
 
 
-def _lambda_root(X, a2):
-    """Largest root λ > −min a_j² of (5.5), floats; X shape (..., 3). Allows interior points."""
+def _lambda_solve(X, a2):
+    """Largest root λ > −min a_j² of (5.5) and the iterations it took; floats, X (..., 3).
+
+    Newton's method on the concave increasing ``G(t) = 1/S(t) − 1`` in the shifted variable
+    ``t = λ + a_min²``, with ``S(t) = Σ X_j²/(b_j + t)``, ``b_j = a_j² − a_min² ≥ 0`` (module
+    notes), started at the largest of the lower bounds below, so that the iterates increase
+    monotonically to the root. Interior points (``Σ X²/a² < 1``) get the analytic continuation
+    ``λ ∈ (−a_min², 0)``.
+
+    Returns:
+        ``(lam, iterations)``: λ, shape (...), length²; Newton iterations per point, shape (...).
+
+    Raises:
+        ValueError: at the centre, for |X|² beyond float64, or for an interior point so deep
+            that (5.5) has no root λ > −a_min² (representable in floats).
+        RuntimeError: if the iteration does not reach the rounding floor of (5.5).
+    """
     X = np.asarray(X, dtype=float)
-    r2 = np.sum(X**2, axis=-1)
-    amin, amax = np.min(a2), np.max(a2)
+    shape = X.shape[:-1]
+    with np.errstate(over="ignore"):  # reported just below
+        x2 = X.reshape(-1, 3) ** 2
+        r2 = np.sum(x2, axis=1)
+    a2 = np.asarray(a2, dtype=float)
+    amin = float(np.min(a2))
+    b = a2 - amin  # exactly 0 on the smallest axis (or axes)
+    if not np.all(np.isfinite(r2)):
+        raise ValueError("points: |X|² overflows float64, so λ(X) ≈ |X|² is not representable")
     if np.any(r2 == 0.0):
         raise ValueError("points: λ is undefined at the centre X = 0")
-    comps = [X[..., j] for j in range(3)]
-    lo = np.maximum(r2 - amax, -amin)
-    hi = r2 - amin
-    outside = np.sum(X**2 / a2, axis=-1) >= 1.0
-    # start left of the root: λ = 0 outside (f(0) ≥ 0), the bracket's lower end inside; deep
-    # inside that end is the pole λ = −a_min², so start half-way to the upper end instead
-    lam = np.where(outside, np.maximum(lo, 0.0), lo)
-    lam = np.where(lam <= -amin, 0.5 * (-amin + hi), lam)
-    for _ in range(_NEWTON_MAXIT):
-        f, fp = _lambda_residual(comps, lam, a2)
-        lo = np.where(f > 0.0, lam, lo)
-        hi = np.where(f <= 0.0, lam, hi)
-        new = lam - f / fp
-        new = np.where((new > lo) & (new < hi), new, 0.5 * (lo + hi))  # bisect if it leaves
-        new = np.where(f == 0.0, lam, new)
-        step = np.abs(new - lam)
-        lam = new
-        if np.all(step <= 4.0 * np.finfo(float).eps * (np.abs(lam) + amin)):
+
+    def s_and_slope(x2, t):
+        q = x2 / (b + t[:, None])
+        return np.sum(q, axis=1), np.sum(q / (b + t[:, None]), axis=1)  # S and −dS/dt
+
+    # lower bounds of the root: S(t) ≥ |X|²/(b_max + t) and S(t) ≥ X_j²/(b_j + t) for every j,
+    # and the zero of the tangent of the concave G at λ = 0 (from either side of the root)
+    s0, d0 = s_and_slope(x2, np.full(r2.shape, amin))
+    outside = s0 >= 1.0
+    lo = np.maximum.reduce([r2 - np.max(b), np.max(x2 - b, axis=1), amin + s0 * (s0 - 1.0) / d0])
+    if np.any(lo <= 0.0):
+        # only inside with X_j = 0 on every smallest axis: then S(0+) = Σ_{b_j>0} X_j²/b_j and
+        # S(t) ≥ S(0+) b/(b + t) with b the smallest positive b_j
+        k = lo <= 0.0
+        pos = b > 0.0
+        sb = np.sum(x2[k][:, pos] / b[pos], axis=1)
+        if np.any(sb <= 1.0):
+            raise ValueError("points: no root λ > −min a_j² of (5.5); the point is too deep "
+                             "inside the ellipsoid")
+        lo[k] = np.min(b[pos]) * (sb - 1.0)
+    t = lo
+    iterations = np.zeros(r2.shape, dtype=int)
+    active = np.arange(r2.size)
+    for _ in range(_LAMBDA_MAXIT):
+        s, d = s_and_slope(x2[active], t[active])
+        step = s * (s - 1.0) / d  # −G/G′ ≥ 0 left of the root
+        # at the root up to rounding: S − 1 at its floor, or a step below one ulp of t
+        going = (s - 1.0 > _LAMBDA_STOP * _EPS) & (step > _EPS * t[active])
+        active = active[going]
+        if active.size == 0:
             break
+        t[active] = t[active] + step[going]
+        iterations[active] += 1
     else:
         raise RuntimeError(
-            f"ellipsoidal_lambda: Newton did not converge in {_NEWTON_MAXIT} iterations "
-            f"(max |step| {np.max(step)!r})"
+            f"ellipsoidal_lambda: Newton did not reach the rounding floor of (5.5) in "
+            f"{_LAMBDA_MAXIT} iterations at {active.size} point(s), e.g. X = "
+            f"{X.reshape(-1, 3)[active[0]].tolist()} with a² = {a2.tolist()}; this is a bug: "
+            "report the point"
         )
-    f, _ = _lambda_residual(comps, lam, a2)
-    if np.any(lam <= -amin) or not np.all(np.isfinite(lam)) or np.any(np.abs(f) > 1e-8):
-        raise ValueError("points: no root λ > −min a_j² of (5.5); the point is too deep inside")
-    return lam
+    lam = t - amin
+    valid = lam > -amin
+    resid = np.full(r2.shape, np.inf)
+    resid[valid] = np.abs(np.sum(x2[valid] / (a2 + lam[valid, None]), axis=1) - 1.0)
+    # inside, a_min² + λ = t loses the digits of a_min² once t ≪ a_min² (near a pole of the
+    # smallest axis): the continuation is accepted while (5.5) still holds to 1e-8
+    if np.any(~outside & (resid > _LAMBDA_INSIDE)):
+        raise ValueError("points: the root λ of (5.5) is too close to −min a_j² to represent; "
+                         "the point is too deep inside the ellipsoid")
+    bad = outside & (resid > _LAMBDA_ACCEPT * _EPS)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise RuntimeError(
+            f"ellipsoidal_lambda: residual {resid[k]:.3e} of (5.5) above {_LAMBDA_ACCEPT}·eps at "
+            f"X = {X.reshape(-1, 3)[k].tolist()} with a² = {a2.tolist()}; this is a bug: report "
+            "the point"
+        )
+    return lam.reshape(shape), iterations.reshape(shape)
+
+
+def _lambda_root(X, a2):
+    """λ of :func:`_lambda_solve` only (floats, X shape (..., 3); interior points allowed)."""
+    return _lambda_solve(X, a2)[0]
 
 
 def ellipsoidal_lambda(points, axes, *, surface_tol=_SURFACE_TOL):
     """Ellipsoidal coordinate λ(X) ≥ 0: largest root of ``Σ X_j²/(a_j²+λ) = 1`` (5.5).
+
+    Solved to the rounding floor of (5.5) for any axis ratios and distances (module notes).
+    Limits (tests): ``λ = 0`` on the surface and ``λ P ≈ 1 − 1/s²`` for ``X = s X_s`` near it
+    (``P = Σ X_s,j²/a_j⁴``); far away, with ``R = |X|``, ``w_j = X_j²/R²``,
+    ``m = Σ w_j a_j²`` and ``μ_k = Σ w_j (a_j² − m)^k``,
+    ``λ = R² − m + μ2/R² − μ3/R⁴ + (μ4 − 2μ2²)/R⁶ + O(R⁻⁸)``; a sphere gives ``λ = R² − a²``.
 
     Args:
         points: local coordinates X, shape (N, 3), length; on or outside the ellipsoid.
@@ -260,7 +343,8 @@ def ellipsoidal_lambda(points, axes, *, surface_tol=_SURFACE_TOL):
         λ, shape (N,), length² (≥ −surface_tol·a_max² on the surface).
 
     Raises:
-        ValueError: for a point inside the ellipsoid.
+        ValueError: for a point inside the ellipsoid, at the centre, or beyond float64.
+        RuntimeError: if the root is not found to the rounding floor (a bug).
     """
     a = validate_axes(axes)
     X = _check_points(points)
@@ -269,7 +353,8 @@ def ellipsoidal_lambda(points, axes, *, surface_tol=_SURFACE_TOL):
 
 
 def _check_outside(X, a, surface_tol):
-    s = np.sum((X / a) ** 2, axis=-1)
+    with np.errstate(over="ignore"):  # an overflow counts as outside; λ then refuses it
+        s = np.sum((X / a) ** 2, axis=-1)
     if np.any(s < 1.0 - surface_tol):
         k = int(np.argmin(s))
         raise ValueError(
@@ -460,7 +545,8 @@ class SurfaceExtrema(NamedTuple):
     Attributes:
         p_min, p_max, p_tip: ``p − p0`` (Pa), shape (...).
         x_min, x_max: local surface points (length), shape (..., 3).
-        scale: ``μ γ̇_c`` (Pa), shape (...); ``p̄ = p/scale``.
+        scale: ``μ γ̇_c`` (Pa), shape (...); ``p̄ = p/scale``. It is 0 for a gradient without
+            strain (e.g. the deviator of TA, where p ≡ p0), and then the p̄ properties raise.
     """
 
     p_min: np.ndarray
@@ -470,20 +556,26 @@ class SurfaceExtrema(NamedTuple):
     p_tip: np.ndarray
     scale: np.ndarray
 
+    def _normalised(self, p):
+        if np.any(self.scale == 0.0):
+            raise ValueError("L_loc: the strain rate γ̇_c is zero, so p̄ = (p − p0)/(μ γ̇_c) is "
+                             "undefined")
+        return p / self.scale
+
     @property
     def pbar_min(self):
         """Normalised minimum ``(p_min − p0)/(μ γ̇_c)``."""
-        return self.p_min / self.scale
+        return self._normalised(self.p_min)
 
     @property
     def pbar_max(self):
         """Normalised maximum."""
-        return self.p_max / self.scale
+        return self._normalised(self.p_max)
 
     @property
     def pbar_tip(self):
         """Normalised tip pressure."""
-        return self.p_tip / self.scale
+        return self._normalised(self.p_tip)
 
 
 def _point_from_normal(n, a):
@@ -519,7 +611,7 @@ def surface_pressure_extrema(L_loc, axes, *, viscosity=1.0, integral_upper=np.in
     return SurfaceExtrema(
         p_min=const - k * w[..., 2], x_min=_point_from_normal(v[..., :, 2], a),
         p_max=const - k * w[..., 0], x_max=_point_from_normal(v[..., :, 0], a),
-        p_tip=const - k * lam_s[..., 0, 0], scale=pressure_scale(L_loc, viscosity=mu),
+        p_tip=const - k * lam_s[..., 0, 0], scale=_rate_scale(L_loc, mu),
     )
 
 
@@ -586,7 +678,8 @@ class EllipseExtrema(NamedTuple):
     Attributes:
         p_min, p_max, p_tip: ``p − p0`` (Pa), shape (...).
         x_min, x_max: local surface points (length), shape (..., 2).
-        scale: ``μ γ̇_c`` (Pa) of the full 2D Γ; ``p̄ = p/scale``.
+        scale: ``μ γ̇_c`` (Pa) of the full 2D Γ; ``p̄ = p/scale`` (0 for a gradient without
+            strain, where p ≡ p0).
     """
 
     p_min: np.ndarray
@@ -616,5 +709,5 @@ def ellipse_pressure_extrema(L_loc, axes, *, viscosity=1.0):
     return EllipseExtrema(
         p_min=mu * (c - w[..., 1]), x_min=_point_from_normal(v[..., :, 1], a),
         p_max=mu * (c - w[..., 0]), x_max=_point_from_normal(v[..., :, 0], a),
-        p_tip=mu * (c - Q[..., 0, 0]), scale=pressure_scale(L_loc, viscosity=mu),
+        p_tip=mu * (c - Q[..., 0, 0]), scale=_rate_scale(L_loc, mu),
     )

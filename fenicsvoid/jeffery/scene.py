@@ -4,7 +4,7 @@
 A rigid spheroid (3D) or ellipse (2D, spec 05 §3.6) in a homogeneous Newtonian flow (spec 05
 §2–4): :func:`fenicsvoid.jeffery.orbits.orbit` gives the orientation history, the surface
 pressure extremes are evaluated at every output instant (exact: one batched eigenproblem per
-instant), and :func:`fenicsvoid.jeffery.optimise.minimise_pressure` finds the most negative
+instant), and :func:`fenicsvoid.jeffery.optimise.exact_minimum` finds the most negative
 surface pressure over surface point × orientation.
 
 Choices the spec leaves open:
@@ -14,8 +14,23 @@ Choices the spec leaves open:
   ``pbar_* = (p − p0)/(μ γ̇_c)`` (5.126) sit beside them.
 * ``p_tip_*`` is the pressure at the particle tips X = ±a e1 (equal by fore–aft symmetry).
 * The optimum is global over orientations in 3D (``p_opt_*``); the dissertation constrained
-  θ = −π/2 (in-plane), which coincides for the eight flow types of spec 05 §1. In 2D the optimum
-  is over the in-plane angle, found by a bounded scalar minimisation of the exact extreme.
+  θ = −π/2 (in-plane), which coincides for the eight flow types of spec 05 §1 and a prolate
+  spheroid. It is found by the exact reduction of
+  :func:`~fenicsvoid.jeffery.optimise.exact_minimum` (trace inequality over orientations, a
+  one-dimensional search over the surface normal) rather than by the spec's local
+  ``trust-constr`` optimiser (:func:`~fenicsvoid.jeffery.optimise.minimise_pressure`, kept in
+  the library with its tests): the local optimiser is started from a handful of points and, for
+  oblate particles, converges to the symmetric stationary orientation with the disc normal on
+  the vorticity axis (where the Euler angles also lock) instead of the rim minimum — for
+  r_e = 1e-3 in simple shear −850 μγ̇ against the global −1062 μγ̇, which the orbit itself
+  reaches. ``p_opt_iterations`` counts the normals evaluated by that search.
+  ``p_opt_analytic`` is the closed-form tip value −2μ(β0/β''0)λ_max (spec 05 §4), the global
+  minimum of a prolate spheroid only; an oblate one gets a note.
+* Final comparison: the optimum can never be above a surface value the orbit has seen; if the
+  search ever ended above the orbit's minimum (beyond rounding), the orbit's point is reported
+  instead, with a note saying so.
+* In 2D the optimum is over the in-plane angle, found by a bounded scalar minimisation of the
+  exact extreme, with the same final comparison.
 * The numpy computation runs on rank 0 and the result is broadcast (DESIGN.md, MPI).
 """
 
@@ -27,7 +42,7 @@ from scipy import optimize
 
 from fenicsvoid import kinematics, output
 from fenicsvoid.jeffery import orbits, pressure
-from fenicsvoid.jeffery.optimise import analytic_minimum, minimise_pressure
+from fenicsvoid.jeffery.optimise import analytic_minimum, exact_minimum
 
 UNITS = {
     "period": "s", "half_period": "s", "stall_angle": "rad", "stall_time": "s",
@@ -129,22 +144,10 @@ def _compute(case):
         "principal_rates": rates, "principal_direction": stretch,
         "principal_angle": float(np.mod(np.arctan2(stretch[2], stretch[1]), math.pi)),
     }
+    notes = []
     if opts.optimise:
-        if planar:
-            phi, ext = _planar_optimum(L, axes, mu)
-            res.update({"p_opt_min": p0 + float(ext.p_min),
-                        "p_opt_orientation": [float(phi), -math.pi / 2, 0.0],
-                        "p_opt_location": ext.x_min, "p_opt_iterations": None,
-                        "p_opt_direction": [0.0, math.cos(phi), math.sin(phi)],
-                        "p_opt_analytic": None})
-        else:
-            best = minimise_pressure(L, axes / b, viscosity=mu,
-                                     integral_upper=opts.integral_upper)
-            exact = analytic_minimum(L, axes / b, viscosity=mu)
-            res.update({"p_opt_min": p0 + best.pressure, "p_opt_orientation": best.angles,
-                        "p_opt_location": best.point * b, "p_opt_direction": best.direction,
-                        "p_opt_iterations": best.n_iterations,
-                        "p_opt_analytic": p0 + exact.pressure})
+        res.update(_optimum(L, axes, b, mu, p0, planar, opts.integral_upper, notes))
+        _check_against_orbit(res, orb, hist, k_min, p0, notes)
         res["pbar_opt_min"] = (res["p_opt_min"] - p0) / scale
     history = {
         "t": orb.t, "phi": orb.angles[:, 0], "theta": orb.angles[:, 1], "psi": orb.angles[:, 2],
@@ -159,7 +162,45 @@ def _compute(case):
                           if planar else kinematics.local_gradient(orb.L, orb.Z[k_min])),
                 "t": float(orb.t[k_min]), "axes": axes, "viscosity": mu, "p0": p0,
                 "planar": planar, "integral_upper": opts.integral_upper, "scale": scale}
-    return res, history, snapshot
+    return res, history, snapshot, notes
+
+
+def _optimum(L, axes, b, mu, p0, planar, integral_upper, notes):
+    """``p_opt_*``: the most negative surface pressure over surface point × orientation."""
+    if planar:
+        phi, ext = _planar_optimum(L, axes, mu)
+        return {"p_opt_min": p0 + float(ext.p_min),
+                "p_opt_orientation": [float(phi), -math.pi / 2, 0.0],
+                "p_opt_location": ext.x_min, "p_opt_iterations": None,
+                "p_opt_direction": [0.0, math.cos(phi), math.sin(phi)], "p_opt_analytic": None}
+    best = exact_minimum(L, axes / b, viscosity=mu, integral_upper=integral_upper)
+    tip = analytic_minimum(L, axes / b, viscosity=mu)
+    if axes[0] < axes[1] and tip.pressure > best.pressure:
+        notes.append("oblate spheroid: the minimum surface pressure sits off the axis (at the "
+                     "rim for a thin disc); p_opt_analytic is the closed-form value on the axis "
+                     "(the centre of the flat face, spec 05 §4), not the global minimum")
+    return {"p_opt_min": p0 + best.pressure, "p_opt_orientation": best.angles,
+            "p_opt_location": best.point * b, "p_opt_direction": best.direction,
+            "p_opt_iterations": best.n_evaluations, "p_opt_analytic": p0 + tip.pressure}
+
+
+def _check_against_orbit(res, orb, hist, k_min, p0, notes):
+    """Final comparison: the global optimum is never above a surface value the orbit has seen.
+
+    The orbit's minimum is exact at each instant (one eigenproblem), and the optimum is a
+    minimum over all orientations, so ``p_opt ≤ p_surface`` holds up to rounding (64 ε of the
+    pressure). Should the search ever end above that, the orbit's point is reported with a note.
+    """
+    seen = float(hist.minimum[k_min])
+    found = res["p_opt_min"] - p0
+    if seen >= found - 64.0 * np.finfo(float).eps * max(abs(seen), abs(found)):
+        return
+    notes.append(f"the optimum search ended at p - p0 = {found:.9g} Pa, above the orbit's surface "
+                 f"minimum {seen:.9g} Pa at t = {orb.t[k_min]:.6g} s: the orbit's point is "
+                 "reported as p_opt")
+    res.update({"p_opt_min": p0 + seen, "p_opt_orientation": orb.angles[k_min],
+                "p_opt_location": hist.x_min[k_min], "p_opt_direction": orb.p[k_min],
+                "p_opt_iterations": None})
 
 
 @dataclasses.dataclass
@@ -197,8 +238,8 @@ def run(case, comm):
     Raises:
         RuntimeError: on every rank if the computation fails on rank 0.
     """
-    _, (res, history, snapshot) = output.compute_on_root(comm, lambda: _compute(case))
-    notes = list(case.flow.notes)
+    _, (res, history, snapshot, found) = output.compute_on_root(comm, lambda: _compute(case))
+    notes = list(case.flow.notes) + found
     if math.isfinite(case.jeffery.integral_upper):
         notes.append(f"Jeffery's integrals truncated at {case.jeffery.integral_upper} (units of "
                      "b²), as the dissertation's code did: pressures are about 1 % high "

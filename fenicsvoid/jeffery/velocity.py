@@ -34,9 +34,9 @@ Choices the spec leaves open:
 * **Surface tolerance.** Points with ``Σ X_j²/a_j² ≥ 1 − 1e-10`` are accepted; those with
   ``Σ ≤ 1`` are *on* the surface (λ = 0). Points further inside raise ``ValueError``: the
   exterior solution does not continue to the particle's rigid-body motion inside.
-* **λ(X).** The largest root of ``Σ X_j²/(a_j² + λ) = 1`` (5.5), by Newton's method from
-  ``max(0, |X|² − max a_j²)``, a point left of the root on a convex decreasing function, so
-  the iterates increase monotonically; stopped at a relative step of 1e-14.
+* **λ(X).** The largest root of ``Σ X_j²/(a_j² + λ) = 1`` (5.5), by
+  :func:`fenicsvoid.jeffery.pressure.ellipsoidal_lambda` (Newton's method on ``1/S − 1`` from
+  a lower bound of the root, converged to the rounding floor of (5.5) for any axis ratios).
 * **Integrals.** Always to λ = ∞: the exact field. The truncation of the dissertation's code
   (spec §3.3, ``jeffery.integral_upper``) is an error of that code, not part of Jeffery's
   solution, and is not offered for the velocity (it matters for Table 5.3's pressures only).
