@@ -255,8 +255,8 @@ def test_v13_tip_scene_on_labels_equals_ground_truth():
 
 
 def test_v13_grey_tip_scene_within_one_point_of_its_labels():
-    """V13 on grey, σ_n = 0.05 (thresholds 3σ from the levels): the contact fractions of the
-    segmented grey volume within 1 point of those of its true labels (same pipeline).
+    """V13 on grey, σ_n = 0.05 (k-means thresholds, 3σ from the levels): the contact fractions
+    of the segmented grey volume within 1 point of those of its true labels (same pipeline).
 
     The tip scene of V13 (fibres with voids at tips, on flanks and in the matrix, gaps ≥ 3
     voxels) with realistic fractions (ϑ_f 4 %, ϑ_v 11 %): with the labelled tip scene's 0.5 %
@@ -278,7 +278,7 @@ def test_v13_grey_tip_scene_within_one_point_of_its_labels():
     bead = synthetic.synthetic_bead(size=96, seed=13, noise=0.05, dtype="float32",
                                     interior_margin=10, aspect_ratio=8.0, fibre_fraction=0.04,
                                     gap=3.0)
-    seg = segment.segment_phases(bead.grey)
+    seg = segment.segment_phases(bead.grey, method="kmeans")
     got = analysis.characterise(seg.labels, spacing=H, params=params).metrics
     ref = analysis.characterise(bead.labels, spacing=H, params=params).metrics
     assert got["void_count_by_class"]["tip"] > 10 and got["theta_vm"] > 0.01  # all classes

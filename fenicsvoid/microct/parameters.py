@@ -19,8 +19,10 @@ DENOISE = ("none", "outlier_median", "median")
 """S1 options: off (default, the scan was filtered in reconstruction, l. 723), the outlier
 median of spec 03 §3, or a plain 3×3×3 median."""
 
-THRESHOLD_METHODS = ("kmeans", "multiotsu")
-"""S3 options: 1-D Lloyd k-means on the histogram (``imsegkmeans3``) or multi-Otsu."""
+THRESHOLD_METHODS = ("min_error", "kmeans", "multiotsu")
+"""S3 options: presence tests against the Gaussian matrix peak with minimum-error thresholds
+(default: a rare or absent phase is not made a class of noise), 1-D Lloyd k-means on the
+histogram (``imsegkmeans3``, the dissertation's) or multi-Otsu."""
 
 FIBRE_INTENSITY = ("distance", "grey")
 """S5(a) options: Euclidean distance transform of the component, or contrast-stretched grey."""
@@ -44,7 +46,10 @@ class PipelineParameters:
     Attributes:
         denoise: S1, one of :data:`DENOISE`.
         outlier_tau: S1 outlier threshold τ in grey units; 0 means 3·1.4826·MAD(v − med).
-        method: S3 classifier, one of :data:`THRESHOLD_METHODS`.
+        method: S3 classifier, one of :data:`THRESHOLD_METHODS`; the default is not the
+            dissertation's k-means, which makes a void class of matrix noise when voids are
+            rare or absent (:mod:`fenicsvoid.microct.segment`); on well-separated grey levels
+            (the bundled case's) both give the same labels.
         bins: S3 histogram bins (≥ 1024 per spec 03 §3).
         connectivity: S4/S8 neighbourhood, 6, 18 or 26 (MATLAB ``bwlabeln`` default 26).
         fibre_diameter: d_f, m (7.0 µm, l. 1022).
@@ -78,7 +83,7 @@ class PipelineParameters:
 
     denoise: str = "none"
     outlier_tau: float = dataclasses.field(default=0.0, metadata=_meta(float, "grey"))
-    method: str = "kmeans"
+    method: str = "min_error"
     bins: int = 1024
     connectivity: int = 26
     fibre_diameter: float = dataclasses.field(default=7.0e-6, metadata=_meta(float, "m"))

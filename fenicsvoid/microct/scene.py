@@ -19,6 +19,12 @@ Choices the spec leaves open:
   the other metrics of §4; ``rve`` the sub-volume statistics (§8.7–8.8); for a synthetic bead
   ``truth`` holds the same keys measured with the exact labels and fibres, and ``errors`` the
   differences measured − truth.
+* **Segmentation record.** ``segmentation`` holds per ROI the thresholds (null for an absent
+  phase), the class centres, which phases are present and the histogram evidence of
+  :func:`fenicsvoid.microct.segment.phase_evidence`; a note names an absent phase, a k-means
+  class the histogram does not support, and noise specks expected beyond a threshold.
+  Without voids (fibres) the counts are 0 and every mean or fraction over the
+  empty set is null, with a note naming them.
 * **Synthetic truth.** The ground truth characterises the true labels with the placed fibres
   (exact voxels and axes) through the same tip and void code, so truth and measurement differ
   only by segmentation and fibre detection. Defined for ``roi_size = 0`` only.
@@ -147,7 +153,10 @@ def _compute(case):
             seg = segment.segment_phases(g, method=params.method, bins=params.bins)
             lab = seg.labels
             seg_info[name] = {"thresholds": seg.thresholds, "centres": seg.centres,
-                              "method": seg.method}
+                              "method": seg.method,
+                              "present": {"void": seg.present[0], "fibre": seg.present[1]},
+                              "detection": seg.detection}
+            notes.extend(_segmentation_notes(name, seg))
         else:
             g, lab = None, np.asarray(labels[sl])
         ch = analysis.characterise(lab, spacing=h, axes=axes, params=params, grey=g)
@@ -184,6 +193,7 @@ def _compute(case):
                 "shape": list(shape), "axes": axes})
     if tau is not None:
         res["denoise_tau"] = tau
+    notes.extend(_empty_set_notes(res))
     if bead is not None:
         if case.volume.roi_size == 0:
             truth = analysis.characterise(bead.labels, spacing=h, axes=axes, params=params,
@@ -194,6 +204,49 @@ def _compute(case):
         else:
             notes.append("synthetic ground truth is reported for roi_size = 0 only")
     return res, notes, heavy
+
+
+def _segmentation_notes(name, seg):
+    """Notes on the S3 segmentation of one ROI.
+
+    An absent phase, a k-means or multi-Otsu class the histogram does not support, and a
+    threshold beyond which the matrix is expected to put more than half a voxel (specks).
+    """
+    notes = []
+    for k, phase in enumerate(("void", "fibre")):
+        d = seg.detection[phase]
+        evidence = (f"{d['observed']} voxels beyond the detection cut {d['cut']:.4g} where "
+                    f"the Gaussian matrix predicts {d['expected']:.3g}")
+        if not seg.present[k]:
+            notes.append(f"ROI {name}: no {phase} phase ({evidence}): its threshold is null "
+                         "and its fraction 0")
+        elif not d["present"]:
+            notes.append(f"ROI {name}: the {seg.method} {phase} class has no support in the "
+                         f"histogram ({evidence}); method = 'min_error' reports the phase "
+                         "absent")
+        elif d.get("expected_false", 0) > 0.5:
+            rule = "min_void_voxels" if phase == "void" else "min_fibre_voxels"
+            notes.append(f"ROI {name}: the grey levels are too noisy for a global threshold "
+                         f"to give both the {phase} fraction and its components: about "
+                         f"{d['expected_false']:.0f} matrix voxels lie beyond the {phase} "
+                         f"threshold as isolated specks; [segmentation] {rule} drops them")
+    return notes
+
+
+def _empty_set_notes(res):
+    """Notes naming the metrics that are null because their set is empty."""
+    notes = []
+    if res["void_count"] == 0:
+        notes.append("no voids: void_count = 0; the void means and the fractions of the void "
+                     "volume (void_equivalent_diameter_mean, void_sphericity_mean, "
+                     "fraction_void_volume_at_fibre_tips, theta_vf, theta_vm, theta_vt, d_v*, "
+                     "phi_v*) are null, being undefined for an empty set")
+    if res["fibre_count"] == 0:
+        notes.append("no fibres: fibre_count = 0; the fibre means and the orientation tensors "
+                     "(fibre_aspect_ratio_mean, fibre_length_mean, fibre_diameter_mean, "
+                     "orientation_*, principal_direction, theta_ft) are null, being undefined "
+                     "for an empty set")
+    return notes
 
 
 def _difference(a, b):
