@@ -20,8 +20,14 @@ Choices the spec leaves open:
 * For the flow types without shear (UA, BA, TA) the extension rate is still
   ``ε̇ = shear_rate / shear_to_extension``: ``shear_rate`` is the reference rate of the case.
 * TA and STA are not trace-free. :func:`velocity_gradient` returns the full L; the physics uses
-  :func:`deviatoric` (spec 05 §1: the dissertation's code subtracts tr/3), while the normalising
-  rate ``γ̇_c`` of the pressure uses the full Γ.
+  its deviatoric part (spec 05 §1: the dissertation's code subtracts tr/3), while the normalising
+  rate ``γ̇_c`` of the pressure uses the full Γ. ``velocity_gradient(..., deviatoric=True)``
+  removes the trace from the extension pattern before scaling it, so that TA is exactly 0 and
+  STA exactly SS (``deviatoric(L)`` leaves a rounding residue of ε̇·2⁻⁵³ for some ε̇).
+* A flow is planar (:func:`is_planar`) when it lies in the (X2, X3) plane of the 2D models:
+  ``v1 = 0`` and v independent of X1, i.e. the X1 row and column of L vanish. Of the named
+  flows only SS is, and STA and TA once made deviatoric (SS and rest); SUA, UA, BA, PST and SBA
+  have ε̇1 ≠ 0 (flow into or out of the plane).
 """
 
 import numpy as np
@@ -42,7 +48,7 @@ _FLOW_TABLE = {
 }
 
 
-def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0):
+def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0, *, deviatoric=False):
     """Velocity gradient of one of the homogeneous flows of spec 05 §1.
 
     Shear is ``L32 = γ̇`` (5.70); the diagonal is ``(ε̇1, ε̇2, ε̇3)`` in units of
@@ -52,9 +58,11 @@ def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0):
         flow_type: one of :data:`FLOW_TYPES` (case-insensitive).
         shear_rate: γ̇ (1/s), > 0.
         shear_to_extension: the ratio γ̇/ε̇ (dimensionless), > 0.
+        deviatoric: remove the mean of the extension pattern before scaling it: exact for the
+            integer patterns (TA → 0, STA → SS), unlike :func:`deviatoric` of the full L.
 
     Returns:
-        L, shape (3, 3), 1/s. Not deviatoric for TA and STA.
+        L, shape (3, 3), 1/s. Not deviatoric for TA and STA unless ``deviatoric``.
 
     Raises:
         ValueError: unknown flow type or non-positive rates.
@@ -70,7 +78,10 @@ def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0):
         )
     pattern, sheared = _FLOW_TABLE[key]
     extension_rate = shear_rate / shear_to_extension
-    L = np.diag(np.asarray(pattern) * extension_rate)
+    pattern = np.asarray(pattern)
+    if deviatoric:
+        pattern = pattern - pattern.mean()
+    L = np.diag(pattern * extension_rate)
     if sheared:
         L[2, 1] = shear_rate
     return L
@@ -105,6 +116,32 @@ def deviatoric(L):
     L = np.asarray(L, dtype=float)
     d = L.shape[-1]
     return L - np.trace(L, axis1=-2, axis2=-1)[..., None, None] / d * np.eye(d)
+
+
+PLANAR_TOLERANCE = 1e-10
+"""Relative size (to max |L_ij|) below which an X1 component of L counts as zero (as the trace
+tolerance of a custom L in the case files)."""
+
+
+def is_planar(L, *, rtol=PLANAR_TOLERANCE):
+    """True where a flow lies in the (X2, X3) plane of the 2D models (spec 05 §9).
+
+    Planar means ``v1 = 0`` and v independent of X1: the X1 row and column of L vanish,
+    ``L1j = Lj1 = 0``. Pass the deviatoric L (TA and STA are planar only once made trace-free);
+    a trace-free planar L then has a trace-free (X2, X3) block, so a 2D model sees the whole flow
+    (:func:`in_plane_gradient` changes nothing but rounding).
+
+    Args:
+        L: velocity gradient, shape (..., 3, 3), 1/s.
+        rtol: components up to ``rtol·max|L_ij|`` count as zero; L = 0 is planar.
+
+    Returns:
+        bool array, shape (...).
+    """
+    L = np.asarray(L, dtype=float)
+    scale = np.abs(L).max(axis=(-2, -1))
+    off = np.maximum(np.abs(L[..., 0, :]).max(axis=-1), np.abs(L[..., :, 0]).max(axis=-1))
+    return off <= rtol * scale
 
 
 def scalar_rate(L):

@@ -11,8 +11,17 @@ are compared with Jeffery's solution (:mod:`fenicsvoid.jeffery`) at the same ori
 Choices the spec leaves open:
 
 * Internally lengths are in b, time in 1/γ̇_c and stress in μ_ref γ̇_c with
-  ``μ_ref = μ(γ̇_c)`` (spec 05 §7.10); γ̇_c = sqrt(2Γ:Γ) of the full L in 3D (as the Jeffery
-  scene), of the in-plane deviator in 2D.
+  ``μ_ref = μ(γ̇_c)`` (spec 05 §7.10); γ̇_c = sqrt(2Γ:Γ) of the case's L, named or custom, in
+  both dimensions. TA and STA are not trace-free: their deviatoric part drives the FEA
+  (∮u·n = tr(L)·Vol otherwise; spec 05 §1: TA is rest, STA is SS), their full Γ sets γ̇_c (as
+  Table 5.3 and the Jeffery scene in 3D). A flow without rate of strain (a rigid rotation,
+  Γ = 0) has no γ̇_c and is refused.
+* 2D (ellipse): the mesh plane is the (X2, X3) plane of the flow (y1, y2) = (X2, X3), angle φ
+  from X2 towards X3. Only planar flows (``L1j = Lj1 = 0`` in the deviatoric L) are accepted:
+  SS, STA, TA and such custom L; SUA, UA, BA, PST and SBA have ε̇1 ≠ 0, a flow through the
+  plane the 2D model cannot carry, and are refused rather than replaced by their in-plane
+  deviator (:mod:`fenicsvoid.fibre.flows`, a ValueError naming the key, checked again here
+  after the case check).
 * Defaults (units of b; §8 sizes, checked by the benchmark): 2D ``domain_factor = 40`` (2D
   confinement decays only as (a/R)²: −7.7 % on φ̇(π/2) at R = 10a, −0.5 % at 40a), h_tip = 0.025,
   h_surface = 0.1, h_far = 3, growth 0.2; 3D ``domain_factor = 10`` (spec), h_tip = b/8,
@@ -21,7 +30,9 @@ Choices the spec leaves open:
   variant (:data:`fenicsvoid.fibre.stokes.FROZEN_LU_OPTIONS`) in 3D, unless ``[solver.snes]``
   is given.
 * Default step Δt = 0.1/γ̇_c; ``t_end = 0`` runs one full period (tumbling) or until the stall
-  (``stall_tolerance`` on |φ̇|), at most three Jeffery periods.
+  (``stall_tolerance`` on |φ̇|), at most three times the longer of Jeffery's period or stall
+  time for this flow and start and the simple-shear period 2π(r_e + 1/r_e)/γ̇_c (the rate of
+  strain of SBA or STA is mostly extension, so their period is several of the latter).
 * ``p_tip_*`` are over both tips (±a e1) and all steps; pressures are absolute
   (``p0 = [fluid] reference_pressure`` is the far-field mean, spec §5 gauge). The tip value is
   the cap fit of :mod:`fenicsvoid.fibre.tip` in 3D (``tip_pressure_method = "fit"``; the P1
@@ -30,20 +41,24 @@ Choices the spec leaves open:
   tip cap's values replaced by its fit (the pole outlier otherwise sets the minimum). In 2D, or
   without a fit (a cap with too few vertices), all are the vertex values (``"vertex"``; in 3D
   a note says why).
-* Jeffery differences (Newtonian runs): ``jeffery_rate_difference = max_t |φ̇ − φ̇_J| /
-  max_t |φ̇_J|`` and ``jeffery_tip_pressure_difference = max_t |p_tip − p_tip,J| /
-  max_t |p_tip,J|`` (both signals cross zero, so they are normalised by their amplitude), with
-  φ̇_J and p_tip,J evaluated at the FEA orientations; ``jeffery_period_difference`` is relative.
+* Jeffery differences (Newtonian runs): ``jeffery_rate_difference = max_t |ω − ω_J| /
+  max_t |ω_J|`` with ω = φ̇ in 2D and the local angular velocity vector Ψ̇ in 3D (φ̇ alone can
+  vanish all along: in BA p turns in θ only), and ``jeffery_tip_pressure_difference =
+  max_t |p_tip − p_tip,J| / max_t |p_tip,J|`` (both signals cross zero, so they are normalised
+  by their amplitude), with ω_J and p_tip,J evaluated at the FEA orientations;
+  ``jeffery_period_difference`` is relative.
+  Where Jeffery's amplitude is zero (TA: the deviatoric flow is at rest) they are normalised by
+  γ̇_c and μ_ref γ̇_c instead, and a note says so.
 * Fields (``[output] fields = true``): velocity and pressure (interpolated to the geometry's
   degree) at the instant of the surface-pressure minimum and at the end, in ``fields.xdmf``;
-  written (collectively) into a hidden scratch folder next to the results folder
-  (``.<name>.fields.*``, moved in by rank 0 and removed), not into the system /tmp.
+  written (collectively) into ``scratch`` (the run's scratch folder beside the results folder,
+  :mod:`fenicsvoid.scratch`; from Python without one, a private temporary folder removed with
+  the result) and moved into the results folder by rank 0.
 """
 
 import dataclasses
 import math
 import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -52,7 +67,8 @@ from mpi4py import MPI
 import numpy as np
 
 from fenicsvoid import kinematics, output
-from fenicsvoid.fibre import geometry, motion, stokes, tip
+from fenicsvoid import scratch as run_scratch
+from fenicsvoid.fibre import flows, geometry, motion, stokes, tip
 from fenicsvoid.jeffery import orbits, pressure
 
 UNITS = {
@@ -92,7 +108,7 @@ class Setup:
     dim: int
     r_e: float
     b: float
-    L: np.ndarray       # deviatoric (3D) or in-plane deviator (2D), 1/s
+    L: np.ndarray       # deviatoric (3D) or its (X2, X3) block (2D), 1/s
     rate: float         # γ̇_c, 1/s
     law: object         # ScaledLaw
     mu_ref: float       # Pa s
@@ -101,15 +117,16 @@ class Setup:
 
 
 def setup(case):
-    """Derive the dimension, flow, scales and law of a fibre case."""
+    """Derive the dimension, flow, scales and law of a fibre case.
+
+    Raises:
+        ValueError: a flow the scene cannot run
+            (:func:`fenicsvoid.fibre.flows.check_flow`).
+    """
     dim = {"ellipse": 2, "spheroid": 3}[case.particle.shape]
-    L_full = case.flow.velocity_gradient
-    if dim == 2:
-        L = kinematics.in_plane_gradient(L_full)
-        rate = float(kinematics.scalar_rate(L))
-    else:
-        L = kinematics.deviatoric(L_full)
-        rate = float(kinematics.scalar_rate(L_full))
+    L_full, L_dev = flows.check_flow(case.flow, dim)
+    L = kinematics.in_plane_gradient(L_dev) if dim == 2 else L_dev
+    rate = float(kinematics.scalar_rate(L_full))
     law = case.fluid.law(rate)
     scaled = stokes.ScaledLaw(law, rate)
     return Setup(dim, case.particle.aspect_ratio, case.particle.semi_minor, L, rate, scaled,
@@ -206,14 +223,15 @@ def _write_fields(problem, snapshots, directory):
             xdmf.write_function(p_out, t)
 
 
-def run(case, comm, out=None):
+def run(case, comm, scratch=None):
     """Run a fibre case (collective over ``comm``; rank 0 writes).
 
     Args:
         case: validated :class:`fenicsvoid.cases.Case` with ``scene = "fibre"``.
         comm: MPI communicator.
-        out: the results folder the run is for (optional); the field files are written into a
-            hidden scratch folder next to it (not the system temporary directory).
+        scratch: folder for the field files until :meth:`Result.write` moves them (the same
+            path on every rank; the CLI's scratch folder). None: a private temporary folder,
+            removed when the result is.
 
     Returns:
         :class:`Result`.
@@ -249,9 +267,9 @@ def run(case, comm, out=None):
 
     tm = case.time
     dt_hat = tm.dt * s.rate if tm.dt else 0.1
-    period_j = 2 * math.pi * (s.r_e + 1 / s.r_e)  # simple-shear period in units of 1/γ̇_c
+    reference = _jeffery_reference(s)
     auto = tm.t_end == 0
-    t_end_hat = tm.t_end * s.rate if not auto else 3 * period_j
+    t_end_hat = tm.t_end * s.rate if not auto else 3 * _horizon(s, reference)
     if tm.n_steps:
         dt_hat = t_end_hat / tm.n_steps
     start = time.perf_counter()
@@ -304,7 +322,7 @@ def run(case, comm, out=None):
         "snes_iterations": None if gnf is None else gnf.snes_iterations,
         "continuations": None if gnf is None else gnf.continuations,
     }
-    res.update(_jeffery_differences(s, orb, history, tips, newtonian, tips_vertex))
+    res.update(_jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, reference))
     # figure data (collective gathers) and fields
     L_min = _local(s, orb.Z[k_min] if s.dim == 3 else orb.phi[k_min])
     if newtonian:
@@ -325,16 +343,15 @@ def run(case, comm, out=None):
         surf = _gather_surface(problem, p_min_surface)
         if surf is not None:
             figure["surface"] = (surf[0] * s.b, surf[1] * scale)
-    field_dir = None
+    field_dir, private = None, False
     if case.output.fields:
-        field_dir = None
-        if comm.rank == 0:
-            parent = Path(out).resolve().parent if out is not None else Path.cwd()
-            parent.mkdir(parents=True, exist_ok=True)
-            name = Path(out).name if out is not None else "fibre"
-            field_dir = tempfile.mkdtemp(prefix=f".{name}.fields.", dir=parent)
-        field_dir = comm.bcast(field_dir, root=0)
-        _write_fields(problem, [(float(t[k_min]), w_min), (float(t[-1]), w_end)], field_dir)
+        field_dir, private = run_scratch.field_folder(comm, scratch)
+        try:
+            _write_fields(problem, [(float(t[k_min]), w_min), (float(t[-1]), w_end)], field_dir)
+        except BaseException:
+            if private and comm.rank == 0:
+                shutil.rmtree(field_dir, ignore_errors=True)
+            raise
     notes = list(case.flow.notes)
     if _fitted(problem):
         notes.append(f"p_tip: quadratic-in-the-normal fit over each tip cap |n_⊥| < "
@@ -343,26 +360,74 @@ def run(case, comm, out=None):
                      f"p_tip_vertex_*: the P1 vertex values")
     elif s.dim == 3:
         notes.append(f"p_tip: the P1 tip vertex values ({problem.tip_fit_note})")
-    if s.dim == 2:
-        notes.append("2D: the flow enters through its in-plane (X2, X3) deviator (spec 05 §9)")
+    if _at_rest(s):
+        notes.append("the deviatoric flow is zero (TA): the particle stays at rest and the "
+                     "pressure is p0; the Jeffery differences are normalised by gamma_c and "
+                     "mu gamma_c")
     units = {k: UNITS[k] for k in res}
-    return Result(output._plain(res), units, notes, history, figure, case.output.figures,
-                  field_dir)
+    result = Result(output._plain(res), units, notes, history, figure, case.output.figures,
+                    None if field_dir is None else str(field_dir))
+    if private:
+        run_scratch.remove_with(result, field_dir, comm)
+    return result
 
 
-def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex):
+def _at_rest(s):
+    return not np.any(s.L)
+
+
+def _jeffery_reference(s):
+    """Jeffery's orbit summary for the flow and start of the run (spec 05 §2; period, stall)."""
+    if s.dim == 3:
+        return orbits.orbit(s.L, s.r_e, s.angles0, 1.0, n_steps=1)
+    L3 = np.pad(s.L, ((1, 0), (1, 0)))  # the (X2, X3) block back in 3×3
+    return orbits.orbit(L3, s.r_e, (s.angles0[0], -0.5 * math.pi, 0.0), 1.0, planar=True,
+                        n_steps=1)
+
+
+def _horizon(s, reference):
+    """Automatic run length in units of 1/γ̇_c (module docstring: three times this)."""
+    shear_period = 2 * math.pi * (s.r_e + 1 / s.r_e)  # simple shear at γ̇ = γ̇_c
+    times = [t * s.rate for t in (reference.period, reference.stall_time) if t]
+    return max([shear_period, *times])
+
+
+def _difference(values, reference, fallback):
+    """``max_t |values − reference|`` over the amplitude ``max_t |reference|`` (or ``fallback``).
+
+    Scalars (M,) or vectors (M, 3), with the Euclidean norm per instant.
+    """
+    def size(x):
+        x = np.asarray(x, dtype=float)
+        return np.abs(x) if x.ndim == 1 else np.linalg.norm(x, axis=-1)
+
+    amplitude = float(np.max(size(reference)))
+    return float(np.max(size(np.asarray(values) - reference))
+                 / (amplitude if amplitude > 0 else fallback))
+
+
+def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, reference):
     """Jeffery's φ̇ and tip pressure at the FEA orientations, and the largest differences."""
     axes = np.array([s.r_e, 1.0] if s.dim == 2 else [s.r_e, 1.0, 1.0]) * s.b
     mu = s.mu_ref
     if s.dim == 2:
         rate_j = orbits.planar_angular_velocity(s.L, orb.phi, s.r_e)
         L_loc = kinematics.local_gradient(s.L, orbits.planar_rotation(orb.phi))
-        tip_j = pressure.ellipse_pressure_extrema(L_loc, axes, viscosity=mu).p_tip
+        omega, omega_j = history["phi_rate"], rate_j
     else:
         Psi = orbits.angular_velocity(s.L, orb.Z, axes)
         rate_j = np.array([motion._phi_and_rate(Z, w, 0.0)[1] for Z, w in zip(orb.Z, Psi,
                                                                                strict=True)])
         L_loc = kinematics.local_gradient(s.L, orb.Z)
+        omega = np.column_stack([history[f"omega{k + 1}"] for k in range(3)])
+        omega_j = Psi
+        for k in range(3):
+            history[f"jeffery_omega{k + 1}"] = Psi[:, k]
+    if _at_rest(s):  # no flow, no disturbance: p = p0 (the formulas normalise by γ̇_c of L)
+        tip_j = np.zeros(len(orb.t))
+    elif s.dim == 2:
+        tip_j = pressure.ellipse_pressure_extrema(L_loc, axes, viscosity=mu).p_tip
+    else:
         tip_j = pressure.spheroid_tip_pressure(L_loc, axes, viscosity=mu)
     history["jeffery_phi_rate"] = rate_j
     history["jeffery_p_tip"] = s.p0 + tip_j
@@ -370,19 +435,13 @@ def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex):
     out = {"jeffery_period": None, "jeffery_period_difference": None,
            "jeffery_rate_difference": None, "jeffery_tip_pressure_difference": None,
            "jeffery_tip_pressure_vertex_difference": None}
-    try:
-        L3 = s.L if s.dim == 3 else np.pad(s.L, ((1, 0), (1, 0)))
-        ref = orbits.orbit(L3, s.r_e, s.angles0, 1.0, planar=s.dim == 2, n_steps=1)
-        out["jeffery_period"] = ref.period
-    except (ValueError, RuntimeError):
-        pass
+    out["jeffery_period"] = reference.period
     if not newtonian:
         return out
-    out["jeffery_rate_difference"] = float(np.max(np.abs(history["phi_rate"] - rate_j))
-                                           / np.max(np.abs(rate_j)))
+    out["jeffery_rate_difference"] = _difference(omega, omega_j, s.rate)
     for key, values in (("jeffery_tip_pressure_difference", tips),
                         ("jeffery_tip_pressure_vertex_difference", tips_vertex)):
-        out[key] = float(np.max(np.abs(values.mean(axis=1) - tip_j)) / np.max(np.abs(tip_j)))
+        out[key] = _difference(values.mean(axis=1), tip_j, mu * s.rate)
     period = None if orb.period is None else orb.period / s.rate
     if period is not None and out["jeffery_period"]:
         out["jeffery_period_difference"] = period / out["jeffery_period"] - 1.0

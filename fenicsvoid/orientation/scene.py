@@ -17,7 +17,9 @@ Choices the spec leaves open (recorded here):
   makes its largest component positive.
 * **Traceless L.** TA/STA and an ``L_file`` whose gradients are not trace-free (e.g. a
   discretised, weakly incompressible field) are made deviatoric, ``L − (tr L/3)I`` (spec 06 §9
-  A2); the summary notes it, with the largest relative trace of the file.
+  A2); the summary notes it, with the largest relative trace of the file. STA is then SS, and
+  TA is L = 0, where every tensor is steady (the initial one is returned). The model's γ̇ and
+  ``shear_rate_c`` are those of the deviatoric L (this scene has no pressure to normalise).
 * **Planar** (``dimension = 2``): the model sees the in-plane deviator of L in the (X2, X3)
   plane (:func:`fenicsvoid.kinematics.in_plane_gradient`); ``a_steady`` is reported as 3×3 with
   a zero X1 row and column.
@@ -45,8 +47,10 @@ import math
 
 import numpy as np
 
-from fenicsvoid import cases, kinematics, output
+from fenicsvoid import kinematics, output
+from fenicsvoid.case_tables import TRACE_TOLERANCE
 from fenicsvoid.orientation import newton, transient
+from fenicsvoid.orientation.case import load_gradient_file
 
 UNITS = {
     "a_steady": "", "eigenvalues": "", "principal_direction": "", "angle_in_plane": "rad",
@@ -94,17 +98,30 @@ def _embed(a2):
 def _gradients(case):
     """L per point (N, 3, 3) or shared (3, 3), made deviatoric, and the notes about it."""
     flow = case.flow
-    notes = list(flow.notes)
+    notes = _flow_notes(flow)
     if flow.type == "file":
-        L = cases.load_gradient_file(case)
+        L = load_gradient_file(case)
         tr = np.abs(np.trace(L, axis1=1, axis2=2))
         scale = np.maximum(np.abs(L).max(axis=(1, 2)), 1e-300)
         rel = float((tr / scale).max())
-        if rel > cases.TRACE_TOLERANCE:
+        if rel > TRACE_TOLERANCE:
             notes.append(f"L_file gradients are not trace-free (largest |tr L|/max|L_ij| = "
                          f"{rel:.3g}): their deviatoric part is used (spec 06 §9 A2)")
         return kinematics.deviatoric(L), notes
-    return kinematics.deviatoric(flow.velocity_gradient), notes
+    if flow.type == "custom":
+        return kinematics.deviatoric(flow.velocity_gradient), notes
+    # exact for the named types: TA is 0 (deviatoric(L) leaves ~ε̇·1e-17 for some γ̇/ε̇)
+    return kinematics.velocity_gradient(flow.type, flow.shear_rate, flow.shear_to_extension,
+                                        deviatoric=True), notes
+
+
+def _flow_notes(flow):
+    """The summary's remarks on the flow; TA/STA in this scene's terms (module docstring)."""
+    if flow.type in ("TA", "STA"):
+        same = "L = 0: every tensor is steady" if flow.type == "TA" else "it is SS"
+        return [f"flow type {flow.type} is not trace-free: its deviatoric part is used ({same}; "
+                "spec 06 §9 A2), also for shear_rate_c and the model's rate"]
+    return list(flow.notes)
 
 
 def _compute(case):
