@@ -1,30 +1,45 @@
 # SPDX-License-Identifier: MIT
-"""Command line: ``fenicsvoid run CASE.toml [--out DIR]``, ``cases``, ``check CASE.toml``.
+"""Command line: ``fenicsvoid run CASE.toml [--out DIR] [--force]``, ``cases``, ``check CASE.toml``.
 
-Exit status: 0 on success, 2 for a case file that cannot be run (nothing is written), 1 when a
-solver fails (the temporary results folder is removed; an earlier result in ``DIR`` is kept).
-Under ``mpirun`` every rank runs the scene (dolfinx scenes are collective); rank 0 writes.
+Exit status of ``run``:
+
+* 0: success; the results folder is in place.
+* 2: input that cannot be run, found before any computation: an invalid case file
+  (:class:`fenicsvoid.cases.CaseError`) or a refused ``--out``
+  (:class:`fenicsvoid.output.DestinationError`: the working folder or a parent of it, the case
+  file's folder or a parent of it, the case file, a folder or file fenicsvoid did not write, a
+  destination whose parent cannot be created or written). One line, nothing written.
+* 3: a numerical failure (a ``RuntimeError`` from a scene or solver, or the results could not be
+  written): one line ``fenicsvoid: run failed: ...``; an earlier result in ``DIR`` is kept.
+* 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM: one line, the scratch folder removed.
+* 1: a bug (any other exception): its traceback is shown.
+
+``check`` exits with 0 for a valid case and 2 otherwise. Everything a run writes before it
+succeeds lives in one hidden scratch folder beside the destination (:mod:`fenicsvoid.scratch`),
+removed on every exit; the results are staged there and renamed into place (the marker and the
+rules of :mod:`fenicsvoid.output`). ``--out`` defaults to ``results/<case file stem>`` and obeys
+the same rules.
+
+Under ``mpirun`` every rank runs the scene (dolfinx scenes are collective); rank 0 checks the
+destination, owns the scratch folder, writes, and prints the one-line messages (every failure
+is raised on every rank; a bug shows its traceback on the rank where it happened). MPI and
+numpy are imported once the signal handlers are in place (Open MPI's start-up alone takes about
+half a second), so an early Ctrl-C too ends with one line.
 """
 
 import argparse
+import contextlib
 import importlib
 import inspect
+import signal
 import sys
 import time
 from pathlib import Path
 
-from mpi4py import MPI
+from fenicsvoid import cases, scratch
 
-from fenicsvoid import cases, output
-
-SCENE_MODULES = {"jeffery": "fenicsvoid.jeffery.scene",
-                 "orientation": "fenicsvoid.orientation.scene",
-                 "fibre": "fenicsvoid.fibre.scene",
-                 "microct": "fenicsvoid.microct.scene",
-                 "rve": "fenicsvoid.homogenization.scene",
-                 "deposition": "fenicsvoid.deposition.scene",
-                 "multiscale": "fenicsvoid.coupling.scene"}
-"""Scene name → module exposing ``run(case, comm) -> Result``."""
+SCENE_MODULES = {scene: cases.scene_module_name(scene) for scene in cases.SCENES}
+"""Scene name → module exposing ``run(case, comm) -> Result`` (from :data:`cases.SCENES`)."""
 
 
 def _cmd_cases(args):
@@ -41,57 +56,165 @@ def _cmd_check(args):
     return 0
 
 
-def run_case(case, out, comm):
-    """Run a validated case and write its results folder (rank 0).
+class PeerFailure(Exception):
+    """A bug on rank 0 while the other ranks waited: its traceback is shown on rank 0."""
+
+
+def _on_root(comm, work, *, os_error):
+    """Run ``work()`` on rank 0 and hand its outcome to every rank (no rank left waiting).
+
+    Args:
+        comm: MPI communicator.
+        work: callable without arguments, run on rank 0.
+        os_error: maps an ``OSError`` of ``work`` to the exception every rank raises.
+
+    Returns:
+        What ``work`` returned (on every rank).
+
+    Raises:
+        DestinationError: on every rank, if ``work`` raised it.
+        RuntimeError: on every rank, if ``work`` raised one.
+        Exception: ``os_error(exc)`` on every rank for an ``OSError``; for any other exception
+            (a bug) the exception itself on rank 0 and :class:`PeerFailure` on the others.
+    """
+    from fenicsvoid import output
+
+    payload, failure = None, None
+    if comm.rank == 0:
+        try:
+            payload = ("ok", work())
+        except output.DestinationError as exc:
+            payload = ("destination", (exc.out, exc.expected, exc.found))
+        except OSError as exc:
+            payload = ("os", exc)
+        except RuntimeError as exc:
+            payload = ("runtime", str(exc))
+        except Exception as exc:  # a bug: the others must not wait for a broadcast
+            failure = exc
+            payload = ("bug", f"{type(exc).__name__}: {exc}")
+    status, value = comm.bcast(payload, root=0)
+    if status == "ok":
+        return value
+    if status == "destination":
+        raise output.DestinationError(*value)
+    if status == "os":
+        raise os_error(value)
+    if status == "runtime":
+        raise RuntimeError(value)
+    if failure is not None:
+        raise failure
+    raise PeerFailure(f"rank 0 failed: {value}")
+
+
+def run_case(case, out, comm, *, force=False, banner=None):
+    """Run a validated case and write its results folder (rank 0 writes).
+
+    The destination is checked and the scratch folder created beside it before the scene runs;
+    the scratch folder is removed on every exit (exceptions, SIGINT/SIGTERM under
+    :func:`fenicsvoid.scratch.handle_signals`), without an MPI call on the way out: by rank 0,
+    and by any rank interrupted while the scene computes (rank 0 may then be waiting for it in
+    a collective, to be killed there by ``mpirun``).
 
     Args:
         case: a :class:`fenicsvoid.cases.Case`.
-        out: destination folder.
+        out: destination folder (:func:`fenicsvoid.output.check_destination`).
         comm: MPI communicator the scene runs on.
+        force: replace an earlier results folder that has no marker.
+        banner: a line printed (rank 0) once the destination is accepted.
 
     Returns:
         The summary dict (on every rank).
+
+    Raises:
+        DestinationError: ``out`` is refused, before any computation (on every rank).
+        RuntimeError: the scene failed, or the results could not be written (on every rank).
     """
-    scene = importlib.import_module(SCENE_MODULES[case.scene])
-    start = time.perf_counter()
-    # a scene whose run() takes ``out`` keeps its scratch files next to the results folder
-    extra = {"out": out} if "out" in inspect.signature(scene.run).parameters else {}
-    result = scene.run(case, comm, **extra)
-    wall = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
-    doc = output.summary(case, result.results, result.units, wall_time=wall, notes=result.notes)
-    error = None
-    if comm.rank == 0:
-        try:
-            with output.ResultsFolder(out) as folder:
+    from mpi4py import MPI
+
+    from fenicsvoid import output
+
+    run_scratch = None
+
+    def prepare():
+        nonlocal run_scratch
+        dest = output.check_destination(out, case_file=case.path, force=force)
+        scratch.remove_stale(dest)
+        run_scratch = scratch.Scratch(dest)
+        return str(run_scratch.path), [str(p) for p in run_scratch.created_parents]
+
+    def unwritable(exc):
+        return output.DestinationError(out, "a destination whose parent can be written",
+                                       f"{exc.filename}: {exc.strerror}")
+
+    committed = computing = False
+    try:
+        # Every rank must know the scratch folder before rank 0 goes on without it: rank 0
+        # creates it only once all ranks are here, and signals wait until each rank holds it.
+        with scratch.uninterrupted():
+            comm.barrier()
+            path, created = _on_root(comm, prepare, os_error=unwritable)
+            path = Path(path)
+            computing = True  # until every rank has left the scene: the allreduce below
+        if banner is not None and comm.rank == 0:
+            print(banner, flush=True)
+        scene = importlib.import_module(SCENE_MODULES[case.scene])
+        start = time.perf_counter()
+        # scenes that write files collectively (fields) keep them in the run's scratch folder
+        extra = {"scratch": path} if "scratch" in inspect.signature(scene.run).parameters else {}
+        result = scene.run(case, comm, **extra)
+        wall = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+        computing = False
+        doc = output.summary(case, result.results, result.units, wall_time=wall,
+                             notes=result.notes)
+
+        def write():
+            with output.ResultsFolder(out, scratch=path, scene=case.scene,
+                                      case_file=case.path, force=force) as folder:
                 result.write(folder)
                 folder.write_json("summary.json", doc)
-        except Exception as exc:  # report on every rank, then fail everywhere
-            error = f"{type(exc).__name__}: {exc}"
-    error = comm.bcast(error, root=0)
-    if error is not None:
-        raise RuntimeError(f"writing the results to {out} failed: {error}")
+
+        def failed(exc):
+            return RuntimeError(f"writing the results to {out} failed: {exc}")
+
+        _on_root(comm, write, os_error=failed)
+        committed = True
+    except BaseException:
+        if comm.rank > 0 and computing and scratch.signal_received() is not None:
+            # rank 0 may wait in a collective for this rank and be killed there: remove its
+            # folder from here too (before that allreduce rank 0 neither stages nor commits)
+            with scratch.uninterrupted():
+                scratch.remove_folder(path, created, success=False)
+        raise
+    finally:
+        if run_scratch is not None:  # rank 0; no collective here (signal path)
+            with scratch.uninterrupted():
+                run_scratch.remove(success=committed)
     return doc
 
 
 def _cmd_run(args):
+    from mpi4py import MPI
+
+    scratch.import_gmsh()  # before a scene does, so that Ctrl-C stays handled (scratch.py)
     case = cases.load_case(args.case)
     comm = MPI.COMM_WORLD
     out = Path(args.out) if args.out else Path("results") / Path(args.case).stem
-    if comm.rank == 0:
-        print(f"fenicsvoid: {case.scene} — {case.title or Path(args.case).name}", flush=True)
-    doc = run_case(case, out, comm)
+    doc = run_case(case, out, comm, force=args.force,
+                   banner=f"fenicsvoid: {case.scene} — {case.title or Path(args.case).name}")
     if comm.rank == 0:
         print(f"fenicsvoid: done in {doc['wall_time']:.2f} s; results in {out}/", flush=True)
     return 0
 
 
 def main(argv=None):
-    """Entry point of the ``fenicsvoid`` command."""
+    """Entry point of the ``fenicsvoid`` command (returns the exit status, module docstring)."""
     parser = argparse.ArgumentParser(prog="fenicsvoid", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run a case file")
     p.add_argument("case", help="case file (TOML)")
     p.add_argument("--out", help="results folder (default results/<case name>)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an earlier results folder that has no marker")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("cases", help="list the bundled case files")
     p.set_defaults(func=_cmd_cases)
@@ -100,13 +223,52 @@ def main(argv=None):
     p.set_defaults(func=_cmd_check)
     args = parser.parse_args(argv)
     try:
+        with scratch.handle_signals():
+            status = _dispatch(args)
+    except BaseException as err:
+        signum = scratch.signal_received()
+        if signum is None and isinstance(err, KeyboardInterrupt):
+            signum = signal.SIGINT  # a Ctrl-C before the handlers were installed
+        if signum is None:
+            raise  # a bug: its traceback, exit status 1
+        _say("interrupted" if signum == signal.SIGINT else "interrupted by SIGTERM")
+        return 128 + signum
+    if scratch.signal_received() is not None:  # swallowed by a library on the way
+        _say("interrupted" if scratch.signal_received() == signal.SIGINT
+             else "interrupted by SIGTERM")
+        return 128 + scratch.signal_received()
+    return status
+
+
+def _dispatch(args):
+    """Run a command; the exit status of an expected failure, after its one line."""
+    from mpi4py import MPI  # noqa: F401  (MPI_Init once Ctrl-C is handled)
+
+    from fenicsvoid import output
+
+    try:
         return args.func(args)
-    except cases.CaseError as err:
-        print(f"fenicsvoid: error: {err}", file=sys.stderr)
+    except (cases.CaseError, output.DestinationError, RuntimeError, PeerFailure) as err:
+        if scratch.signal_received() is not None:
+            raise  # a signal a library turned into this on its way out
+        if isinstance(err, PeerFailure):
+            return 1
+        if isinstance(err, RuntimeError):
+            _say(f"run failed: {err}")
+            return 3
+        _say(f"error: {err}")
         return 2
-    except RuntimeError as err:
-        print(f"fenicsvoid: run failed: {err}", file=sys.stderr)
-        return 1
+
+
+def _say(message):
+    """One line on stderr, from rank 0 only (no MPI call: this runs in signal paths too)."""
+    rank = 0
+    mpi = sys.modules.get("mpi4py.MPI")
+    if mpi is not None:
+        with contextlib.suppress(Exception):
+            rank = mpi.COMM_WORLD.rank
+    if rank == 0:
+        print(f"fenicsvoid: {message}", file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":

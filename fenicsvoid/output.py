@@ -1,10 +1,27 @@
 # SPDX-License-Identifier: MIT
-"""Results folders: written to a temporary sibling and moved into place only on success.
+"""Results folders: staged in the run's scratch folder, moved into place only on success.
 
 A run produces ``summary.json`` (the case echoed, the versions used, the wall time and every
 result with its unit), CSV histories and figures. :class:`ResultsFolder` is a context manager:
-files go to a hidden temporary folder next to the destination; on a clean exit it replaces the
-destination in one rename, on an exception it is deleted and the destination is left as it was.
+files go to a staging folder inside a hidden scratch folder beside the destination
+(:mod:`fenicsvoid.scratch`); on a clean exit it replaces the destination by renames, on an
+exception the staging folder is deleted and the destination is left as it was.
+
+What a destination may be (:func:`check_destination`; ``--out`` of ``fenicsvoid run``):
+
+* a new path (missing parents are created, as ``mkdir -p``), or an empty folder;
+* a results folder fenicsvoid wrote: it holds the marker :data:`MARKER` (JSON: fenicsvoid
+  version, scene, case file and the manifest of every file and folder written) and nothing
+  outside that manifest. A file added later is the user's: the folder is refused, naming it.
+  Files are recognised by name: a manifest file the user edited is replaced;
+* with ``force``, an earlier results folder without a marker (it holds a ``summary.json`` with
+  a ``"scene"`` key, as written before the marker existed).
+
+Anything else is refused before any computation (:class:`DestinationError`): the working
+folder or any parent of it, the folder holding the case file or any parent of it, the case
+file itself, a folder of the user's that is not empty, a file, and a symbolic link to any of
+these or to nothing. A symbolic link to an acceptable folder is followed: the folder it points to
+is replaced and the link kept.
 
 JSON has no infinities or NaN: non-finite numbers are written as ``null`` in results and as the
 strings ``"inf"``/``"-inf"`` in the echoed case (where ``inf`` is a legal TOML value).
@@ -16,7 +33,6 @@ import math
 import os
 import platform
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -88,43 +104,245 @@ def package_versions():
     return versions
 
 
+MARKER = ".fenicsvoid-results"
+"""Marker file of a results folder written by fenicsvoid (JSON with the manifest)."""
+
+EXPECTED = "a new folder, an empty folder or a results folder written by fenicsvoid"
+
+
+class DestinationError(ValueError):
+    """A results destination fenicsvoid must not write to (``fenicsvoid run`` exits with 2).
+
+    Args:
+        out: the destination as given.
+        expected: what a destination must be.
+        found: what it is.
+    """
+
+    def __init__(self, out, expected, found):
+        self.out, self.expected, self.found = str(out), expected, found
+        super().__init__(f"--out {out}: expected {expected}, found {found}")
+
+
+def _listing(names, limit=3):
+    names = sorted(names)
+    shown = ", ".join(names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
+
+def _entries(folder):
+    """Relative paths under ``folder`` (folders end in ``/``), symbolic links not followed."""
+    stack = [(Path(folder), "")]
+    while stack:
+        path, prefix = stack.pop()
+        with os.scandir(path) as it:
+            for entry in it:
+                rel = prefix + entry.name
+                if entry.is_dir(follow_symlinks=False):
+                    yield rel + "/"
+                    stack.append((Path(entry.path), rel + "/"))
+                else:
+                    yield rel
+
+
+def read_marker(folder):
+    """The marker of a results folder fenicsvoid wrote (dict), or None if it has none."""
+    try:
+        marker = json.loads((Path(folder) / MARKER).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if (not isinstance(marker, dict) or not isinstance(marker.get("files"), list)
+            or not all(isinstance(f, str) for f in marker["files"])):
+        return None
+    return marker
+
+
+def _earlier_summary(folder):
+    """True if ``folder/summary.json`` is a fenicsvoid summary (a JSON object with "scene")."""
+    try:
+        doc = json.loads((Path(folder) / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and "scene" in doc
+
+
+def _protected(dest, case_file):
+    """What ``dest`` is if it is a folder a run must never replace, else None."""
+    try:
+        cwd = Path.cwd().resolve()
+    except OSError:
+        cwd = None
+    if cwd is not None:
+        if dest == cwd:
+            return f"the working folder {cwd}"
+        if dest in cwd.parents:
+            return f"{dest}, a parent of the working folder {cwd}"
+    if case_file is not None and Path(case_file).exists():
+        case_file = Path(case_file).resolve()
+        if dest == case_file:
+            return f"the case file {case_file}"
+        if dest == case_file.parent:
+            return f"the folder holding the case file ({dest})"
+        if dest in case_file.parent.parents:
+            return f"{dest}, a parent of the folder holding the case file {case_file}"
+    return None
+
+
+def check_destination(out, *, case_file=None, force=False):
+    """Check that a run may write its results folder at ``out`` (nothing is written).
+
+    Args:
+        out: the destination as given (``--out``).
+        case_file: the case file of the run (its folder and the parents are refused).
+        force: also replace an earlier results folder without a marker.
+
+    Returns:
+        The destination with symbolic links resolved (the folder that will be replaced).
+
+    Raises:
+        DestinationError: the destination is one of those refused (module docstring).
+    """
+    raw = Path(out)
+    link = raw.is_symlink()
+    dest = raw.resolve()
+    via = "a symbolic link to " if link else ""
+    if link and not dest.exists():
+        raise DestinationError(out, EXPECTED, f"a symbolic link to the missing {dest}")
+    what = _protected(dest, case_file)
+    if what is not None:
+        raise DestinationError(out, EXPECTED, via + what)
+    if not dest.exists():
+        return dest
+    if not dest.is_dir():
+        raise DestinationError(out, EXPECTED, f"{via}a file ({dest})")
+    try:
+        if next(_entries(dest), None) is None:
+            return dest
+        marker = read_marker(dest)
+        entries = set(_entries(dest)) if marker is not None else set()
+    except OSError as err:
+        raise DestinationError(out, "a folder that can be read",
+                               f"{via}{err.filename}: {err.strerror}") from None
+    if marker is not None:
+        foreign = entries - set(marker["files"]) - {MARKER}
+        if foreign:
+            raise DestinationError(
+                out, "a results folder holding only the files fenicsvoid wrote there",
+                f"{via}{_listing(foreign)} added to it (not written by fenicsvoid: move "
+                f"{'it' if len(foreign) == 1 else 'them'} away or choose another --out)")
+    elif _earlier_summary(dest):
+        if not force:
+            raise DestinationError(
+                out, f"{EXPECTED} (one carries the marker {MARKER})",
+                f"{via}an earlier results folder without a marker: replace it with --force")
+    else:
+        names = [e.name + ("/" if e.is_dir(follow_symlinks=False) else "")
+                 for e in os.scandir(dest)]
+        raise DestinationError(out, EXPECTED,
+                               f"{via}a folder that fenicsvoid did not write, holding "
+                               f"{_listing(names)}")
+    if not os.access(dest, os.W_OK | os.X_OK):
+        raise DestinationError(out, "a results folder that can be replaced",
+                               f"{via}a folder without write permission ({dest})")
+    return dest
+
+
 class ResultsFolder:
-    """A destination folder filled atomically.
+    """A destination folder filled atomically, never over anything fenicsvoid did not write.
+
+    The destination is checked (:func:`check_destination`) on entry and again just before the
+    swap; the files are staged in ``results/`` of the scratch folder; on success the marker is
+    written, the old folder (if any) is moved into the scratch folder and the staged one renamed
+    into place, with SIGINT/SIGTERM held (:func:`fenicsvoid.scratch.uninterrupted`).
 
     Args:
         destination: the folder the results end up in (created or replaced).
+        scratch: the run's scratch folder (the CLI's); None makes one beside the destination and
+            removes it at the end.
+        scene: scene name, recorded in the marker.
+        case_file: the case file, recorded in the marker; its folder is refused.
+        force: replace an earlier results folder without a marker.
+
+    Raises:
+        DestinationError: on entry or at the swap, for a destination that is refused.
 
     Example:
         >>> with ResultsFolder("results/run") as out:   # doctest: +SKIP
-        ...     out.write_summary({...})
+        ...     out.write_json("summary.json", {...})
     """
 
-    def __init__(self, destination):
+    def __init__(self, destination, *, scratch=None, scene=None, case_file=None, force=False):
+        self.out = destination
         self.destination = Path(destination).resolve()
+        self.scratch = None if scratch is None else Path(scratch)
+        self.scene, self.case_file, self.force = scene, case_file, force
         self.path = None
+        self._own = None
+
+    def _check(self):
+        return check_destination(self.out, case_file=self.case_file, force=self.force)
 
     def __enter__(self):
-        self.destination.parent.mkdir(parents=True, exist_ok=True)
-        self.path = Path(tempfile.mkdtemp(prefix=f".{self.destination.name}.",
-                                          dir=self.destination.parent))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(self.path, 0o777 & ~umask)  # mkdtemp makes it private; results are not
+        from fenicsvoid import scratch
+
+        self.destination = self._check()
+        base = self.scratch
+        if base is None:
+            try:
+                self._own = scratch.Scratch(self.destination)
+            except OSError as err:
+                raise DestinationError(self.out, "a destination whose parent can be written",
+                                       f"{err.filename}: {err.strerror}") from None
+            base = self._own.path
+        self.path = base / "results"
+        self.path.mkdir()
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            shutil.rmtree(self.path, ignore_errors=True)
-            return False
-        old = None
-        if self.destination.exists():
-            old = self.destination.with_name(f".{self.destination.name}.old.{os.getpid()}")
-            os.replace(self.destination, old)
-        os.replace(self.path, self.destination)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-        self.path = self.destination
+        committed = False
+        try:
+            if exc_type is None:
+                self._commit()
+                committed = True
+        finally:
+            if not committed and self.path is not None:
+                shutil.rmtree(self.path, ignore_errors=True)
+            if self._own is not None:
+                self._own.remove(success=committed)
         return False
+
+    def manifest(self):
+        """Every file and folder staged so far (relative, folders ending in ``/``), sorted."""
+        return sorted(set(_entries(self.path)) - {MARKER})
+
+    def _commit(self):
+        import fenicsvoid
+        from fenicsvoid import scratch
+
+        marker = {"fenicsvoid": fenicsvoid.__version__, "scene": self.scene,
+                  "case_file": None if self.case_file is None else
+                  str(Path(self.case_file).resolve() if Path(self.case_file).exists()
+                      else self.case_file),
+                  "files": self.manifest()}
+        with open(self.path / MARKER, "w", encoding="utf-8") as f:
+            json.dump(marker, f, indent=2)
+            f.write("\n")
+        dest = self._check()  # the user may have added a file since the run started
+        old = self.path.parent / "old"
+        scratch.check_interrupted()  # a signal a library swallowed: no commit after it
+        with scratch.uninterrupted():
+            moved = False
+            if dest.exists():
+                os.rename(dest, old)
+                moved = True
+            try:
+                os.rename(self.path, dest)
+            except OSError:
+                if moved:
+                    os.rename(old, dest)
+                raise
+        shutil.rmtree(old, ignore_errors=True)
+        self.path = dest
 
     def file(self, name):
         """Path of a file inside the (temporary) folder."""

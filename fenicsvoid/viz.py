@@ -6,7 +6,9 @@ VTK's OpenGL stack and dolfinx's libraries do not share one process safely (rend
 it. So a picture is drawn by ``python -m fenicsvoid.viz DATA.npz OUT.png`` in a clean
 interpreter — off-screen (OSMesa/EGL, PyPI's VTK) or, for a VTK built for X only (Debian's),
 under ``xvfb-run``. :func:`render_surface` returns False when both fail (or pyvista is not
-installed), and the caller draws a matplotlib fallback.
+installed), and the caller draws a matplotlib fallback. The arrays reach the child in a
+hidden temporary folder beside the picture (inside the staged results folder of a run, so a
+killed run leaves nothing behind; not the system temporary folder).
 """
 
 import os
@@ -34,7 +36,8 @@ def run_in_child(module, arrays, path, *, timeout=120):
     Returns:
         True if the PNG was written, False if every attempt failed (e.g. pyvista missing).
     """
-    with tempfile.TemporaryDirectory() as tmp:
+    # the data file sits beside the picture (a results folder being staged), never in /tmp
+    with tempfile.TemporaryDirectory(prefix=".fenicsvoid-viz.", dir=Path(path).parent) as tmp:
         data = Path(tmp) / "data.npz"
         np.savez_compressed(data, **{k: np.asarray(v) for k, v in arrays.items()})
         env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}

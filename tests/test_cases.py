@@ -94,6 +94,9 @@ def test_bad_case_exits_2_with_one_message_and_writes_nothing(name, tmp_path, ca
     err = capsys.readouterr().err.strip()
     _, key, found = BAD[name]
     assert status == 2
+    if MPI.COMM_WORLD.rank > 0:  # the message comes from rank 0 alone
+        assert err == ""
+        return
     assert len(err.splitlines()) == 1, err
     assert str(case_file) in err and key in err and "expected" in err and found in err, err
     assert not out.exists()

@@ -142,7 +142,10 @@ def test_bad_case_exits_2(laminate_case, mutation, key, capsys):
     status = cli.main(["run", str(bad), "--out", str(out)])
     assert status == 2
     err = capsys.readouterr().err
-    assert key in err and str(bad) in err
+    if MPI.COMM_WORLD.rank == 0:  # rank 0 prints the one line; the others stay silent
+        assert key in err and str(bad) in err and err.count("\n") == 1
+    else:
+        assert err == ""
     assert not out.exists()
 
 

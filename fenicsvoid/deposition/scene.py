@@ -35,12 +35,14 @@ Choices the spec leaves open:
 * The power-law regularisation: ``[fluid] regularisation`` is relative to 10·U_in/W_in, so the
   default 1e-3 gives γ̇_ε = 1e-2 U_in/W_in (spec §1.6).
 * Fields (``[output] fields``): velocity (m/s), pressure (Pa), shear rate (1/s) and viscosity
-  (Pa·s) at the vertices (P1), coordinates in m, in ``fields.xdmf``.
+  (Pa·s) at the vertices (P1), coordinates in m, in ``fields.xdmf``; written (collectively)
+  into ``scratch`` (the run's scratch folder beside the results folder,
+  :mod:`fenicsvoid.scratch`; from Python without one, a private temporary folder removed with
+  the result) and moved into the results folder by rank 0.
 """
 
 import dataclasses
 import shutil
-import tempfile
 from pathlib import Path
 
 from mpi4py import MPI
@@ -48,6 +50,7 @@ from mpi4py import MPI
 import numpy as np
 
 from fenicsvoid import compat, output
+from fenicsvoid import scratch as run_scratch
 from fenicsvoid.deposition import fields, free_surface, geometry, problems
 
 __all__ = ["Result", "Solution", "build", "macro_flow", "run", "solve", "summary_results"]
@@ -306,8 +309,15 @@ def _grid(sol, n=(120, 90)):
     return xs, ys, uv[:, 0].reshape(X.shape), uv[:, 1].reshape(X.shape)
 
 
-def run(case, comm):
+def run(case, comm, scratch=None):
     """Run a deposition case (collective over ``comm``; rank 0 writes).
+
+    Args:
+        case: validated :class:`fenicsvoid.cases.Case` with ``scene = "deposition"``.
+        comm: MPI communicator.
+        scratch: folder for the field files until :meth:`Result.write` moves them (the same
+            path on every rank; the CLI's scratch folder). None: a private temporary folder,
+            removed when the result is.
 
     Returns:
         :class:`Result`.
@@ -330,11 +340,15 @@ def run(case, comm):
                       "surfaces": [s.points for s in sol.surfaces],
                       "nozzle": dataclasses.asdict(sol.nozzle), "law": sol.flow.law,
                       "inlet_speed": sol.inlet_speed, "model": case.fluid.model}
-    field_dir = None
+    field_dir, private = None, False
     if case.output.fields:
-        field_dir = comm.bcast(tempfile.mkdtemp(prefix="fenicsvoid_fields_")
-                               if comm.rank == 0 else None, root=0)
-        _write_fields(sol.flow.mesh, funcs, p0, field_dir)
+        field_dir, private = run_scratch.field_folder(comm, scratch)
+        try:
+            _write_fields(sol.flow.mesh, funcs, p0, field_dir)
+        except BaseException:
+            if private and comm.rank == 0:
+                shutil.rmtree(field_dir, ignore_errors=True)
+            raise
     notes = [f"geometry (mm): {dataclasses.asdict(sol.nozzle)} (spec 07 §9.5 preset L defaults "
              "unless set; not from the source papers)",
              "lengths in the solver are mm; results are SI"]
@@ -351,8 +365,11 @@ def run(case, comm):
                  "line: max_shear_rate grows under refinement (spec 07 §1.7); "
                  "max_shear_rate_outside_corners excludes r < D/20 around them")
     units = {k: UNITS[k] for k in res}
-    return Result(output._plain(res), units, notes, sol.history.as_columns(), figure,
-                  field_dir, sol)
+    result = Result(output._plain(res), units, notes, sol.history.as_columns(), figure,
+                    None if field_dir is None else str(field_dir), sol)
+    if private:
+        run_scratch.remove_with(result, field_dir, comm)
+    return result
 
 
 def _write_fields(mesh, funcs, p0, directory):
