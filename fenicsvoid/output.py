@@ -28,11 +28,13 @@ strings ``"inf"``/``"-inf"`` in the echoed case (where ``inf`` is a legal TOML v
 """
 
 import csv
+import dataclasses
 import json
 import math
 import os
 import platform
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -108,6 +110,32 @@ MARKER = ".fenicsvoid-results"
 """Marker file of a results folder written by fenicsvoid (JSON with the manifest)."""
 
 EXPECTED = "a new folder, an empty folder or a results folder written by fenicsvoid"
+
+
+@dataclasses.dataclass
+class Result:
+    """What every scene's ``run(case, comm)`` returns (DESIGN.md: one result type).
+
+    Attributes:
+        results: result name → value, the keys of ``summary.json`` (the public contract).
+        units: result name → unit string ("" for dimensionless); every result has one.
+        notes: remarks on how the case was read or solved, for ``summary.json``.
+        data: what the scene's writer needs besides the results (histories, figure data,
+            field folders, solver objects), by name; also read by Python drivers and tests.
+        writer: ``writer(folder, result)`` writes the scene's files (CSV, figures, fields)
+            into a :class:`ResultsFolder` on rank 0; None writes only ``summary.json``.
+    """
+
+    results: dict
+    units: dict
+    notes: list
+    data: dict = dataclasses.field(default_factory=dict)
+    writer: Callable | None = None
+
+    def write(self, folder):
+        """Write the scene's files into ``folder`` (a :class:`ResultsFolder`, rank 0)."""
+        if self.writer is not None:
+            self.writer(folder, self)
 
 
 class DestinationError(ValueError):

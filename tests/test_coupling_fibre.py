@@ -178,7 +178,7 @@ def test_shear_thinning_homogeneous_streamline_is_the_fibre_scene_run():
     assert np.mean(line.gamma_dot) == pytest.approx(1.0, rel=1e-12)   # γ̇_ref = the scene's γ̇_c
     stride = int(round(0.5 / (line.t[1] - line.t[0])))                 # the scene's dt = 0.5
     hist = fea.along_streamline_gnf(line, law, theta0=[0.4], stride=stride)
-    h = ref.history
+    h = ref.data["history"]
     np.testing.assert_allclose(hist.t, h["t"], rtol=1e-12, atol=1e-12)
     # torque tolerance 1e-8 μ γ̇ a² on both runs: θ' agrees to ~1e-8, θ to ~1e-8 after the steps
     np.testing.assert_allclose(hist.theta[0], h["phi"], atol=1e-7)

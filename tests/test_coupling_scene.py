@@ -45,7 +45,7 @@ def test_summary_contract(result):
     # the overall minimum at a tip (spec 07 §4, L4408) — except for θ0 = ±π/2: in this pure
     # extension u = (εx, −εy) those fibres sit on the unstable fixed point θ = π/2 (θ' = −κε sin 2θ)
     # and their minimum stays on the flanks, which face the stretching direction
-    f = result.figure
+    f = result.data["figure"]
     for h in f["jeffery"] + list(f["fea"].values()):
         for e in pb.extremes(h, f["by_label"][h.label]):
             assert e["tip_min"] == (abs(e["theta0"]) < 0.5 * np.pi - 1e-12)
@@ -55,7 +55,7 @@ def test_summary_contract(result):
 
 def test_confinement_exacerbates_pressure(result):
     """FEA at m = 4 vs the dilute Jeffery path: larger |ΔP_min| (dissertation L4586)."""
-    f = result.figure
+    f = result.data["figure"]
     jef = {h.label: h for h in f["jeffery"]}
     for label, h in f["fea"].items():
         assert h.dp_min.min() < jef[label].dp_min.min() < 0
@@ -90,7 +90,7 @@ def test_corner_flags(result):
     assert r["corner_points"] == [] and r["corner_flagged_streamlines"] == []
     assert r["global_p_fibre_min_outside_corners"] == r["global_p_fibre_min"]
     assert r["global_min_in_corner"] is False
-    f = result.figure
+    f = result.data["figure"]
     h = next(h for h in f["jeffery"] if h.label == "psi1")
     line = f["by_label"]["psi1"]
     plain = pb.streamline_summary(h, line)

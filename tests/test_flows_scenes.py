@@ -104,6 +104,25 @@ def _jeffery(flow, *, shape="spheroid", angles=START, t_end=12.0, n_steps=None):
     return jeffery_scene.run(cases.parse_case(data), COMM)
 
 
+@pytest.mark.parametrize("flow_type", ["UA", "BA", "TA"])
+def test_jeffery_automatic_run_length_from_a_fixed_line(flow_type):
+    """``t_end = 0`` from the default start along X2, which is on a fixed line of UA and BA
+    (p = e2 is an eigenvector of Γ, Ξ = 0: ṗ = κ(Γp − (p·Γp)p) = 0) and at rest in TA (Γ = 0).
+
+    The stall time is then 0, and the automatic run length is 10 units of strain (1 s at rest):
+    the orientation must stay e2 to rounding over the whole run.
+    """
+    data = {"scene": "jeffery", "flow": _named(flow_type),
+            "particle": {"aspect_ratio": R_E}, "jeffery": {"optimise": False},
+            "output": {"figures": False}}
+    run = jeffery_scene.run(cases.parse_case(data), COMM)
+    t = run.data["history"]["t"]
+    rate = kinematics.scalar_rate(_deviatoric(_named(flow_type)))
+    assert t[-1] == pytest.approx(10.0 / rate if rate > 0 else 1.0, rel=1e-12)
+    p = kinematics.direction(run.data["history"]["phi"], run.data["history"]["theta"])
+    np.testing.assert_allclose(np.abs(p[:, 1]), 1.0, atol=1e-12)
+
+
 def _period_5_80(L, kappa=KAPPA):
     """Full period ``4π/(kκγ̇)``, ``k = sqrt(1/κ² − D² − 1)``, ``D = (ε̇2 − ε̇3)/γ̇`` (5.74, 5.80)."""
     gamma = L[2, 1]
@@ -159,7 +178,7 @@ def test_jeffery_uniaxial_stalls_on_the_stretching_axis():
     assert rates[-1] > rates[-2]
     assert res["regime"] == "stall"
     assert abs(np.dot(res["stable_direction"], stretch)) == pytest.approx(1.0, abs=1e-12)
-    p_end = kinematics.direction(run.history["phi"][-1], run.history["theta"][-1])
+    p_end = kinematics.direction(run.data["history"]["phi"][-1], run.data["history"]["theta"][-1])
     assert abs(np.dot(p_end, stretch)) == pytest.approx(1.0, abs=1e-12)
     assert math.remainder(res["stall_angle"] - math.pi / 2, math.pi) == pytest.approx(0, abs=1e-12)
 
@@ -173,8 +192,8 @@ def test_jeffery_biaxial_flattens_into_the_stretching_plane():
     """
     run = _jeffery(_named("BA"), n_steps=20)
     assert run.results["regime"] == "stall" and run.results["stable_direction"] is None
-    np.testing.assert_allclose(run.history["phi"], START[0], atol=1e-14)
-    assert abs(math.cos(run.history["theta"][-1])) < 1e-12
+    np.testing.assert_allclose(run.data["history"]["phi"], START[0], atol=1e-14)
+    assert abs(math.cos(run.data["history"]["theta"][-1])) < 1e-12
 
 
 def test_jeffery_sta_is_ss_normalised_by_the_full_rate():
@@ -183,9 +202,11 @@ def test_jeffery_sta_is_ss_normalised_by_the_full_rate():
     assert sta.results["shear_rate_c"] == pytest.approx(math.sqrt(7.0), rel=1e-15)
     assert ss.results["shear_rate_c"] == 1.0
     for key in ("phi", "theta", "psi", "p_tip", "p_min", "p_max"):
-        np.testing.assert_allclose(sta.history[key], ss.history[key], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(sta.data["history"][key], ss.data["history"][key],
+                                   rtol=1e-12, atol=1e-12)
     for key in ("pbar_tip", "pbar_min", "pbar_max"):
-        np.testing.assert_allclose(sta.history[key] * math.sqrt(7.0), ss.history[key],
+        np.testing.assert_allclose(sta.data["history"][key] * math.sqrt(7.0),
+                                   ss.data["history"][key],
                                    rtol=1e-12, atol=1e-12)
     assert any("STA is not trace-free" in n for n in sta.notes)
 
@@ -196,7 +217,7 @@ def test_jeffery_custom_equals_named(flow_type):
     custom = _jeffery(_custom(kinematics.velocity_gradient(flow_type)), n_steps=20)
     # the same L array through the same code: equal but for rounding
     _assert_same(named.results, custom.results, rtol=1e-12, atol=1e-13)
-    _assert_same(named.history, custom.history, rtol=1e-12, atol=1e-13)
+    _assert_same(named.data["history"], custom.data["history"], rtol=1e-12, atol=1e-13)
 
 
 def test_jeffery_custom_rotation_strain_mix_follows_the_ode():
@@ -212,10 +233,10 @@ def test_jeffery_custom_rotation_strain_mix_follows_the_ode():
     def rhs(_, p):
         return M @ p - (p @ M @ p) * p
 
-    t = run.history["t"]
+    t = run.data["history"]["t"]
     ref = solve_ivp(rhs, (0.0, t[-1]), kinematics.direction(START[0], START[1]),
                     method="DOP853", t_eval=t, rtol=1e-13, atol=1e-13)
-    p = kinematics.direction(run.history["phi"], run.history["theta"])
+    p = kinematics.direction(run.data["history"]["phi"], run.data["history"]["theta"])
     np.testing.assert_allclose(p, ref.y.T, atol=1e-9)
     assert run.results["regime"] == "stall"
     assert abs(np.dot(run.results["stable_direction"], _stable_eigenvector(M))) == pytest.approx(
@@ -413,7 +434,7 @@ def _spheroid_rate(L, Z, kappa):
 @pytest.mark.parametrize("name", ["SS", "mix2"])
 def test_fibre_2d_rotation_rate_against_jeffery(name):
     flow, run = _fibre_run((name, 2))
-    h = run.history
+    h = run.data["history"]
     L = _deviatoric(flow)
     jeffery = _planar_rate(L, h["phi"])
     diff = np.max(np.abs(h["phi_rate"] - jeffery)) / np.max(np.abs(jeffery))
@@ -428,7 +449,7 @@ def test_fibre_2d_custom_equals_named():
     _, named = _fibre_run(("SS", 2))
     _, custom = _fibre_run(("custom-SS", 2))
     _assert_same(named.results, custom.results, rtol=SAME_RUN, atol=1e-12, skip=TIMINGS)
-    _assert_same(named.history, custom.history, rtol=SAME_RUN, atol=1e-12)
+    _assert_same(named.data["history"], custom.data["history"], rtol=SAME_RUN, atol=1e-12)
 
 
 def test_fibre_2d_sta_is_ss_normalised_by_the_full_rate():
@@ -437,9 +458,11 @@ def test_fibre_2d_sta_is_ss_normalised_by_the_full_rate():
     _, sta = _fibre_run(("STA", 2))
     assert sta.results["shear_rate_c"] == pytest.approx(math.sqrt(7.0), rel=1e-15)
     for key in ("phi", "phi_rate", "p_tip", "p_min", "p_max", "jeffery_phi_rate"):
-        np.testing.assert_allclose(sta.history[key], ss.history[key], rtol=SAME_RUN, atol=1e-12)
+        np.testing.assert_allclose(sta.data["history"][key], ss.data["history"][key],
+                                   rtol=SAME_RUN, atol=1e-12)
     for key in ("pbar_tip", "pbar_min", "pbar_max"):
-        np.testing.assert_allclose(sta.history[key] * math.sqrt(7.0), ss.history[key],
+        np.testing.assert_allclose(sta.data["history"][key] * math.sqrt(7.0),
+                                   ss.data["history"][key],
                                    rtol=SAME_RUN, atol=1e-12)
     assert sta.results["jeffery_rate_difference"] == pytest.approx(
         ss.results["jeffery_rate_difference"], rel=1e-6)
@@ -448,7 +471,7 @@ def test_fibre_2d_sta_is_ss_normalised_by_the_full_rate():
 def test_fibre_2d_ta_is_rest():
     """TA = ε̇I: its deviator is 0, so the ellipse stays and p = p0 (γ̇_c = √6 ε̇ of the full Γ)."""
     _, run = _fibre_run(("TA", 2))
-    res, h = run.results, run.history
+    res, h = run.results, run.data["history"]
     assert res["shear_rate_c"] == pytest.approx(math.sqrt(6.0), rel=1e-15)
     assert not np.any(h["phi_rate"]) and np.all(h["phi"] == PHI0_2D)
     assert res["p_surface_min"] == res["p_surface_max"] == 1e5
@@ -491,7 +514,7 @@ def test_fibre_refuses_a_rigid_rotation(dim):
 def test_fibre_3d_angular_velocity_against_jeffery(name):
     """SUA (ε̇1 ≠ 0, stalls) and a general L: the FEA Ψ̇ against (5.13) at the FEA orientations."""
     flow, run = _fibre_run((name, 3))
-    h = run.history
+    h = run.data["history"]
     Z = kinematics.rotation_matrix(h["phi"], h["theta"], h["psi"])
     kappa = (R_E_3D**2 - 1) / (R_E_3D**2 + 1)
     omega = np.column_stack([h["omega1"], h["omega2"], h["omega3"]])

@@ -98,11 +98,11 @@ def test_failed_write_keeps_previous_results(tmp_path, monkeypatch):
     before = (out / "summary.json").read_text()
     from fenicsvoid.jeffery import scene
 
-    def broken(self, folder):
-        folder.write_csv("history.csv", self.history)
+    def broken(folder, result):
+        folder.write_csv("history.csv", result.data["history"])
         raise OSError("disk full")
 
-    monkeypatch.setattr(scene.Result, "write", broken)
+    monkeypatch.setattr(scene, "_write", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         _run(tmp_path, {**data, "time": {"t_end": 2.0, "dt": 0.1}})
     assert (out / "summary.json").read_text() == before

@@ -74,7 +74,7 @@ from fenicsvoid.coupling import ensemble, fibre_fem, frames
 from fenicsvoid.coupling import pressure_bounds as pb
 from fenicsvoid.coupling import streamlines as sl
 
-__all__ = ["MultiscaleOptions", "Result", "options_from_case", "run", "run_on_flow"]
+__all__ = ["MultiscaleOptions", "options_from_case", "run", "run_on_flow"]
 
 UNITS = {"C_I": "", "domain_factor": "", "domain_factor_fit": "", "theta_FT": "rad",
          "global_p_fibre_min": "Pa", "global_min_streamline": "", "global_min_x": "m",
@@ -155,7 +155,7 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
             the flow has it, else none (nothing flagged).
 
     Returns:
-        :class:`Result`.
+        :class:`fenicsvoid.output.Result`.
 
     Raises:
         RuntimeError: no streamline reached the exit, or a solver failure (on every rank).
@@ -238,7 +238,8 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
     figure = {"lines": done, "jeffery": jef, "fea": fea_hist, "feature": feature,
               "by_label": by_label, "critical_pressure": o.critical_pressure,
               "capillary_width": o.capillary_width}
-    return Result(results, {k: UNITS[k] for k in results}, notes, figure)
+    return output.Result(results, {k: UNITS[k] for k in results}, notes, {"figure": figure},
+                         _write)
 
 
 def options_from_case(case):
@@ -307,137 +308,127 @@ def singular_points(solution):
     return np.vstack([lips, contact]) * 1e-3
 
 
-@dataclasses.dataclass
-class Result:
-    """What :func:`run_on_flow` returns (the scene contract: results, units, notes, write)."""
+def _write(folder, result):
+    """Streamline and feature-bound CSVs, figures and ``report.md`` (rank 0)."""
+    f = result.data["figure"]
+    cols = {k: [] for k in ("id", "t", "x", "y", "u", "v", "p", "gamma_dot", "xi", "s")}
+    for ln in f["lines"]:
+        cols["id"].append(np.full(len(ln.t), ln.id))
+        for key, val in (("t", ln.t), ("x", ln.x[:, 0]), ("y", ln.x[:, 1]),
+                         ("u", ln.u[:, 0]), ("v", ln.u[:, 1]), ("p", ln.p),
+                         ("gamma_dot", ln.gamma_dot), ("xi", ln.xi), ("s", ln.s)):
+            cols[key].append(val)
+    folder.write_csv("streamlines.csv", {k: np.concatenate(v) for k, v in cols.items()})
+    for paper, label in f["feature"].items():
+        hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
+                                           None)
+        if hist is None:
+            continue
+        ln = f["by_label"][label]
+        s = ln.s[hist.index]
+        folder.write_csv(f"bounds_{paper}.csv", {
+            "t": hist.t, "s": s, "x": hist.x[:, 0], "y": hist.x[:, 1],
+            "p_stream": hist.p_stream,
+            "dp_min_mean": hist.dp_min.mean(axis=0),
+            "dp_min_median": np.median(hist.dp_min, axis=0),
+            "dp_min_min": hist.dp_min.min(axis=0), "dp_max_max": hist.dp_max.max(axis=0),
+            "dp_max_mean": hist.dp_max.mean(axis=0)})
+    _figures(folder, result)
+    _report(folder, result)
 
-    results: dict
-    units: dict
-    notes: list
-    figure: dict
+def _figures(folder, result):
+    import matplotlib
 
-    def write(self, folder):
-        """Streamline and feature-bound CSVs, figures and ``report.md`` (rank 0)."""
-        f = self.figure
-        cols = {k: [] for k in ("id", "t", "x", "y", "u", "v", "p", "gamma_dot", "xi", "s")}
-        for ln in f["lines"]:
-            cols["id"].append(np.full(len(ln.t), ln.id))
-            for key, val in (("t", ln.t), ("x", ln.x[:, 0]), ("y", ln.x[:, 1]),
-                             ("u", ln.u[:, 0]), ("v", ln.u[:, 1]), ("p", ln.p),
-                             ("gamma_dot", ln.gamma_dot), ("xi", ln.xi), ("s", ln.s)):
-                cols[key].append(val)
-        folder.write_csv("streamlines.csv", {k: np.concatenate(v) for k, v in cols.items()})
-        for paper, label in f["feature"].items():
-            hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
-                                               None)
-            if hist is None:
-                continue
-            ln = f["by_label"][label]
-            s = ln.s[hist.index]
-            folder.write_csv(f"bounds_{paper}.csv", {
-                "t": hist.t, "s": s, "x": hist.x[:, 0], "y": hist.x[:, 1],
-                "p_stream": hist.p_stream,
-                "dp_min_mean": hist.dp_min.mean(axis=0),
-                "dp_min_median": np.median(hist.dp_min, axis=0),
-                "dp_min_min": hist.dp_min.min(axis=0), "dp_max_max": hist.dp_max.max(axis=0),
-                "dp_max_mean": hist.dp_max.mean(axis=0)})
-        self._figures(folder)
-        self._report(folder)
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-    def _figures(self, folder):
-        import matplotlib
+    f = result.data["figure"]
+    fig, ax = plt.subplots(figsize=(7, 6))
+    for ln in f["lines"]:
+        sc = ax.scatter(ln.x[::5, 0] * 1e3, ln.x[::5, 1] * 1e3, c=ln.p[::5] * 1e-6, s=1,
+                        cmap="viridis")
+    fig.colorbar(sc, ax=ax, label=r"$p_\psi$ (MPa)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title("streamlines")
+    fig.savefig(folder.file("streamlines.png"), dpi=120)
+    plt.close(fig)
+    fig, axes = plt.subplots(len(f["feature"]), 1, figsize=(7, 8), sharex=True)
+    for ax, (paper, label) in zip(np.atleast_1d(axes), f["feature"].items(), strict=True):
+        hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
+                                           None)
+        if hist is None:
+            continue
+        s = f["by_label"][label].s[hist.index] * 1e3
+        for dp, color in ((hist.dp_min, "C0"), (hist.dp_max, "C3")):
+            ax.fill_between(s, dp.min(axis=0) * 1e-6, dp.max(axis=0) * 1e-6, color=color,
+                            alpha=0.25, lw=0)
+            ax.plot(s, dp.mean(axis=0) * 1e-6, color=color, lw=1)
+            ax.plot(s, np.median(dp, axis=0) * 1e-6, color=color, lw=1, ls="--")
+        ax.set_ylabel(r"$\Delta P$ (MPa)")
+        ax.set_title(f"{paper} ({label}, {hist.model}): mean —, median - -, min–max band",
+                     fontsize=9)
+    np.atleast_1d(axes)[-1].set_xlabel("arc length (mm)")
+    fig.tight_layout()
+    fig.savefig(folder.file("pressure_bounds.png"), dpi=120)
+    plt.close(fig)
+    x, frac = pb.risk_map(f["jeffery"], f["lines"], f["critical_pressure"])
+    fig, ax = plt.subplots(figsize=(7, 6))
+    sc = ax.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=frac, s=1, vmin=0, vmax=1, cmap="magma")
+    fig.colorbar(sc, ax=ax, label=f"fraction of fibres with p_tip < {f['critical_pressure']:g}"
+                 " Pa")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_title("void-nucleation risk (Jeffery path)")
+    fig.savefig(folder.file("risk_map.png"), dpi=120)
+    plt.close(fig)
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+def _corner_lines(result):
+    r = result.results
+    if not r.get("corner_points"):
+        return []
+    out = r["global_p_fibre_min_outside_corners"]
+    flagged = r["corner_flagged_streamlines"]
+    return [f"- corner disks (spec 07 §1.7): radius {r['corner_radius'] * 1e3:.4f} mm around "
+            f"{len(r['corner_points'])} singular points (lips, contact point); the global "
+            f"minimum is {'inside' if r['global_min_in_corner'] else 'outside'} a disk "
+            f"({r['global_min_corner_distance'] * 1e3:.4f} mm from the nearest point)",
+            "- global minimum without the flagged nodes: "
+            + ("—" if out is None else
+               f"{out * 1e-6:.3f} MPa on {r['global_min_outside_corners_streamline']} at "
+               f"x = {np.round(r['global_min_outside_corners_x'], 6).tolist()} m "
+               f"({r['global_min_outside_corners_zone']})"),
+            "- streamlines whose minimum lies in a corner disk: "
+            + (", ".join(flagged) if flagged else "none")]
 
-        f = self.figure
-        fig, ax = plt.subplots(figsize=(7, 6))
-        for ln in f["lines"]:
-            sc = ax.scatter(ln.x[::5, 0] * 1e3, ln.x[::5, 1] * 1e3, c=ln.p[::5] * 1e-6, s=1,
-                            cmap="viridis")
-        fig.colorbar(sc, ax=ax, label=r"$p_\psi$ (MPa)")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_title("streamlines")
-        fig.savefig(folder.file("streamlines.png"), dpi=120)
-        plt.close(fig)
-        fig, axes = plt.subplots(len(f["feature"]), 1, figsize=(7, 8), sharex=True)
-        for ax, (paper, label) in zip(np.atleast_1d(axes), f["feature"].items(), strict=True):
-            hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
-                                               None)
-            if hist is None:
-                continue
-            s = f["by_label"][label].s[hist.index] * 1e3
-            for dp, color in ((hist.dp_min, "C0"), (hist.dp_max, "C3")):
-                ax.fill_between(s, dp.min(axis=0) * 1e-6, dp.max(axis=0) * 1e-6, color=color,
-                                alpha=0.25, lw=0)
-                ax.plot(s, dp.mean(axis=0) * 1e-6, color=color, lw=1)
-                ax.plot(s, np.median(dp, axis=0) * 1e-6, color=color, lw=1, ls="--")
-            ax.set_ylabel(r"$\Delta P$ (MPa)")
-            ax.set_title(f"{paper} ({label}, {hist.model}): mean —, median - -, min–max band",
-                         fontsize=9)
-        np.atleast_1d(axes)[-1].set_xlabel("arc length (mm)")
-        fig.tight_layout()
-        fig.savefig(folder.file("pressure_bounds.png"), dpi=120)
-        plt.close(fig)
-        x, frac = pb.risk_map(f["jeffery"], f["lines"], f["critical_pressure"])
-        fig, ax = plt.subplots(figsize=(7, 6))
-        sc = ax.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=frac, s=1, vmin=0, vmax=1, cmap="magma")
-        fig.colorbar(sc, ax=ax, label=f"fraction of fibres with p_tip < {f['critical_pressure']:g}"
-                     " Pa")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_title("void-nucleation risk (Jeffery path)")
-        fig.savefig(folder.file("risk_map.png"), dpi=120)
-        plt.close(fig)
-
-    def _corner_lines(self):
-        r = self.results
-        if not r.get("corner_points"):
-            return []
-        out = r["global_p_fibre_min_outside_corners"]
-        flagged = r["corner_flagged_streamlines"]
-        return [f"- corner disks (spec 07 §1.7): radius {r['corner_radius'] * 1e3:.4f} mm around "
-                f"{len(r['corner_points'])} singular points (lips, contact point); the global "
-                f"minimum is {'inside' if r['global_min_in_corner'] else 'outside'} a disk "
-                f"({r['global_min_corner_distance'] * 1e3:.4f} mm from the nearest point)",
-                "- global minimum without the flagged nodes: "
-                + ("—" if out is None else
-                   f"{out * 1e-6:.3f} MPa on {r['global_min_outside_corners_streamline']} at "
-                   f"x = {np.round(r['global_min_outside_corners_x'], 6).tolist()} m "
-                   f"({r['global_min_outside_corners_zone']})"),
-                "- streamlines whose minimum lies in a corner disk: "
-                + (", ".join(flagged) if flagged else "none")]
-
-    def _report(self, folder):
-        r = self.results
-        lines = ["# Multiscale fibre pressure along nozzle streamlines", "",
-                 f"- C_I = {r['C_I']:.5f}, domain factor m = {r['domain_factor']:.3f} "
-                 f"(Eq. 7.9: {r['domain_factor_fit']:.3f})",
-                 f"- global fibre-surface minimum {r['global_p_fibre_min'] * 1e-6:.3f} MPa on "
-                 f"{r['global_min_streamline']} at x = {np.round(r['global_min_x'], 6).tolist()}"
-                 f" m ({r['global_min_zone']})",
-                 f"- mean risk fraction (p_tip < {r['critical_pressure']:g} Pa): "
-                 f"{r['risk_fraction']:.3f}",
-                 *self._corner_lines(), "",
-                 "| streamline | model | residence (s) | p_min (MPa) | zone | in corner | p_min "
-                 "outside corners (MPa) | Loc.1 ΔP_min mean (MPa) | Loc.2 ΔP_min mean (MPa) |",
-                 "|---|---|---|---|---|---|---|---|---|"]
-        for row in r["streamlines"]:
-            def mean(loc, row=row):
-                v = row.get(loc)
-                return "—" if v is None else f"{v['dp_min']['mean'] * 1e-6:.3f}"
-            flag = row.get("min_in_corner")
-            out = row.get("p_fibre_min_outside_corners")
-            lines.append(f"| {row['label']} | {row['model']} | {row['residence_time']:.3f} | "
-                         f"{row['p_fibre_min'] * 1e-6:.3f} | {row['zone_at_min']} | "
-                         f"{'—' if flag is None else ('yes' if flag else 'no')} | "
-                         f"{'—' if out is None else f'{out * 1e-6:.3f}'} | "
-                         f"{mean('loc1')} | {mean('loc2')} |")
-        lines += ["", "![streamlines](streamlines.png)", "",
-                  "![pressure bounds](pressure_bounds.png)", "", "![risk](risk_map.png)", ""]
-        lines += [f"- note: {n}" for n in self.notes]
-        folder.file("report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-
+def _report(folder, result):
+    r = result.results
+    lines = ["# Multiscale fibre pressure along nozzle streamlines", "",
+             f"- C_I = {r['C_I']:.5f}, domain factor m = {r['domain_factor']:.3f} "
+             f"(Eq. 7.9: {r['domain_factor_fit']:.3f})",
+             f"- global fibre-surface minimum {r['global_p_fibre_min'] * 1e-6:.3f} MPa on "
+             f"{r['global_min_streamline']} at x = {np.round(r['global_min_x'], 6).tolist()}"
+             f" m ({r['global_min_zone']})",
+             f"- mean risk fraction (p_tip < {r['critical_pressure']:g} Pa): "
+             f"{r['risk_fraction']:.3f}",
+             *_corner_lines(result), "",
+             "| streamline | model | residence (s) | p_min (MPa) | zone | in corner | p_min "
+             "outside corners (MPa) | Loc.1 ΔP_min mean (MPa) | Loc.2 ΔP_min mean (MPa) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for row in r["streamlines"]:
+        def mean(loc, row=row):
+            v = row.get(loc)
+            return "—" if v is None else f"{v['dp_min']['mean'] * 1e-6:.3f}"
+        flag = row.get("min_in_corner")
+        out = row.get("p_fibre_min_outside_corners")
+        lines.append(f"| {row['label']} | {row['model']} | {row['residence_time']:.3f} | "
+                     f"{row['p_fibre_min'] * 1e-6:.3f} | {row['zone_at_min']} | "
+                     f"{'—' if flag is None else ('yes' if flag else 'no')} | "
+                     f"{'—' if out is None else f'{out * 1e-6:.3f}'} | "
+                     f"{mean('loc1')} | {mean('loc2')} |")
+    lines += ["", "![streamlines](streamlines.png)", "",
+              "![pressure bounds](pressure_bounds.png)", "", "![risk](risk_map.png)", ""]
+    lines += [f"- note: {n}" for n in result.notes]
+    folder.file("report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")

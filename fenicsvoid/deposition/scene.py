@@ -53,7 +53,7 @@ from fenicsvoid import compat, output
 from fenicsvoid import scratch as run_scratch
 from fenicsvoid.deposition import fields, free_surface, geometry, problems
 
-__all__ = ["Result", "Solution", "build", "macro_flow", "run", "solve", "summary_results"]
+__all__ = ["Solution", "build", "macro_flow", "run", "solve", "summary_results"]
 
 MM = 1e-3
 
@@ -315,12 +315,12 @@ def run(case, comm, scratch=None):
     Args:
         case: validated :class:`fenicsvoid.cases.Case` with ``scene = "deposition"``.
         comm: MPI communicator.
-        scratch: folder for the field files until :meth:`Result.write` moves them (the same
+        scratch: folder for the field files until the result's writer moves them (the same
             path on every rank; the CLI's scratch folder). None: a private temporary folder,
             removed when the result is.
 
     Returns:
-        :class:`Result`.
+        :class:`fenicsvoid.output.Result`.
 
     Raises:
         RuntimeError: a mesh, solver or free-surface failure, on every rank.
@@ -365,8 +365,10 @@ def run(case, comm, scratch=None):
                  "line: max_shear_rate grows under refinement (spec 07 §1.7); "
                  "max_shear_rate_outside_corners excludes r < D/20 around them")
     units = {k: UNITS[k] for k in res}
-    result = Result(output._plain(res), units, notes, sol.history.as_columns(), figure,
-                    None if field_dir is None else str(field_dir), sol)
+    result = output.Result(output._plain(res), units, notes,
+                           {"history": sol.history.as_columns(), "figure": figure,
+                            "field_dir": None if field_dir is None else str(field_dir),
+                            "solution": sol}, _write)
     if private:
         run_scratch.remove_with(result, field_dir, comm)
     return result
@@ -395,27 +397,15 @@ def _write_fields(mesh, funcs, p0, directory):
         p1.x.array[:] -= p0
 
 
-@dataclasses.dataclass
-class Result:
-    """What :func:`run` returns: results with units, notes, and how to write the files."""
+def _write(folder, result):
+    """Write the free-surface history, figures and fields (rank 0)."""
+    folder.write_csv("free_surface_history.csv", result.data["history"])
+    if result.data["figure"] is not None:
+        from fenicsvoid.deposition import figures
 
-    results: dict
-    units: dict
-    notes: list
-    history: dict
-    figure: dict | None
-    field_dir: str | None
-    solution: object = None
-
-    def write(self, folder):
-        """Write the free-surface history, figures and fields (rank 0)."""
-        folder.write_csv("free_surface_history.csv", self.history)
-        if self.figure is not None:
-            from fenicsvoid.deposition import figures
-
-            figures.field_figures(self.figure, folder)
-            figures.profile_figure(self.figure, folder.file("velocity_profiles.png"))
-        if self.field_dir is not None:
-            for path in Path(self.field_dir).iterdir():
-                shutil.move(str(path), folder.file(path.name))
-            shutil.rmtree(self.field_dir, ignore_errors=True)
+        figures.field_figures(result.data["figure"], folder)
+        figures.profile_figure(result.data["figure"], folder.file("velocity_profiles.png"))
+    if result.data["field_dir"] is not None:
+        for path in Path(result.data["field_dir"]).iterdir():
+            shutil.move(str(path), folder.file(path.name))
+        shutil.rmtree(result.data["field_dir"], ignore_errors=True)

@@ -229,12 +229,12 @@ def run(case, comm, scratch=None):
     Args:
         case: validated :class:`fenicsvoid.cases.Case` with ``scene = "fibre"``.
         comm: MPI communicator.
-        scratch: folder for the field files until :meth:`Result.write` moves them (the same
+        scratch: folder for the field files until the result's writer moves them (the same
             path on every rank; the CLI's scratch folder). None: a private temporary folder,
             removed when the result is.
 
     Returns:
-        :class:`Result`.
+        :class:`fenicsvoid.output.Result`.
 
     Raises:
         RuntimeError: a mesh or solver failure, on every rank.
@@ -365,8 +365,10 @@ def run(case, comm, scratch=None):
                      "pressure is p0; the Jeffery differences are normalised by gamma_c and "
                      "mu gamma_c")
     units = {k: UNITS[k] for k in res}
-    result = Result(output._plain(res), units, notes, history, figure, case.output.figures,
-                    None if field_dir is None else str(field_dir))
+    result = output.Result(output._plain(res), units, notes,
+                           {"history": history, "figure": figure,
+                            "figures": case.output.figures,
+                            "field_dir": None if field_dir is None else str(field_dir)}, _write)
     if private:
         run_scratch.remove_with(result, field_dir, comm)
     return result
@@ -448,31 +450,19 @@ def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, referenc
     return out
 
 
-@dataclasses.dataclass
-class Result:
-    """What :func:`run` returns: results with units, notes, and how to write the files."""
+def _write(folder, result):
+    """Write the CSV history, figures and fields into a :class:`ResultsFolder` (rank 0)."""
+    folder.write_csv("history.csv", result.data["history"])
+    if result.data["figures"]:
+        from fenicsvoid.fibre import figures
 
-    results: dict
-    units: dict
-    notes: list
-    history: dict
-    figure: dict
-    figures: bool
-    field_dir: str | None
-
-    def write(self, folder):
-        """Write the CSV history, figures and fields into a :class:`ResultsFolder` (rank 0)."""
-        folder.write_csv("history.csv", self.history)
-        if self.figures:
-            from fenicsvoid.fibre import figures
-
-            figures.history_figure(self.history, folder.file("history.png"),
-                                   stall_angle=self.results["stall_angle"])
-            figures.pressure_figure(self.figure, folder.file("pressure.png"))
-        if self.field_dir is not None:
-            for path in Path(self.field_dir).iterdir():
-                shutil.move(str(path), folder.file(path.name))
-            shutil.rmtree(self.field_dir, ignore_errors=True)
+        figures.history_figure(result.data["history"], folder.file("history.png"),
+                               stall_angle=result.results["stall_angle"])
+        figures.pressure_figure(result.data["figure"], folder.file("pressure.png"))
+    if result.data["field_dir"] is not None:
+        for path in Path(result.data["field_dir"]).iterdir():
+            shutil.move(str(path), folder.file(path.name))
+        shutil.rmtree(result.data["field_dir"], ignore_errors=True)
 
 
-__all__ = ["DEFAULTS", "Result", "build", "run", "setup"]
+__all__ = ["DEFAULTS", "build", "run", "setup"]

@@ -299,7 +299,7 @@ def run(case, comm):
         comm: MPI communicator.
 
     Returns:
-        :class:`Result`.
+        :class:`fenicsvoid.output.Result`.
 
     Raises:
         RuntimeError: a generator, mesh or solver failure, on every rank.
@@ -344,7 +344,8 @@ def run(case, comm):
         res["generator"] = gen_info
     figure = _figure_data(comm, fe, phases, names) if keep else None
     units = {k: UNITS[k] for k in res}
-    return Result(output._plain(res), units, notes, figure, case.output.figures)
+    return output.Result(output._plain(res), units, notes,
+                         {"figure": figure, "figures": case.output.figures}, _write)
 
 
 def _subvolumes(comm, phases, tables, case, matrix_table):
@@ -395,30 +396,19 @@ def _figure_data(comm, fe, phases, names):
     return {"phases": phases, "names": names, "von_mises_11": stress / np.maximum(count, 1)}
 
 
-@dataclass
-class Result:
-    """What :func:`run` returns: results with units, notes, and how to write the files."""
+def _write(folder, result):
+    """Write the figures and the labels into a :class:`ResultsFolder` (rank 0)."""
+    r = result.results
+    if result.data["figure"] is not None:
+        np.save(folder.file("phases.npy"), result.data["figure"]["phases"].astype(np.uint8))
+    if not result.data["figures"] or result.data["figure"] is None:
+        return
+    from fenicsvoid.homogenization import figures
 
-    results: dict
-    units: dict
-    notes: list
-    figure: dict | None
-    figures: bool
-
-    def write(self, folder):
-        """Write the figures and the labels into a :class:`ResultsFolder` (rank 0)."""
-        r = self.results
-        if self.figure is not None:
-            np.save(folder.file("phases.npy"), self.figure["phases"].astype(np.uint8))
-        if not self.figures or self.figure is None:
-            return
-        from fenicsvoid.homogenization import figures
-
-        figures.microstructure_figure(self.figure["phases"], self.figure["names"],
-                                      folder.file("microstructure.png"))
-        figures.stress_slice_figure(self.figure["von_mises_11"], self.figure["phases"],
-                                    folder.file("stress_slice.png"))
-        if r.get("mori_tanaka") is not None:
-            figures.comparison_figure(r["normalised"], r["mori_tanaka"]["normalised"],
-                                      folder.file("fea_vs_mori_tanaka.png"))
-
+    fig = result.data["figure"]
+    figures.microstructure_figure(fig["phases"], fig["names"], folder.file("microstructure.png"))
+    figures.stress_slice_figure(fig["von_mises_11"], fig["phases"],
+                                folder.file("stress_slice.png"))
+    if r.get("mori_tanaka") is not None:
+        figures.comparison_figure(r["normalised"], r["mori_tanaka"]["normalised"],
+                                  folder.file("fea_vs_mori_tanaka.png"))

@@ -203,26 +203,16 @@ def _check_against_orbit(res, orb, hist, k_min, p0, notes):
                 "p_opt_iterations": None})
 
 
-@dataclasses.dataclass
-class Result:
-    """What :func:`run` returns: results with units, notes, and how to write the files."""
+def _write(folder, result):
+    """Write the CSV history and the figures into a :class:`ResultsFolder` (rank 0)."""
+    data = result.data
+    folder.write_csv("history.csv", data["history"])
+    if data["figures"]:
+        from fenicsvoid.jeffery import figures
 
-    results: dict
-    units: dict
-    notes: list
-    history: dict
-    snapshot: dict
-    figures: bool
-
-    def write(self, folder):
-        """Write the CSV history and the figures into a :class:`ResultsFolder`."""
-        folder.write_csv("history.csv", self.history)
-        if self.figures:
-            from fenicsvoid.jeffery import figures
-
-            figures.history_figure(self.history, folder.file("history.png"),
-                                   stall_angle=self.results["stall_angle"])
-            figures.surface_pressure_figure(self.snapshot, folder.file("surface_pressure.png"))
+        figures.history_figure(data["history"], folder.file("history.png"),
+                               stall_angle=result.results["stall_angle"])
+        figures.surface_pressure_figure(data["snapshot"], folder.file("surface_pressure.png"))
 
 
 def run(case, comm):
@@ -233,7 +223,7 @@ def run(case, comm):
         comm: MPI communicator.
 
     Returns:
-        :class:`Result`.
+        :class:`fenicsvoid.output.Result`.
 
     Raises:
         RuntimeError: on every rank if the computation fails on rank 0.
@@ -245,4 +235,6 @@ def run(case, comm):
                      "b²), as the dissertation's code did: pressures are about 1 % high "
                      "(spec 05 §3.3)")
     units = {k: UNITS[k] for k in res}
-    return Result(output._plain(res), units, notes, history, snapshot, case.output.figures)
+    return output.Result(output._plain(res), units, notes,
+                         {"history": history, "snapshot": snapshot,
+                          "figures": case.output.figures}, _write)

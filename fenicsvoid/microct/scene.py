@@ -255,71 +255,60 @@ def _difference(a, b):
     return np.asarray(a, float) - np.asarray(b, float)
 
 
-@dataclasses.dataclass
-class Result:
-    """What :func:`run` returns: results with units, notes, and how to write the files."""
+def _write(folder, result):
+    """Hand-over folders, CSV tables and figures into a :class:`ResultsFolder`."""
+    from fenicsvoid.microct import figures, handover, render
 
-    results: dict
-    units: dict
-    notes: list
-    heavy: list
-    figures: bool
-    fields: bool
-
-    def write(self, folder):
-        """Hand-over folders, CSV tables and figures into a :class:`ResultsFolder`."""
-        from fenicsvoid.microct import figures, handover, render
-
-        for name, sl, ch, grey, blocks in self.heavy:
-            handover.write_handover(folder.file(f"roi_{name}"), ch, name=name)
-            v = ch.tables["voids"]
-            folder.write_csv(f"roi_{name}/voids.csv", {
-                "volume_m3": v["volume"], "faces": v["faces"],
-                "equivalent_diameter_m": v["equivalent_diameter"],
-                "sphericity": v["sphericity"], "sphericity_mc": v["sphericity_mc"],
-                "category": v["category"], "touches_border": v["touches_border"]})
-            f = ch.tables["fibres"]
-            folder.write_csv(f"roi_{name}/fibres.csv", {
-                "length_m": f["length"], "diameter_m": f["diameter"],
-                "aspect_ratio": f["aspect_ratio"], "volume_m3": f["volume"],
-                "has_tip_void": f["has_tip_void"], "fragments": f["fragments"],
-                "px": f["direction"][:, 0], "py": f["direction"][:, 1],
-                "pz": f["direction"][:, 2]})
-            s = ch.tables["segments"]
-            folder.write_csv(f"roi_{name}/segments.csv", {
-                "length_m": s["length"], "px": s["direction"][:, 0],
-                "py": s["direction"][:, 1], "pz": s["direction"][:, 2]})
-            for mdiv, rows in blocks.items():
-                folder.write_csv(f"roi_{name}/rve_m{mdiv}.csv", {
-                    "i": [r["block"][0] for r in rows], "j": [r["block"][1] for r in rows],
-                    "k": [r["block"][2] for r in rows],
-                    "fibre": [r["volume_fractions"]["fibre"] for r in rows],
-                    "void": [r["volume_fractions"]["void"] for r in rows],
-                    "aspect_ratio_mean": [r["fibre_aspect_ratio_mean"] for r in rows],
-                    "d_fibre": [r["d_fibre"] for r in rows], "d_void": [r["d_void"] for r in rows],
-                    "d_p": [r["d_p"] for r in rows], "d_phi_rad": [r["d_phi"] for r in rows]})
-                if self.fields:
-                    for r, (_, bsl) in zip(rows, analysis.partition(ch.labels.shape, mdiv),
-                                           strict=True):
-                        sub = dataclasses.replace(ch, labels=ch.labels[bsl])
-                        handover_dir = folder.file(f"roi_{name}/rve_m{mdiv}/"
-                                                   f"{r['block'][0]}_{r['block'][1]}_"
-                                                   f"{r['block'][2]}")
-                        handover_dir.mkdir(parents=True, exist_ok=True)
-                        np.save(handover_dir / "labels.npy",
-                                np.ascontiguousarray(io.to_xyz(sub.labels, ch.axes)))
-            if self.figures:
-                cat = ch.category_volume()
-                title = f"ROI {name}"
-                figures.slices_figure(grey if grey is not None else ch.labels, cat,
-                                      folder.file(f"slices_{name}.png"), spacing=ch.spacing,
-                                      axes=ch.axes, title=title)
-                figures.histograms_figure(ch.tables, ch.metrics,
-                                          folder.file(f"histograms_{name}.png"), title=title)
-                cat_xyz = io.to_xyz(cat, ch.axes)
-                png = folder.file(f"view3d_{name}.png")
-                if not render.render_phases(cat_xyz, png, spacing=ch.spacing, title=title):
-                    figures.phases_3d_fallback(cat_xyz, png, spacing=ch.spacing, title=title)
+    for name, sl, ch, grey, blocks in result.data["heavy"]:
+        handover.write_handover(folder.file(f"roi_{name}"), ch, name=name)
+        v = ch.tables["voids"]
+        folder.write_csv(f"roi_{name}/voids.csv", {
+            "volume_m3": v["volume"], "faces": v["faces"],
+            "equivalent_diameter_m": v["equivalent_diameter"],
+            "sphericity": v["sphericity"], "sphericity_mc": v["sphericity_mc"],
+            "category": v["category"], "touches_border": v["touches_border"]})
+        f = ch.tables["fibres"]
+        folder.write_csv(f"roi_{name}/fibres.csv", {
+            "length_m": f["length"], "diameter_m": f["diameter"],
+            "aspect_ratio": f["aspect_ratio"], "volume_m3": f["volume"],
+            "has_tip_void": f["has_tip_void"], "fragments": f["fragments"],
+            "px": f["direction"][:, 0], "py": f["direction"][:, 1],
+            "pz": f["direction"][:, 2]})
+        s = ch.tables["segments"]
+        folder.write_csv(f"roi_{name}/segments.csv", {
+            "length_m": s["length"], "px": s["direction"][:, 0],
+            "py": s["direction"][:, 1], "pz": s["direction"][:, 2]})
+        for mdiv, rows in blocks.items():
+            folder.write_csv(f"roi_{name}/rve_m{mdiv}.csv", {
+                "i": [r["block"][0] for r in rows], "j": [r["block"][1] for r in rows],
+                "k": [r["block"][2] for r in rows],
+                "fibre": [r["volume_fractions"]["fibre"] for r in rows],
+                "void": [r["volume_fractions"]["void"] for r in rows],
+                "aspect_ratio_mean": [r["fibre_aspect_ratio_mean"] for r in rows],
+                "d_fibre": [r["d_fibre"] for r in rows], "d_void": [r["d_void"] for r in rows],
+                "d_p": [r["d_p"] for r in rows], "d_phi_rad": [r["d_phi"] for r in rows]})
+            if result.data["fields"]:
+                for r, (_, bsl) in zip(rows, analysis.partition(ch.labels.shape, mdiv),
+                                       strict=True):
+                    sub = dataclasses.replace(ch, labels=ch.labels[bsl])
+                    handover_dir = folder.file(f"roi_{name}/rve_m{mdiv}/"
+                                               f"{r['block'][0]}_{r['block'][1]}_"
+                                               f"{r['block'][2]}")
+                    handover_dir.mkdir(parents=True, exist_ok=True)
+                    np.save(handover_dir / "labels.npy",
+                            np.ascontiguousarray(io.to_xyz(sub.labels, ch.axes)))
+        if result.data["figures"]:
+            cat = ch.category_volume()
+            title = f"ROI {name}"
+            figures.slices_figure(grey if grey is not None else ch.labels, cat,
+                                  folder.file(f"slices_{name}.png"), spacing=ch.spacing,
+                                  axes=ch.axes, title=title)
+            figures.histograms_figure(ch.tables, ch.metrics,
+                                      folder.file(f"histograms_{name}.png"), title=title)
+            cat_xyz = io.to_xyz(cat, ch.axes)
+            png = folder.file(f"view3d_{name}.png")
+            if not render.render_phases(cat_xyz, png, spacing=ch.spacing, title=title):
+                figures.phases_3d_fallback(cat_xyz, png, spacing=ch.spacing, title=title)
 
 
 def run(case, comm):
@@ -343,4 +332,5 @@ def run(case, comm):
         "digital ball scores 2/3 and any voxel box 0.806 on this scale (spec 03 §4.4); "
         "void_sphericity_mc_mean is the marching-cubes value (≈ 0.91 for a ball)"]
     units = {k: UNITS[k] for k in res}
-    return Result(res, units, notes, heavy, case.output.figures, case.output.fields)
+    return output.Result(res, units, notes, {"heavy": heavy, "figures": case.output.figures,
+                                             "fields": case.output.fields}, _write)

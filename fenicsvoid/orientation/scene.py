@@ -42,7 +42,6 @@ Choices the spec leaves open (recorded here):
 * The numpy computation runs on rank 0 and the result is broadcast (DESIGN.md, MPI).
 """
 
-import dataclasses
 import math
 
 import numpy as np
@@ -255,28 +254,17 @@ def history_figure(history, path, *, title=""):
     plt.close(fig)
 
 
-@dataclasses.dataclass
-class Result:
-    """What :func:`run` returns: results with units, notes, and how to write the files."""
-
-    results: dict
-    units: dict
-    notes: list
-    history: dict | None
-    field: np.ndarray | None
-    points: dict | None
-    figures: bool
-
-    def write(self, folder):
-        """Write the history CSV and figure, and for a field a_steady.npy and points.csv."""
-        if self.field is not None:
-            np.save(folder.file("a_steady.npy"), self.field)
-            folder.write_csv("points.csv", self.points)
-        if self.history is not None:
-            cols = {k: v for k, v in self.history.items() if not k.startswith("_")}
-            folder.write_csv("history.csv", cols)
-            if self.figures:
-                history_figure(self.history, folder.file("history.png"))
+def _write(folder, result):
+    """Write the history CSV and figure, and for a field a_steady.npy and points.csv (rank 0)."""
+    data = result.data
+    if data["field"] is not None:
+        np.save(folder.file("a_steady.npy"), data["field"])
+        folder.write_csv("points.csv", data["points"])
+    if data["history"] is not None:
+        cols = {k: v for k, v in data["history"].items() if not k.startswith("_")}
+        folder.write_csv("history.csv", cols)
+        if data["figures"]:
+            history_figure(data["history"], folder.file("history.png"))
 
 
 def run(case, comm):
@@ -287,11 +275,13 @@ def run(case, comm):
         comm: MPI communicator.
 
     Returns:
-        :class:`Result`.
+        :class:`fenicsvoid.output.Result`.
 
     Raises:
         RuntimeError: on every rank if the computation fails on rank 0 (with its reason).
     """
     _, (res, notes, history, field, points) = output.compute_on_root(comm, lambda: _compute(case))
     units = {k: UNITS[k] for k in res}
-    return Result(output._plain(res), units, notes, history, field, points, case.output.figures)
+    return output.Result(output._plain(res), units, notes,
+                         {"history": history, "field": field, "points": points,
+                          "figures": case.output.figures}, _write)
