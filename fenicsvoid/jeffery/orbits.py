@@ -132,6 +132,7 @@ DEFAULT_STALL_TOLERANCE = 1e-4
 _IVP_RTOL = 1e-12
 _IVP_ATOL = 1e-12
 _STRAIN_PER_STEP = 0.01  # default RK4 step in units of 1/s (rate scale)
+_FIXED_POINT_STRAIN = 10.0  # automatic run length (units of 1/rate) for a start on a fixed line
 _GIMBAL = 1e-12  # |sin θ| below which Euler rates use the gimbal-lock convention
 _COMPLEX = 1e-10  # |Im λ| / s above which an eigenvalue pair counts as complex
 _DECOUPLED = 1e-12  # relative size of L12, L13, L21, L31 that still counts as zero
@@ -1322,7 +1323,8 @@ def orbit(L, aspect_ratio=None, angles0=(0.0, -0.5 * np.pi, 0.0), t_end=None, *,
             aspect_ratio and semi_axes.
         angles0: initial Euler angles (φ0, θ0, ψ0), rad, θ0 ∈ [−π, π]; default "along X2"
             (0, −π/2, 0) (L2810).
-        t_end: final time (s). None: one full period if it tumbles, the stall time if it stalls.
+        t_end: final time (s). None: one full period if it tumbles, the stall time if it stalls,
+            ``10/max(γ̇_c, ω_c)`` if it starts on its fixed line or the flow is at rest (TA).
         semi_axes: triaxial ellipsoid (a1, a2, a3) instead of aspect_ratio (no summary).
         n_steps: number of steps; or
         dt: step (s), shortened to fit t_end; default ``0.01/max(γ̇_c, ω_c)``.
@@ -1371,6 +1373,11 @@ def orbit(L, aspect_ratio=None, angles0=(0.0, -0.5 * np.pi, 0.0), t_end=None, *,
     if t_end is None:
         kind = summary.get("regime")
         t_end = summary.get("period") if kind == "tumbling" else summary.get("stall_time")
+        if (kind == "stall" and t_end == 0.0) or kind == "rest":
+            # it starts on its fixed line (UA, BA along X2) or the deviator is zero (TA): a
+            # horizon of _FIXED_POINT_STRAIN units of strain shows it stays (1 s without a rate)
+            rate = max(kinematics.scalar_rate(L), kinematics.vorticity_rate(L))
+            t_end = _FIXED_POINT_STRAIN / rate if rate > 0 else 1.0
         if not t_end:
             raise ValueError(f"t_end: no automatic run length for regime {kind!r}; give t_end")
     scale = max(kinematics.scalar_rate(L), kinematics.vorticity_rate(L))

@@ -99,6 +99,7 @@ def rk4(model, L, a0, t_end, *, dt=None, n_steps=None, steady_tol=None, keep=Tru
 
     Raises:
         ValueError: bad shapes, times or step options.
+        RuntimeError: a stage left the domain of the model (the step is too large).
     """
     L, a0, scale = _prepare(model, L, a0)
     if not t_end > 0:
@@ -122,11 +123,18 @@ def rk4(model, L, a0, t_end, *, dt=None, n_steps=None, steady_tol=None, keep=Tru
         steady, t_steady, message = True, 0.0, "steady at t = 0"
         n_steps = 0
     for step in range(1, n_steps + 1):
-        k2 = f(x + 0.5 * h * k1)
-        k3 = f(x + 0.5 * h * k2)
-        k4 = f(x + h * k3)
-        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        k1 = f(x)
+        try:
+            k2 = f(x + 0.5 * h * k1)
+            k3 = f(x + 0.5 * h * k2)
+            k4 = f(x + h * k3)
+            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k1 = f(x)
+        except ValueError as err:  # a stage left the domain of the closure or the model
+            raise RuntimeError(
+                f"RK4: the step dt = {h:.4g} s is unstable for this flow and model (a stage "
+                f"at t = {(step - 1) * h:.4g} s left the orientation tensors' domain: {err}); "
+                f"reduce [time] dt well below 1/rate = {1 / float(np.max(scale)):.3g} s, or "
+                "give dt = 0 for the adaptive DOP853") from None
         n_eval += 4
         rn = np.linalg.norm(k1, axis=-1)
         if keep:
