@@ -330,6 +330,13 @@ def bytes_text(n):
     return f"{n:.3g} PiB"  # pragma: no cover (the loop returns)
 
 
+def count_text(n):
+    """A step or DOF count for messages: exact below 1e9, else three digits (``'2.00e+13'``)."""
+    if not math.isfinite(n):
+        return "infinitely many"
+    return str(int(n)) if n < 1e9 else f"{float(n):.2e}"
+
+
 def check_memory(case, key, estimate, what):
     """Refuse a case whose memory estimate exceeds this machine's physical memory.
 

@@ -23,6 +23,8 @@ Choices the design leaves open:
   matrices, rows, the numbers of option tables and of sub-tables), with the key, "a finite
   number" and what was found. A field declares ``field(..., infinite=True)`` where inf means
   something (``[jeffery] integral_upper = inf``: the exact integrals); NaN is refused there too.
+* Every non-zero number has a magnitude in :data:`MAGNITUDE_RANGE` (1e-100 to 1e100): beyond it
+  the checks' own arithmetic (norms, mass balances, budgets) overflows or underflows.
 * Tables and keys a scene does not read are errors, not warnings: a misspelt key would otherwise
   silently fall back to its default.
 * A case file is UTF-8 text (a UTF-8 byte-order mark is accepted); another encoding is refused
@@ -47,6 +49,11 @@ SCENES = {"jeffery": "fenicsvoid.jeffery", "orientation": "fenicsvoid.orientatio
           "multiscale": "fenicsvoid.coupling"}
 """Scene name → package: ``<package>.case`` has ``TABLES`` and ``check``, ``<package>.scene`` has
 ``run``. Adding a scene adds one line here."""
+
+MAGNITUDE_RANGE = (1e-100, 1e100)
+"""Magnitudes a number of a case may have (besides 0): every input of the scenes, in SI, lies
+far inside, and products of three such numbers stay finite in double precision (a shear rate of
+1e300 s⁻¹ or a speed of 5e-324 m/s would overflow or divide to inf inside the checks)."""
 
 _INT_LIMIT = 2 ** 63
 """TOML integers are 64-bit (signed)."""
@@ -141,6 +148,10 @@ def _number(value, key, *, infinite=False, where=""):
     if math.isnan(number) or (math.isinf(number) and not infinite):
         expected = "a number (inf allowed), not nan" if infinite else "a finite number"
         raise Invalid(key, expected, f"{number}{where}")
+    if math.isfinite(number) and number != 0.0 and not (
+            MAGNITUDE_RANGE[0] <= abs(number) <= MAGNITUDE_RANGE[1]):
+        raise Invalid(key, f"a number of magnitude in [{MAGNITUDE_RANGE[0]:g}, "
+                      f"{MAGNITUDE_RANGE[1]:g}] (or 0)", f"{number!r}{where}")
     return number
 
 

@@ -50,8 +50,24 @@ def _cmd_cases(args):
     return 0
 
 
+def load_case(path):
+    """Read and check a case file on rank 0 and hand the case to every rank.
+
+    The checks may read more than the case file (a micro-CT volume is streamed once,
+    :mod:`fenicsvoid.microct.case`): one rank does it. Under ``mpirun`` every rank gets the
+    same :class:`fenicsvoid.cases.Case` or raises the same :class:`fenicsvoid.cases.CaseError`.
+    """
+    from mpi4py import MPI
+
+    def unreadable(exc):
+        return cases.CaseError(path, "file", "a case file and input files that can be read",
+                               f"{exc.filename}: {exc.strerror}")
+
+    return _on_root(MPI.COMM_WORLD, lambda: cases.load_case(path), os_error=unreadable)
+
+
 def _cmd_check(args):
-    case = cases.load_case(args.case)
+    case = load_case(args.case)
     print(f"{args.case}: valid {case.scene} case: {case.title}")
     return 0
 
@@ -72,7 +88,7 @@ def _on_root(comm, work, *, os_error):
         What ``work`` returned (on every rank).
 
     Raises:
-        DestinationError: on every rank, if ``work`` raised it.
+        DestinationError, CaseError: on every rank, if ``work`` raised one.
         RuntimeError: on every rank, if ``work`` raised one.
         Exception: ``os_error(exc)`` on every rank for an ``OSError``; for any other exception
             (a bug) the exception itself on rank 0 and :class:`PeerFailure` on the others.
@@ -85,6 +101,8 @@ def _on_root(comm, work, *, os_error):
             payload = ("ok", work())
         except output.DestinationError as exc:
             payload = ("destination", (exc.out, exc.expected, exc.found))
+        except cases.CaseError as exc:
+            payload = ("case", (exc.file, exc.key, exc.expected, exc.found))
         except OSError as exc:
             payload = ("os", exc)
         except RuntimeError as exc:
@@ -97,6 +115,8 @@ def _on_root(comm, work, *, os_error):
         return value
     if status == "destination":
         raise output.DestinationError(*value)
+    if status == "case":
+        raise cases.CaseError(*value)
     if status == "os":
         raise os_error(value)
     if status == "runtime":
@@ -196,7 +216,7 @@ def _cmd_run(args):
     from mpi4py import MPI
 
     scratch.import_gmsh()  # before a scene does, so that Ctrl-C stays handled (scratch.py)
-    case = cases.load_case(args.case)
+    case = load_case(args.case)
     comm = MPI.COMM_WORLD
     out = Path(args.out) if args.out else Path("results") / Path(args.case).stem
     doc = run_case(case, out, comm, force=args.force,

@@ -232,7 +232,10 @@ def test_shear_thickening_is_refused(scene, name):
     assert err.value.expected.startswith("0 < n ≤ 1 (shear-thinning; n > 1 (shear-thickening) "
                                          "is not supported")
     if scene != "multiscale":  # the multiscale chain is Newtonian (its own rule)
-        case = cases.parse_case({"scene": scene, "fluid": {"model": name, "power_index": 1.0}})
+        melt = {key: 1.0 for key, _ in case_tables.MELT_LAW_KEYS[name]} if \
+            scene == "deposition" else {}   # the deposition scene requires the law's keys
+        case = cases.parse_case({"scene": scene, "fluid": {**melt, "model": name,
+                                                           "power_index": 1.0}})
         assert case.fluid.law(1.0).is_newtonian
 
 
@@ -288,3 +291,21 @@ def test_integers_beyond_their_range_are_refused():
         cases.parse_case({"scene": "jeffery", "particle": {"aspect_ratio": 10 ** 400}})
     with pytest.raises(cases.CaseError, match=r"\[generator\] seed: expected a 64-bit integer"):
         cases.parse_case({**_base("rve"), "generator": {"shape": [8, 8, 8], "seed": 2 ** 64}})
+
+
+@pytest.mark.parametrize("value", [1e300, -1e101, 5e-324, 1e-101])
+def test_magnitudes_beyond_a_double_products_range_are_refused(value):
+    """|x| outside [1e-100, 1e100] (x ≠ 0) is refused by the engine (cases.MAGNITUDE_RANGE):
+    a shear rate of 1e300 overflowed in b² of the orbit summary and a print speed of 5e-324
+    divided the mass balance to an infinite bead height."""
+    data = {"scene": "jeffery", "flow": {"shear_rate": value}}
+    with pytest.raises(cases.CaseError, match=r"\[flow\] shear_rate: expected a number of "
+                       r"magnitude in \[1e-100, 1e\+100\]"):
+        cases.parse_case(data)
+
+
+@pytest.mark.parametrize("value", [1e100, 1e-100, 0.0])
+def test_magnitudes_at_the_range_bounds_pass_the_engine(value):
+    assert cases.MAGNITUDE_RANGE == (1e-100, 1e100)
+    data = {"scene": "jeffery", "fluid": {"reference_pressure": value}}
+    assert cases.parse_case(data).fluid.reference_pressure == value

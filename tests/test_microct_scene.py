@@ -91,10 +91,12 @@ def test_scene_reads_a_label_file_and_reports_a_bad_raw_file(tmp_path):
     assert doc["fibre_count"] == 1 and doc["void_count"] == 1
     assert doc["orientation_tensor"][0][0] == pytest.approx(1.0, abs=1e-12)
     assert doc["fraction_void_volume_at_fibre_tips"] == 0.0
-    bad = cases.parse_case({"scene": "microct", "volume": {
-        "path": "grey.raw", "shape": [4, 5, 6], "dtype": "uint8"}}, tmp / "raw.toml")
-    with pytest.raises(RuntimeError, match=r"holds 100 bytes, but shape \(4, 5, 6\)"):
-        cli.run_case(bad, tmp / "out2", MPI.COMM_WORLD)
+    # the bad raw file is refused when the case is read (the header probe), before any run
+    with pytest.raises(cases.CaseError, match=r"\[volume\] shape: .* holds 100 bytes, but shape "
+                       r"\(4, 5, 6\)") as err:
+        cases.parse_case({"scene": "microct", "volume": {
+            "path": "grey.raw", "shape": [4, 5, 6], "dtype": "uint8"}}, tmp / "raw.toml")
+    assert err.value.file == str(tmp / "raw.toml")
 
 
 def test_scene_pools_two_rois(tmp_path):

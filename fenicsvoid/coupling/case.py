@@ -93,7 +93,6 @@ class MultiscaleTable:
             raise Invalid("rtol", "a relative tolerance in (0, 1e-2)", self.rtol)
 
 
-
 TABLES = {"geometry": DepositionGeometryTable, "fluid": FibreFluidTable,
           "solver": DepositionSolverTable, "free_surface": DepositionFreeSurfaceTable,
           "multiscale": MultiscaleTable, "output": OutputTable}

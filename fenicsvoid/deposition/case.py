@@ -135,8 +135,10 @@ class DepositionSolverTable:
         out = {}
         for name, key in _SIZE_KEYS.items():
             value = getattr(self, key)
-            scale = 1.0 if name == "growth" else 1 / MM
-            out[name] = (value * scale, True) if value else (defaults[name], False)
+            if value:
+                out[name] = (value if name == "growth" else value / MM, True)
+            else:
+                out[name] = (defaults[name], False)
         return out
 
     def mesh_sizes(self, capillary_width):

@@ -83,12 +83,15 @@ def nozzle_geometry(case):
 
 
 def mesh_sizes(case, D):
-    """:class:`geometry.MeshSizes` (mm) from ``[solver]`` (0 = default)."""
-    s = case.solver
-    base = geometry.MeshSizes(bulk=D / 40, corner=D / 200, surface=D / 80, growth=0.25)
-    return dataclasses.replace(base, **{k: v for k, v in (
-        ("bulk", s.h_bulk / MM), ("corner", s.h_corner / MM), ("surface", s.h_surface / MM),
-        ("growth", s.growth), ("contact", s.h_contact / MM)) if v})
+    """:class:`geometry.MeshSizes` (mm) from ``[solver]`` (0 = default), D in mm.
+
+    The defaults live with the table (:meth:`fenicsvoid.deposition.case.DepositionSolverTable.
+    mesh_sizes`), so that ``check`` refuses the sizes the mesher would.
+    """
+    if abs(D * MM - case.geometry.capillary_width) > 1e-12 * case.geometry.capillary_width:
+        raise ValueError(f"D: expected the case's capillary width "
+                         f"{case.geometry.capillary_width / MM:g} mm, found {D!r} mm")
+    return case.solver.mesh_sizes(case.geometry.capillary_width)
 
 
 @dataclasses.dataclass

@@ -39,15 +39,22 @@ import math
 import numpy as np
 
 from fenicsvoid import kinematics
-from fenicsvoid.case_tables import FibreFluidTable, FlowTable, OutputTable, ParticleTable, TimeTable
+from fenicsvoid.case_tables import (
+    FibreFluidTable,
+    FlowTable,
+    OutputTable,
+    ParticleTable,
+    TimeTable,
+    count_text,
+)
 from fenicsvoid.cases import CaseError, Invalid, field, library_error
 
 SOLVER_DEFAULTS = {2: {"domain_factor": 40.0, "h_tip": 0.025, "h_surface": 0.1, "h_far": 3.0,
                        "growth": 0.2},
                    3: {"domain_factor": 10.0, "h_tip": 0.125, "h_surface": 1 / 3, "h_far": 0.0,
                        "growth": 0.3}}
-"""``[solver]`` defaults per dimension (units of b; ``h_far = 0`` in 3D means a): those of
-:data:`fenicsvoid.fibre.scene.DEFAULTS`, which the tests hold equal."""
+"""``[solver]`` defaults per dimension (units of b; ``h_far = 0`` in 3D means a); the scene
+builds its mesh from these (:func:`solver_option`)."""
 
 DEFAULT_STEP = 0.1
 """The scene's step Δt γ̇_c when ``[time] dt = 0``."""
@@ -186,18 +193,18 @@ def _horizon(case, dim, L_dev):
     """The scene's automatic run length for ``t_end = 0``, in units of 1/γ̇_c (three times).
 
     The simple-shear period 2π(r_e + 1/r_e) and Jeffery's period and stall time for this flow
-    and start (:func:`fenicsvoid.jeffery.orbits.orbit`, as the scene's reference), in 1/γ̇_c.
+    and start (:func:`fenicsvoid.jeffery.orbits.orbit`, as the scene's reference, through
+    :func:`fenicsvoid.jeffery.case.probe_orbit`), in 1/γ̇_c.
     """
-    from fenicsvoid.jeffery import orbits
+    from fenicsvoid.jeffery.case import probe_orbit
 
     r_e, angles = case.particle.aspect_ratio, tuple(case.particle.angles)
     rate = float(kinematics.scalar_rate(case.flow.velocity_gradient))
     if dim == 3:
-        ref = orbits.orbit(L_dev, r_e, angles, 1.0, n_steps=1)
+        ref = probe_orbit(case, L_dev, angles, planar=False)
     else:
         L3 = np.pad(kinematics.in_plane_gradient(L_dev), ((1, 0), (1, 0)))
-        ref = orbits.orbit(L3, r_e, (angles[0], -0.5 * math.pi, 0.0), 1.0, planar=True,
-                           n_steps=1)
+        ref = probe_orbit(case, L3, (angles[0], -0.5 * math.pi, 0.0), planar=True)
     times = [t * rate for t in (ref.period, ref.stall_time) if t]
     return 3 * max([2 * math.pi * (r_e + 1 / r_e), *times])
 
@@ -244,13 +251,14 @@ def _check_steps(case, dim, L_dev):
     if tm.n_steps:
         key, given = "[time] n_steps", f"n_steps = {tm.n_steps}"
     elif tm.dt:
-        key, given = "[time] dt", f"dt = {tm.dt:.6g} s gives {steps:.3g} steps over {span}"
+        key = "[time] dt"
+        given = f"dt = {tm.dt:.6g} s gives {count_text(steps)} steps over {span}"
     else:
         key, given = "[time] t_end", (f"{span} with the default dt = {DEFAULT_STEP:g}/γ̇_c = "
-                                      f"{dt:.6g} s gives {steps:.3g} steps")
+                                      f"{dt:.6g} s gives {count_text(steps)} steps")
     kind = "shear-thinning" if shear_thinning else "Newtonian"
-    raise CaseError(case.path, key, f"at most {limit:.0e} steps for a {kind} fibre run (each "
-                    "step is four FE solves; module fenicsvoid.fibre.case)", given)
+    raise CaseError(case.path, key, f"at most {limit} steps for a {kind} fibre run (each step "
+                    "is four FE solves)", given)
 
 
 def check(case):

@@ -68,6 +68,7 @@ import numpy as np
 
 from fenicsvoid import kinematics, output
 from fenicsvoid import scratch as run_scratch
+from fenicsvoid.fibre import case as fibre_case
 from fenicsvoid.fibre import flows, geometry, motion, stokes, tip
 from fenicsvoid.jeffery import orbits, pressure
 
@@ -84,21 +85,11 @@ UNITS = {
     "snes_iterations": "", "continuations": "",
 }
 
-DEFAULTS = {2: {"domain_factor": 40.0, "h_tip": 0.025, "h_surface": 0.1, "h_far": 3.0,
-                "growth": 0.2},
-            3: {"domain_factor": 10.0, "h_tip": 0.125, "h_surface": 1 / 3, "h_far": 0.0,
-                "growth": 0.3}}
-"""Solver defaults per dimension (units of b; ``h_far = 0`` in 3D means a)."""
+DEFAULTS = fibre_case.SOLVER_DEFAULTS
+"""Solver defaults per dimension (units of b; ``h_far = 0`` in 3D means a), declared with the
+``[solver]`` table (:data:`fenicsvoid.fibre.case.SOLVER_DEFAULTS`)."""
 
-
-def _option(case, key, dim):
-    value = getattr(case.solver, key)
-    if value:
-        return value
-    value = DEFAULTS[dim][key]
-    if key == "h_far" and value == 0.0:
-        value = case.particle.aspect_ratio
-    return value
+_option = fibre_case.solver_option
 
 
 @dataclasses.dataclass
@@ -380,10 +371,13 @@ def _at_rest(s):
 
 def _jeffery_reference(s):
     """Jeffery's orbit summary for the flow and start of the run (spec 05 §2; period, stall)."""
+    # one unit of strain: the summary does not depend on the length, and the closed form's
+    # quadrature (one sub-interval per 0.05 of strain) stays short at any rate
+    t_probe = 1.0 / s.rate
     if s.dim == 3:
-        return orbits.orbit(s.L, s.r_e, s.angles0, 1.0, n_steps=1)
+        return orbits.orbit(s.L, s.r_e, s.angles0, t_probe, n_steps=1)
     L3 = np.pad(s.L, ((1, 0), (1, 0)))  # the (X2, X3) block back in 3×3
-    return orbits.orbit(L3, s.r_e, (s.angles0[0], -0.5 * math.pi, 0.0), 1.0, planar=True,
+    return orbits.orbit(L3, s.r_e, (s.angles0[0], -0.5 * math.pi, 0.0), t_probe, planar=True,
                         n_steps=1)
 
 

@@ -11,7 +11,10 @@ non-zero; densities and specific heats finite and ≥ 0 (the engine refuses NaN 
 
 Cross-table rules (:func:`check`): exactly one of a ``voxels`` file and a ``[generator]`` shape;
 the voxels file is a readable 3-D integer array whose labels are all mapped
-(:func:`load_rve_labels`); ``subvolumes`` leaves sub-cubes of at least 3 voxels.
+(:func:`load_rve_labels`); ``subvolumes`` leaves sub-cubes of at least 3 voxels; the FE
+homogenization fits this machine's physical memory (:func:`fe_memory`: the displacement DOFs,
+3 per node, one node per voxel for degree 1 and eight for degree 2 on the periodic voxel mesh,
+at :data:`BYTES_PER_DOF`).
 """
 
 import dataclasses
@@ -20,9 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from fenicsvoid.case_tables import OutputTable
+from fenicsvoid.case_tables import OutputTable, check_memory, count_text
 from fenicsvoid.cases import CaseError, Invalid, describe, field, library_error
 from fenicsvoid.orientation import closures
+
+BYTES_PER_DOF = 4700
+"""Peak resident memory per displacement DOF of the FE homogenization, summed over the ranks
+(:data:`fenicsvoid.homogenization.periodic.UNSMOOTHED_MIN_DOFS`: 4.7 kB at 96³ with smoothed
+GAMG, 3.0 kB at 128³ unsmoothed; the larger is used)."""
 
 _RVE_PHASES = ("matrix", "fibre", "void")
 """Phase names of the rve scene (the micro-CT hand-over's label map, spec 03 §2)."""
@@ -265,12 +273,27 @@ def load_rve_labels(case):
     return labels
 
 
+def fe_memory(shape, degree):
+    """``(dofs, bytes)`` of the FE homogenization of an RVE of ``shape`` voxels (estimate).
+
+    Args:
+        shape: (nx, ny, nz) voxels.
+        degree: 1 or 2 (``[solver] degree``).
+
+    Returns:
+        The displacement DOFs (3 per node; nodes per voxel 1 or 8 on the periodic mesh) and
+        their memory at :data:`BYTES_PER_DOF`.
+    """
+    dofs = 3 * math.prod(int(n) for n in shape) * (1 if degree == 1 else 8)
+    return dofs, dofs * BYTES_PER_DOF
+
+
 def check(case):
     """Cross-table rules of the rve scene (module docstring).
 
     Raises:
-        CaseError: both or neither of a voxels file and a generator, an invalid voxels file, or
-            sub-cubes below 3 voxels.
+        CaseError: both or neither of a voxels file and a generator, an invalid voxels file,
+            sub-cubes below 3 voxels, or an RVE beyond the physical memory.
     """
     micro, gen = case.microstructure, case.generator
     if bool(micro.voxels) == (gen.shape is not None):
@@ -281,3 +304,7 @@ def check(case):
     if min(shape) // micro.subvolumes < 3:
         raise CaseError(case.path, "[microstructure] subvolumes", "sub-cubes of at least 3 "
                         f"voxels per side for a {list(shape)} RVE", micro.subvolumes)
+    dofs, estimate = fe_memory(shape, case.solver.degree)
+    key = "[microstructure] voxels" if micro.voxels else "[generator] shape"
+    check_memory(case, key, estimate, f"{list(shape)} voxels, degree {case.solver.degree}: "
+                 f"{count_text(dofs)} displacement DOFs × {BYTES_PER_DOF} B")

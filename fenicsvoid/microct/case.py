@@ -5,17 +5,38 @@ The tables: ``[volume]``, ``[synthetic]``, ``[segmentation]``, ``[output]``.
 
 ``[synthetic]`` and ``[segmentation]`` take their keys and defaults from
 :mod:`fenicsvoid.microct.parameters` (the Python API holds the defaults). Cross-table rules
-(:func:`check`): a ``[volume] path`` excludes a ``[synthetic]`` table, and a raw volume (not
-.npy, .tif/.tiff or a folder of slices) needs ``shape`` and ``dtype``.
+(:func:`check`):
+
+* a ``[volume] path`` excludes a ``[synthetic]`` table, and a raw volume (not .npy,
+  .tif/.tiff or a folder of slices) needs ``shape`` and ``dtype``;
+* a volume file is checked as the pipeline will read it (:func:`check_volume`): its headers by
+  :func:`fenicsvoid.microct.io.probe_volume`, the ROIs by :func:`fenicsvoid.microct.io.
+  check_rois`, and its voxels by :func:`fenicsvoid.microct.io.scan_volume` with
+  ``[segmentation] method`` and ``bins`` (one streamed read of the whole volume: NaN or inf,
+  a constant volume or ROI, labels outside 0, 1, 2, too few grey levels for a three-class
+  classifier); each refusal names its ``[volume]`` key;
+* a synthetic bead (:func:`check_synthetic`): the ROIs placed in its ``size``³ cube; tip and
+  flank voids (``void_shares``) need fibres (the generator raises otherwise); k-means and
+  multi-Otsu need three grey levels, which a bead without noise, blur or outliers has only
+  with both fibres and voids; and its generation and analysis fit this machine's physical
+  memory at :data:`SYNTHETIC_BYTES_PER_VOXEL`.
 """
 
 import dataclasses
 import math
 from pathlib import Path
 
-from fenicsvoid.case_tables import OutputTable
+from fenicsvoid.case_tables import OutputTable, check_memory, count_text
 from fenicsvoid.cases import CaseError, Invalid, field, library_error
 from fenicsvoid.microct import parameters as microct_parameters
+
+SYNTHETIC_BYTES_PER_VOXEL = 80
+"""Peak bytes per voxel of a synthetic bead run (generation, S1–S10 and the sub-volumes:
+tracemalloc 79 B at 64³ and 58 B at 128³; resident memory grows by 56 B per voxel from 64³ to
+160³)."""
+
+_SEGMENTATION_KEYS = ("method", "bins")
+"""Keys of :func:`fenicsvoid.microct.io.scan_volume` that come from ``[segmentation]``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,11 +129,84 @@ TABLES = {"volume": MicroctVolumeTable, "synthetic": MicroctSyntheticTable,
 """Tables of the microct scene; a table not listed is an error."""
 
 
+def volume_path(case):
+    """The ``[volume] path`` of a case, relative to the case file's folder."""
+    path = Path(case.volume.path)
+    return path if path.is_absolute() else Path(case.path).resolve().parent / path
+
+
+def _library_error(case, err, table="volume"):
+    bad = library_error(err)
+    table = "segmentation" if bad.key in _SEGMENTATION_KEYS else table
+    return CaseError(case.path, f"[{table}] {bad.key}", bad.expected, bad.found)
+
+
+def check_volume(case):
+    """Probe and scan the case's volume file as the pipeline will read it (module docstring).
+
+    Returns:
+        The :class:`fenicsvoid.microct.io.VolumeStats` of the scan.
+
+    Raises:
+        CaseError: ``[volume] <key>`` for every refusal of the probe, the ROI check or the scan.
+    """
+    from fenicsvoid.microct import io
+
+    v, seg = case.volume, case.segmentation
+    try:
+        return io.scan_volume(volume_path(case), shape=v.shape, dtype=v.dtype or None,
+                              byte_order=v.byte_order, offset=v.offset, axes=v.axes,
+                              content=v.content, roi_size=v.roi_size,
+                              roi_corners=v.roi_corners, method=seg.method, bins=seg.bins)
+    except ValueError as err:
+        raise _library_error(case, err) from None
+
+
+def check_synthetic(case):
+    """The rules of a synthetic bead (module docstring).
+
+    Raises:
+        CaseError: ROIs outside the cube, tip or flank voids without fibres, fewer than three
+            grey levels for a three-class classifier, or a bead beyond the physical memory.
+    """
+    from fenicsvoid.microct import io
+
+    b, v = case.synthetic, case.volume
+    try:
+        io.check_rois((b.size,) * 3, v.roi_size, v.roi_corners)
+    except ValueError as err:
+        bad = library_error(err)
+        raise CaseError(case.path, f"[volume] {bad.key}", bad.expected,
+                        f"{bad.found} (the synthetic bead is [synthetic] size = {b.size} "
+                        "voxels a side)") from None
+    tip, flank, _ = b.void_shares
+    if b.void_fraction > 0 and b.fibre_fraction == 0 and (tip > 0 or flank > 0):
+        raise CaseError(case.path, "[synthetic] void_shares", "no tip or flank share without "
+                        "fibres (tip and flank voids sit on fibres), e.g. [0, 0, 1]",
+                        f"void_shares = {list(b.void_shares)} with fibre_fraction = 0")
+    if (case.segmentation.method in ("kmeans", "multiotsu")
+            and b.noise == 0 and b.blur == 0 and b.outliers == 0):
+        levels = 1 + (b.fibre_fraction > 0) + (b.void_fraction > 0)
+        if levels < 3:
+            raise CaseError(case.path, "[segmentation] method", "'min_error' for a bead of "
+                            f"fewer than three grey levels ('{case.segmentation.method}' makes "
+                            "three classes), or noise, blur or both phases in [synthetic]",
+                            f"'{case.segmentation.method}' on {levels} grey level"
+                            f"{'s' if levels > 1 else ''} (fibre_fraction = "
+                            f"{b.fibre_fraction:g}, void_fraction = {b.void_fraction:g}, no "
+                            "noise, blur or outliers)")
+    voxels = b.size ** 3
+    check_memory(case, "[synthetic] size", voxels * SYNTHETIC_BYTES_PER_VOXEL,
+                 f"size = {b.size}: {count_text(voxels)} voxels × {SYNTHETIC_BYTES_PER_VOXEL} B")
+
+
 def check(case):
     """Cross-table rules of the microct scene (module docstring).
 
     Raises:
-        CaseError: both a volume and a synthetic bead, or a raw volume without shape/dtype.
+        CaseError: both a volume and a synthetic bead, a raw volume without shape/dtype, a
+            volume file the pipeline cannot read or segment (:func:`check_volume`), or a
+            synthetic bead it cannot generate (:func:`check_synthetic`).
     """
     if case.volume.path and case.synthetic != MicroctSyntheticTable():
         raise CaseError(case.path, "[synthetic]", "either [volume] path or [synthetic], "
@@ -120,6 +214,10 @@ def check(case):
     if (case.volume.path
             and not case.volume.path.lower().endswith((".npy", ".tif", ".tiff"))
             and (case.volume.shape is None or not case.volume.dtype)
-            and not (Path(case.path).resolve().parent / case.volume.path).is_dir()):
+            and not volume_path(case).is_dir()):
         raise CaseError(case.path, "[volume] shape", "shape and dtype for a raw volume",
                         f"shape = {case.volume.shape}, dtype = '{case.volume.dtype}'")
+    if case.volume.path:
+        check_volume(case)
+    else:
+        check_synthetic(case)

@@ -14,7 +14,10 @@ The tables: ``[flow]``, ``[orientation]``, ``[time]``, ``[output]``.
 * ``[time]`` for the transient (``dt = 0``: DOP853, ``dt > 0``: RK4).
 
 Cross-table rules (:func:`check`): an ``L_file`` is readable, (N, 3, 3) and finite; with
-``dimension = 2`` an initial tensor lies in the (X2, X3) plane.
+``dimension = 2`` an initial tensor lies in the (X2, X3) plane; a fixed-step transient
+(``transient = true``, ``dt > 0``) takes at most :data:`MAX_TRANSIENT_STEPS` steps
+(``ceil(t_end/dt)``, as :func:`fenicsvoid.orientation.transient.rk4` counts them; the scene
+integrates the transient of point 0 only, so the count does not grow with the points).
 """
 
 import dataclasses
@@ -24,8 +27,16 @@ from pathlib import Path
 
 import numpy as np
 
-from fenicsvoid.case_tables import FlowTable, OutputTable
+from fenicsvoid.case_tables import FlowTable, OutputTable, bytes_text, count_text
 from fenicsvoid.cases import CaseError, Invalid, field
+
+MAX_TRANSIENT_STEPS = 1_000_000
+"""Fixed RK4 steps a transient may take: ≈ 0.5 GB of history at :data:`BYTES_PER_STEP`, and
+already hours of model evaluations (17 ms a step for FT + IBOF in 3D)."""
+
+BYTES_PER_STEP = 542
+"""Peak bytes per RK4 step of the scene's transient (the step lists, the tensor history and
+the CSV columns; tracemalloc over 3000 steps of FT + IBOF in 3D)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,7 +236,8 @@ def check(case):
     """Cross-table rules of the orientation scene (module docstring).
 
     Raises:
-        CaseError: an unreadable or invalid ``L_file``, or a 2-D initial tensor out of plane.
+        CaseError: an unreadable or invalid ``L_file``, a 2-D initial tensor out of plane, or a
+            fixed-step transient beyond :data:`MAX_TRANSIENT_STEPS`.
     """
     if case.flow.type == "file":
         load_gradient_file(case)
@@ -236,3 +248,14 @@ def check(case):
             raise CaseError(case.path, "[orientation] initial", "for dimension = 2 a "
                             "tensor in the (X2, X3) plane (zero first row and column)",
                             [list(r) for r in opts.initial])
+    tm = case.time
+    if opts.transient and tm.dt > 0:
+        ratio = tm.t_end / tm.dt
+        steps = math.ceil(ratio - 1e-12) if math.isfinite(ratio) else math.inf
+        if steps > MAX_TRANSIENT_STEPS:
+            limit = bytes_text(MAX_TRANSIENT_STEPS * BYTES_PER_STEP)
+            raise CaseError(case.path, "[time] dt", f"at most {MAX_TRANSIENT_STEPS} RK4 steps "
+                            f"({limit} of history at {BYTES_PER_STEP} B per step; dt = 0 "
+                            "integrates adaptively by DOP853)", f"dt = {tm.dt:.6g} s gives "
+                            f"{count_text(steps)} steps over t_end = {tm.t_end:.6g} s (≈ "
+                            f"{bytes_text(steps * BYTES_PER_STEP)} of history)")
