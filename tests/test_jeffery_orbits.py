@@ -637,8 +637,8 @@ def test_argument_errors():
         orbits.orbit(L, R_E, (0.0, np.nan, 0.0), 1.0)
     with pytest.raises(ValueError, match="L"):
         orbits.orbit(np.eye(2), R_E, t_end=1.0)
-    with pytest.raises(ValueError, match="t_end"):
-        orbits.orbit(flow("TA"), R_E)  # at rest: no automatic run length
+    rest = orbits.orbit(flow("TA"), R_E)  # at rest: the automatic run length is 1 s
+    assert rest.regime == "rest" and rest.t[-1] == 1.0
     with pytest.raises(ValueError, match="D"):
         orbits.tumbling_period(R_E, 1.0, -3.0)  # SUA stalls
     with pytest.raises(ValueError, match="does not tumble"):
