@@ -12,7 +12,8 @@ Differences handled:
 * a Function's PETSc vector: 0.5 ``u.vector``; 0.9 ``u.x.petsc_vec``.
 * ``gmshio.model_to_mesh``: a tuple on 0.5/0.9, a ``MeshData`` later.
 * gmsh (4.8 with 0.5, 4.13 with 0.9): the Distance field's ``NumPointsPerCurve`` became
-  ``Sampling``.
+  ``Sampling``; 4.13's ``initialize`` sets SIGINT to its default action until ``finalize``
+  unless ``interruptible=False``, which 4.8 does not take (:func:`gmsh_initialize`).
 * dofmaps (RVE): 0.5 ``V.dofmap.list`` is an ``AdjacencyList`` (``.array``), 0.9 a 2-D array
   (:func:`cell_dofs`); the element degree is ``ufl_element().degree()`` or a property.
 * dolfinx_mpc 0.5.0 / 0.9: ``backsubstitution`` takes the PETSc vector / the Function
@@ -124,6 +125,23 @@ def model_to_mesh(model, comm, rank, gdim):
     if isinstance(data, tuple):
         return data[0], data[1], data[2]
     return data.mesh, data.cell_tags, data.facet_tags
+
+
+def gmsh_initialize():
+    """Start a gmsh session that leaves SIGINT to Python.
+
+    A Ctrl-C while meshing is then an exception the run cleans up after, not the default action
+    that ends the process. gmsh ≥ 4.11 takes ``interruptible=False``; gmsh 4.8 has no such
+    argument (its reset of SIGINT at import is undone by :func:`fenicsvoid.scratch.import_gmsh`).
+    """
+    import inspect
+
+    import gmsh
+
+    if "interruptible" in inspect.signature(gmsh.initialize).parameters:
+        gmsh.initialize(interruptible=False)
+    else:
+        gmsh.initialize()
 
 
 def gmsh_distance_sampling(field, samples):

@@ -35,10 +35,10 @@ Choices:
   (a factorisation, a gmsh mesh) acts when that call returns.
 * gmsh 4.8 sets SIGINT to its default action when imported and restores the handler it found
   then at every ``gmsh.finalize()``: ``fenicsvoid run`` imports it without that reset
-  (:func:`import_gmsh`). Later gmsh versions (the ``interruptible`` option of
-  ``gmsh.initialize``) set SIGINT to its default action from ``gmsh.initialize()`` to
-  ``gmsh.finalize()``: a Ctrl-C while a mesh is generated then ends the process at once, as a
-  SIGKILL would (below).
+  (:func:`import_gmsh`). gmsh 4.13 (Debian 13) sets SIGINT to its default action from
+  ``gmsh.initialize()`` to ``gmsh.finalize()`` unless told ``interruptible=False``, which the
+  mesh builders do (:func:`fenicsvoid.compat.gmsh_initialize`): a Ctrl-C while a mesh is
+  generated then acts when gmsh returns, like any signal inside a compiled call.
 * What nothing can clean up: SIGKILL. ``mpirun`` (Open MPI 4.1) answers SIGINT or SIGTERM by
   waiting ``odls_base_sigkill_timeout`` (default 1 s), sending SIGTERM to the ranks (SIGINT
   too arrives as SIGTERM), waiting that long again and sending SIGKILL: the ranks have 1 s.

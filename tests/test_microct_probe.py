@@ -248,7 +248,7 @@ def test_tiff_pages_must_be_one_grey_plane_each(tmp_path):
         for page in tif.pages:
             page.tags["Compression"].overwrite(65000)   # a compression code nobody decodes
     _refused(tmp / "codec.tif", r"^path: expected a TIFF compression this installation decodes, "
-             r"found 65000 in page 0 of codec.tif")
+             r"found (65000|EER_V0) in page 0 of codec.tif")  # tifffile names it from 2023 on
 
 
 def test_corrupt_and_truncated_tiff(tmp_path):

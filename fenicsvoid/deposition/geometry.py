@@ -255,7 +255,7 @@ def _mesh(comm, name, build, rank=0):
 
     from fenicsvoid import solvers
 
-    gmsh.initialize()
+    compat.gmsh_initialize()
     error = None
     try:
         if comm.rank == rank:

@@ -303,7 +303,7 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
         raise ValueError(f"shape: expected 'spheroid', or 'cylinder' in 3D, found {shape!r}")
     if shape == "cylinder" and not (0 < fillet <= b and a > fillet):
         raise ValueError(f"fillet: expected 0 < r_κ ≤ b = {b} (and < a), found {fillet}")
-    gmsh.initialize()  # this builder owns the gmsh session (gmsh 4.8 cannot query it)
+    compat.gmsh_initialize()  # this builder owns the gmsh session (4.8 cannot query it)
     error = None
     try:
         if comm.rank == rank:
