@@ -43,7 +43,7 @@ import os
 import numpy as np
 
 from fenicsvoid import kinematics, rheology
-from fenicsvoid.cases import CaseError, Invalid, field
+from fenicsvoid.cases import CaseError, Invalid, field, keyed_error
 
 TRACE_TOLERANCE = 1e-10
 """Relative tolerance on tr(L) for a custom velocity gradient (incompressible melt)."""
@@ -221,9 +221,7 @@ class FibreFluidTable(_FluidKeys):
         try:
             self.law(1.0)
         except ValueError as err:
-            text = str(err)
-            key = text.split(":", 1)[0] if ":" in text else "model"
-            raise Invalid(key, "a valid rheology parameter", text) from None
+            raise keyed_error(err, "a valid rheology parameter") from None
 
     @classmethod
     def law_keys(cls):

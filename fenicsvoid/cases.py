@@ -118,6 +118,22 @@ def library_error(err):
     return Invalid(key, expected.removeprefix("expected ") or text, found or "")
 
 
+def keyed_error(err, expected, *, default_key="model"):
+    """An :class:`Invalid` for a library ValueError whose text starts with ``"key: "``.
+
+    Args:
+        err: the ValueError of a library validator (a law, a model).
+        expected: what the key should hold, for the message.
+        default_key: the key when the text names none.
+
+    Returns:
+        :class:`Invalid` with the key the text names and the whole text as the finding.
+    """
+    text = str(err)
+    key = text.split(":", 1)[0] if ":" in text else default_key
+    return Invalid(key, expected, text)
+
+
 def field(default=dataclasses.MISSING, *, kind=None, unit="", infinite=False):
     """A case-table field.
 

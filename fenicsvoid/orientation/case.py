@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from fenicsvoid.case_tables import FlowTable, OutputTable, bytes_text, count_text
-from fenicsvoid.cases import CaseError, Invalid, field
+from fenicsvoid.cases import CaseError, Invalid, field, keyed_error
 
 MAX_TRANSIENT_STEPS = 1_000_000
 """Fixed RK4 steps a transient may take: ≈ 0.5 GB of history at :data:`BYTES_PER_STEP`, and
@@ -153,9 +153,7 @@ class OrientationTable:
         try:
             self.build_model()
         except ValueError as err:
-            text = str(err)
-            key = text.split(":", 1)[0] if ":" in text else "model"
-            raise Invalid(key, "a valid model parameter", text) from None
+            raise keyed_error(err, "a valid model parameter") from None
 
     @property
     def model_parameters(self):
