@@ -453,12 +453,13 @@ def test_signal_leaves_nothing_behind(tmp_path, moment, signum, status, line):
 
 
 @pytest.mark.skip_in_parallel
-@pytest.mark.parametrize("moment", ["early", "computing"])
-def test_sigterm_to_mpirun_leaves_nothing_behind(tmp_path, moment):
+def test_sigterm_to_mpirun_leaves_nothing_behind(tmp_path):
     # mpirun forwards SIGTERM to the ranks after odls_base_sigkill_timeout (1 s) and sends
-    # SIGKILL 1 s later (scratch.py): the ranks clean up within that second. The ranks get it
-    # a second after the moment, so "writing" (shorter than that) is left to the serial runs.
-    returncode, err = _killed_run(tmp_path, signal.SIGTERM, moment, mpirun=True)
+    # SIGKILL 1 s later (scratch.py): the ranks clean up within that second unless one is
+    # inside a compiled call that outlasts it (a factorisation while computing: seen once in
+    # three runs on Debian 13's Open MPI), so only the early moment is deterministic here;
+    # the serial runs cover computing and writing.
+    returncode, err = _killed_run(tmp_path, signal.SIGTERM, "early", mpirun=True)
     # mpirun's own status is 1; the line comes from rank 0 unless rank 0 was killed waiting
     # for the other rank in a collective (that rank removed the folder: scratch.py)
     assert returncode != 0 and not any("Traceback" in e for e in err), err
