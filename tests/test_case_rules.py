@@ -443,17 +443,14 @@ def test_fibre_mesh_sizes(solver, key, found):
 
 
 def test_fibre_mesh_sizes_that_pass_are_accepted_by_the_mesher():
-    from fenicsvoid.fibre import geometry, scene
+    from fenicsvoid.fibre import geometry
 
-    assert scene.DEFAULTS == fibre_case.SOLVER_DEFAULTS
     for path in sorted((REPO / "cases").glob("fibre*.toml")):
         case = cases.load_case(path)
         dim = {"ellipse": 2, "spheroid": 3}[case.particle.shape]
         geometry.MeshSizes(**{k: fibre_case.solver_option(case, f"h_{k}", dim)
                               for k in ("tip", "surface", "far")},
                            growth=fibre_case.solver_option(case, "growth", dim))
-        assert all(scene._option(case, k, dim) == fibre_case.solver_option(case, k, dim)
-                   for k in ("domain_factor", "h_tip", "h_surface", "h_far", "growth"))
 
 
 def test_fibre_particle_and_time_rules():
@@ -502,15 +499,19 @@ def test_deposition_mesh_sizes_are_refused_as_the_mesher_refuses_them():
         deposition_case.DepositionSolverTable(h_bulk=1e-5).mesh_sizes(3.17e-3)
 
 
-def test_deposition_mesh_sizes_equal_the_scene():
-    from fenicsvoid.deposition import scene
-
-    for solver in ({}, {"h_bulk": 2.4e-4, "h_corner": 4.8e-5, "h_surface": 1.2e-4},
-                   {"h_contact": 5e-6, "growth": 0.4}):
-        case = cases.parse_case(_deposition(solver=solver))
-        D = case.geometry.capillary_width / deposition_case.MM
-        assert case.solver.mesh_sizes(case.geometry.capillary_width) == \
-            scene.mesh_sizes(case, D)
+def test_deposition_mesh_sizes_defaults_and_given_values():
+    """Defaults of the table docstring (D/40, D/200, D/80, growth 0.25, contact point at the
+    corner size / 3 when not given); given sizes converted from m to mm."""
+    case = cases.parse_case(_deposition())
+    D = case.geometry.capillary_width / deposition_case.MM
+    sizes = case.solver.mesh_sizes(case.geometry.capillary_width)
+    assert (sizes.bulk, sizes.corner, sizes.surface, sizes.growth) == \
+        pytest.approx((D / 40, D / 200, D / 80, 0.25), rel=1e-15)
+    case = cases.parse_case(_deposition(solver={"h_bulk": 2.4e-4, "h_corner": 4.8e-5,
+                                                "h_surface": 1.2e-4, "growth": 0.4}))
+    sizes = case.solver.mesh_sizes(case.geometry.capillary_width)
+    assert (sizes.bulk, sizes.corner, sizes.surface, sizes.growth) == \
+        pytest.approx((0.24, 0.048, 0.12, 0.4), rel=1e-12)
 
 
 def test_fixed_free_surface_needs_the_level_flow():

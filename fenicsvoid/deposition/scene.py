@@ -82,18 +82,6 @@ def nozzle_geometry(case):
         bead_height=g.bead_height / MM)
 
 
-def mesh_sizes(case, D):
-    """:class:`geometry.MeshSizes` (mm) from ``[solver]`` (0 = default), D in mm.
-
-    The defaults live with the table (:meth:`fenicsvoid.deposition.case.DepositionSolverTable.
-    mesh_sizes`), so that ``check`` refuses the sizes the mesher would.
-    """
-    if abs(D * MM - case.geometry.capillary_width) > 1e-12 * case.geometry.capillary_width:
-        raise ValueError(f"D: expected the case's capillary width "
-                         f"{case.geometry.capillary_width / MM:g} mm, found {D!r} mm")
-    return case.solver.mesh_sizes(case.geometry.capillary_width)
-
-
 @dataclasses.dataclass
 class Solution:
     """A solved deposition flow: mesh, Stokes problem, surfaces and history (mm inside)."""
@@ -134,7 +122,7 @@ def contact_slip(case, sizes, law, U_in, g):
 def build(case, comm):
     """Mesh and Stokes problem of a deposition case on the FS0 shape (collective)."""
     g = nozzle_geometry(case)
-    sizes = mesh_sizes(case, g.capillary_width)
+    sizes = case.solver.mesh_sizes(case.geometry.capillary_width)  # mm, defaults with the table
     fmesh = geometry.deposition_mesh(comm, g, sizes)
     U_in, V_s = case.geometry.inlet_speed / MM, case.geometry.print_speed / MM
     law = case.fluid.law(10.0 * U_in / g.inlet_width)

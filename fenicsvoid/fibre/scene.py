@@ -85,13 +85,6 @@ UNITS = {
     "snes_iterations": "", "continuations": "",
 }
 
-DEFAULTS = fibre_case.SOLVER_DEFAULTS
-"""Solver defaults per dimension (units of b; ``h_far = 0`` in 3D means a), declared with the
-``[solver]`` table (:data:`fenicsvoid.fibre.case.SOLVER_DEFAULTS`)."""
-
-_option = fibre_case.solver_option
-
-
 @dataclasses.dataclass
 class Setup:
     """Everything the run derives from the case (non-dimensional where noted)."""
@@ -128,11 +121,11 @@ def build(case, comm):
     """Mesh, problem and Newtonian superposition of a case (collective)."""
     s = setup(case)
     dim = s.dim
-    m = _option(case, "domain_factor", dim)
-    sizes = geometry.MeshSizes(tip=_option(case, "h_tip", dim),
-                               surface=_option(case, "h_surface", dim),
-                               far=_option(case, "h_far", dim),
-                               growth=_option(case, "growth", dim),
+    m = fibre_case.solver_option(case, "domain_factor", dim)
+    sizes = geometry.MeshSizes(tip=fibre_case.solver_option(case, "h_tip", dim),
+                               surface=fibre_case.solver_option(case, "h_surface", dim),
+                               far=fibre_case.solver_option(case, "h_far", dim),
+                               growth=fibre_case.solver_option(case, "growth", dim),
                                outer=case.solver.h_outer or None)
     axes = (s.r_e, 1.0) if dim == 2 else (s.r_e, 1.0, 1.0)
     pm = geometry.particle_mesh(comm, axes, m * s.r_e, sizes, order=case.solver.geometry_order)
@@ -459,4 +452,4 @@ def _write(folder, result):
         shutil.rmtree(result.data["field_dir"], ignore_errors=True)
 
 
-__all__ = ["DEFAULTS", "build", "run", "setup"]
+__all__ = ["build", "run", "setup"]
