@@ -92,8 +92,25 @@ Figures: the Pareto plot (each error against the wall time of a whole orbit run)
 tip-pressure convergence curve (error against the tip size h_tip/b, with the slope of the rate
 error for comparison).
 
+``--tip-ladder``: the tip-pressure error estimate (:mod:`fenicsvoid.fibre.convergence`) at the
+Table 5.2 state (2D, SS, R = 10a, φ = 0.7762 rad, power law n = 1, 0.5, 0.2, γ̇_ε = 1e-3, the
+2D default sizes as base): per rung the P1 surface minimum, its distance from the tip, DOFs and
+CPU seconds (mesh + unit solutions + torque-free solve, max over ranks; the base rung cold, the
+refined ones warm-started), then the observed order, the extrapolated value and the estimated
+errors (:func:`tip_ladder`). Measured (serial, load 3–5 on 2 cores, wall s):
+
+=====  ==============================  =====  ========  ===========  ==============
+n      P_min on the rungs f = 1, 2, 4  order  P_min∞    err(f = 1)   err(P_min∞)
+=====  ==============================  =====  ========  ===========  ==============
+1.0    −7.0945, −7.0947, −7.0945       –      −7.0945   < 1e-4       2e-4 (noise)
+0.5    −4.2203, −4.3315, −4.3813       1.16   −4.422    0.20 (4.6 %) 0.04
+0.2    −2.6422, −2.7515, −2.8286       0.50   −3.014    0.37 (12 %)  0.19
+=====  ==============================  =====  ========  ===========  ==============
+
+(25k, 38k, 106k DOFs; n = 0.2: base cold solve 11–27 s, rungs 24 s and 83 s.)
+
 Run from the tree root (2 ranks): ``mpirun -n 2 .venv/bin/python scripts/bench_fibre.py
-[--out DIR] [--quick] [--3d] [--rungs NAME ...] [--gnf-max-dofs N]``. Writes
+[--out DIR] [--quick] [--3d] [--rungs NAME ...] [--gnf-max-dofs N] [--tip-ladder]``. Writes
 ``DIR/bench_fibre.json``, ``DIR/bench_fibre_pareto.png`` and ``DIR/bench_fibre_tip.png`` (rank 0)
 and prints a table. ``--quick``: two 2D rungs (< 2 min).
 """
@@ -114,7 +131,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from fenicsvoid import compat, kinematics, rheology  # noqa: E402
-from fenicsvoid.fibre import geometry, motion, stokes  # noqa: E402
+from fenicsvoid.fibre import convergence, geometry, motion, stokes  # noqa: E402
 from fenicsvoid.jeffery import orbits, pressure  # noqa: E402
 
 R_E = 6.0
@@ -404,6 +421,61 @@ def rung_3d(comm, name, m, tip, surface, far, growth, tip_growth=None, *,
     return out
 
 
+TIP_LADDER_N = (1.0, 0.5, 0.2)
+"""Power indices of ``--tip-ladder``."""
+
+
+def tip_ladder(comm, n, sizes=geometry.MeshSizes(tip=0.025, surface=0.1, far=3.0, growth=0.2),
+               m=10.0):
+    """The tip error estimate at the Table 5.2 state for power index n; a dict per rung.
+
+    The base solve is cold (Newtonian superposition start, continuation if needed); CPU s are
+    the max over ranks of mesh + unit solutions + solve of each rung.
+    """
+    L_loc = _local2(0.7762)
+    cpu = time.process_time()
+    pm = geometry.particle_mesh(comm, (R_E, 1.0), m * R_E, sizes)
+    problem = stokes.StokesProblem(pm)
+    sup = stokes.Superposition(problem)
+    law = stokes.ScaledLaw(rheology.PowerLaw(1.0, n, 1e-3), 1.0)
+    if n < 1.0:
+        gnf = stokes.NonlinearStokes(problem, sup, law)
+        omega, w, _ = gnf.solve(L_loc, [sup.velocity(L_loc)[2]])
+    else:
+        gnf, w, omega = None, sup.solution(L_loc), sup.velocity(L_loc)[2:]
+    base_cpu = comm.allreduce(time.process_time() - cpu, op=MPI.MAX)
+    cpu = time.process_time()
+    est = convergence.estimate(problem, L_loc, law=law, nonlinear=gnf, superposition=sup,
+                               solution=w, omega=omega)
+    est_cpu = comm.allreduce(time.process_time() - cpu, op=MPI.MAX)
+    r = est.p_min
+    return {"n": n, "h_tip": list(est.h_tip), "dofs": list(est.dofs),
+            "p_min": list(r.values), "d_min": list(est.d_min), "order": r.order,
+            "extrapolated": r.extrapolated, "error": r.error,
+            "extrapolated_error": r.extrapolated_error, "asymptotic": r.asymptotic,
+            "p_tip": list(est.p_tip.values), "base_cpu": base_cpu, "estimate_cpu": est_cpu,
+            "rung_wall": list(est.seconds), "snes_iterations": est.snes_iterations}
+
+
+def _tip_table(rows):
+    head = (f"{'n':>4} {'rung':>4} {'h_tip':>8} {'DOFs':>7} {'P_min':>8} {'d_min':>7} "
+            f"{'wall s':>7} | {'order':>5} {'P_min∞':>8} {'err(f=1)':>9} {'err(∞)':>8} "
+            f"{'CPU base':>8} {'CPU est':>8}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        for k in range(3):
+            tail = ""
+            if k == 0:
+                order = "-" if r["order"] is None else f"{r['order']:.2f}"
+                tail = (f"{order:>5} {r['extrapolated']:8.4f} {r['error']:9.2e} "
+                        f"{r['extrapolated_error']:8.2e} {r['base_cpu']:8.1f} "
+                        f"{r['estimate_cpu']:8.1f}")
+            lines.append(f"{r['n']:4.1f} {k:4d} {r['h_tip'][k]:8.5f} {r['dofs'][k]:7d} "
+                         f"{r['p_min'][k]:8.4f} {r['d_min'][k]:7.4f} {r['rung_wall'][k]:7.1f} "
+                         f"| {tail}")
+    return "\n".join(lines)
+
+
 def _table(rows):
     head = (f"{'rung':6} {'m':>4} {'h_tip':>7} {'DOFs':>8} {'fact s':>7} {'orbit s':>8} "
             f"{'run s':>7} {'GNF step s':>10} {'period':>9} {'rate max':>9} {'rate 0':>9} "
@@ -498,6 +570,8 @@ def main(argv=None):
     parser.add_argument("--petsc", nargs="+", default=[], metavar="KEY=VALUE",
                         help="linear-solver options of the unit solutions, e.g. "
                              "mat_mumps_icntl_7=5 mat_mumps_icntl_35=1")
+    parser.add_argument("--tip-ladder", action="store_true",
+                        help="the tip error estimate at the Table 5.2 state, n = 1, 0.5, 0.2")
     args = parser.parse_args(argv)
     for item in args.petsc:
         key, sep, value = item.partition("=")
@@ -518,6 +592,14 @@ def main(argv=None):
             parser.error(f"--rungs: unknown {unknown}; expected names from {sorted(known)}")
         ladder = [r for r in LADDER_2D if r[0] in args.rungs]
         ladder_3d = [r for r in LADDER_3D if r[0] in args.rungs]
+    if args.tip_ladder:
+        tips = [tip_ladder(comm, n) for n in TIP_LADDER_N]
+        if comm.rank == 0:
+            print(_tip_table(tips), flush=True)
+            (out / "bench_fibre_tip_ladder.json").write_text(json.dumps(
+                {"ranks": comm.size, "load_average": os.getloadavg(), "rows": tips}, indent=2))
+        if args.rungs is None and not args.quick and not args.three_d:
+            return
     rows = []
     for rung in ladder:
         rows.append(rung_2d(comm, *rung, gnf_max_dofs=args.gnf_max_dofs))

@@ -79,6 +79,13 @@ class FibreSolverTable:
     solver (``fenicsvoid_fibre_stokes_``) and the nonlinear one (``fenicsvoid_fibre_snes_``).
     ``linear`` selects the Newtonian unit-solution solver: ``"lu"`` (default) or ``"iterative"``
     (MINRES + block AMG/pressure-mass preconditioner; ``"iterative-gamg"``, ``"iterative-hypre"``).
+    ``tip_error_estimate = true`` adds the tip-refinement error estimate of the surface minimum
+    (:mod:`fenicsvoid.fibre.convergence`: two tip-refined solves at the instant of the minimum).
+    Off by default: measured at the 2D defaults (R = 10a, n = 0.2, Table 5.2 state) it costs
+    107 s (rungs of 38k and 106k DOFs, 24 s + 83 s) against 11–27 s for one cold torque-free
+    solve of the run's mesh (4–9×, load-dependent), above the 3× at which it would be on by
+    default; Newtonian 2D runs are converged to 3e-5 at the defaults (where the two extra
+    meshes would cost several times the whole superposition run).
     """
 
     dimension: int = 0
@@ -95,6 +102,7 @@ class FibreSolverTable:
     petsc: tuple = field((), kind="options")
     snes: tuple = field((), kind="options")
     linear: str = "lu"
+    tip_error_estimate: bool = False
 
     def __post_init__(self):
         if self.linear not in ("lu", "iterative", "iterative-hypre", "iterative-gamg"):

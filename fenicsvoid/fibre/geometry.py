@@ -102,6 +102,9 @@ class ParticleMesh:
         pin: the far-field point where the pressure is pinned (gdim,).
         n_cells: global number of cells.
         shape: ``"ellipsoid"`` (ellipse or spheroid) or ``"cylinder"``.
+        sizes: the :class:`MeshSizes` it was built with (None if built elsewhere); the tip
+            refinement ladder of :mod:`fenicsvoid.fibre.convergence` starts from them.
+        order: the geometry order it was built with (1 or 2).
     """
 
     mesh: object
@@ -113,6 +116,8 @@ class ParticleMesh:
     pin: np.ndarray
     n_cells: int
     shape: str = "ellipsoid"
+    sizes: MeshSizes | None = None
+    order: int = 2
 
     @property
     def dim(self):
@@ -332,7 +337,8 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
     pin = np.zeros(dim)
     pin[0 if dim == 2 else 2] = radius
     return ParticleMesh(mesh, cell_tags, facet_tags, semi_axes, float(radius), tips, pin,
-                        int(n_cells), "cylinder" if shape == "cylinder" else "ellipsoid")
+                        int(n_cells), "cylinder" if shape == "cylinder" else "ellipsoid",
+                        sizes, order)
 
 
 def ellipse_in_disk(comm, a, b, radius, sizes=MeshSizes(), *, order=2):

@@ -49,6 +49,14 @@ Choices the spec leaves open:
   ``jeffery_period_difference`` is relative.
   Where Jeffery's amplitude is zero (TA: the deviatoric flow is at rest) they are normalised by
   γ̇_c and μ_ref γ̇_c instead, and a note says so.
+* Tip error estimate (``[solver] tip_error_estimate = true``; off by default, its cost is
+  4–9 cold solves of the run's mesh, :mod:`fenicsvoid.fibre.case`): at the instant of the
+  surface minimum the torque-free problem is solved again on two tip-refined meshes
+  (:mod:`fenicsvoid.fibre.convergence`) and the minimum extrapolated by Richardson with the
+  observed order: ``p_min_extrapolated`` (and its error ``p_min_extrapolated_error``),
+  ``tip_pressure_error`` (the estimated error of ``p_surface_min``), ``tip_convergence_order``,
+  the rung values, tip sizes and DOFs, and the cost ``tip_estimate_time``. Off: these keys
+  are null.
 * Fields (``[output] fields = true``): velocity and pressure (interpolated to the geometry's
   degree) at the instant of the surface-pressure minimum and at the end, in ``fields.xdmf``;
   written (collectively) into ``scratch`` (the run's scratch folder beside the results folder,
@@ -69,7 +77,7 @@ import numpy as np
 from fenicsvoid import kinematics, output
 from fenicsvoid import scratch as run_scratch
 from fenicsvoid.fibre import case as fibre_case
-from fenicsvoid.fibre import flows, geometry, motion, stokes, tip
+from fenicsvoid.fibre import convergence, flows, geometry, motion, stokes, tip
 from fenicsvoid.jeffery import orbits, pressure
 
 UNITS = {
@@ -83,6 +91,10 @@ UNITS = {
     "jeffery_period": "s", "jeffery_period_difference": "", "jeffery_rate_difference": "",
     "jeffery_tip_pressure_difference": "", "jeffery_tip_pressure_vertex_difference": "",
     "snes_iterations": "", "continuations": "",
+    "tip_error_estimate": "", "p_min_extrapolated": "Pa", "p_min_extrapolated_error": "Pa",
+    "pbar_min_extrapolated": "", "tip_pressure_error": "Pa", "tip_pressure_relative_error": "",
+    "tip_convergence_order": "", "tip_convergence_p_min": "Pa", "tip_convergence_h_tip": "m",
+    "tip_convergence_dofs": "", "tip_estimate_time": "s",
 }
 
 @dataclasses.dataclass
@@ -307,6 +319,8 @@ def run(case, comm, scratch=None):
         "continuations": None if gnf is None else gnf.continuations,
     }
     res.update(_jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, reference))
+    notes = list(case.flow.notes)
+    res.update(_tip_estimate(case, s, problem, sup, gnf, orb, k_min, notes))
     # figure data (collective gathers) and fields
     L_min = _local(s, orb.Z[k_min] if s.dim == 3 else orb.phi[k_min])
     if newtonian:
@@ -336,7 +350,6 @@ def run(case, comm, scratch=None):
             if private and comm.rank == 0:
                 shutil.rmtree(field_dir, ignore_errors=True)
             raise
-    notes = list(case.flow.notes)
     if _fitted(problem):
         notes.append(f"p_tip: quadratic-in-the-normal fit over each tip cap |n_⊥| < "
                      f"{tip.CAP:g} ({' and '.join(str(c) for c in problem.tip_fit.counts)} "
@@ -356,6 +369,58 @@ def run(case, comm, scratch=None):
     if private:
         run_scratch.remove_with(result, field_dir, comm)
     return result
+
+
+def _tip_estimate(case, s, problem, sup, gnf, orb, k_min, notes):
+    """Tip-refinement error estimate of ``p_surface_min`` at the instant of the minimum.
+
+    :func:`fenicsvoid.fibre.convergence.estimate` at the orientation of the minimum, from the
+    run's converged solution there (shear-thinning) or its superposition (Newtonian). Keys are
+    None when the estimate is off.
+    """
+    keys = [k for k in UNITS if k.startswith(("tip_conv", "tip_pressure_err",
+                                              "tip_pressure_rel", "tip_estimate"))]
+    out = dict.fromkeys(keys + ["p_min_extrapolated", "p_min_extrapolated_error",
+                                "pbar_min_extrapolated"])
+    out["tip_error_estimate"] = bool(case.solver.tip_error_estimate)
+    if not out["tip_error_estimate"] or _at_rest(s):
+        out["tip_error_estimate"] = False
+        return out
+    L_min = _local(s, orb.Z[k_min] if s.dim == 3 else orb.phi[k_min])
+    linear = dict(case.solver.petsc) or None
+    fit = _fitted(problem)
+    if gnf is None:
+        est = convergence.estimate(problem, L_min, superposition=sup, linear_options=linear,
+                                   fit=fit)
+    else:
+        omega = orb.phi_rate[k_min:k_min + 1] if s.dim == 2 else orb.omega[k_min]
+        est = convergence.estimate(problem, L_min, nonlinear=gnf,
+                                   solution=orb.records[k_min]["w"], omega=omega,
+                                   linear_options=linear, fit=fit)
+    scale = s.mu_ref * s.rate
+    r = est.p_min
+    out.update({
+        "p_min_extrapolated": s.p0 + r.extrapolated * scale,
+        "p_min_extrapolated_error": r.extrapolated_error * scale,
+        "pbar_min_extrapolated": r.extrapolated,
+        "tip_pressure_error": r.error * scale,
+        "tip_pressure_relative_error": r.error / max(abs(r.extrapolated), 1e-300),
+        "tip_convergence_order": r.order,
+        "tip_convergence_p_min": [s.p0 + v * scale for v in r.values],
+        "tip_convergence_h_tip": [h * s.b for h in est.h_tip],
+        "tip_convergence_dofs": list(est.dofs), "tip_estimate_time": est.seconds_total})
+    rungs = ", ".join(f"{v:.4g}" for v in r.values)
+    if r.asymptotic:
+        notes.append(f"tip error estimate: surface minimum (pbar) {rungs} on the tip ladder "
+                     f"h_tip = {', '.join(f'{h:.3g}' for h in est.h_tip)} b, observed order "
+                     f"{r.order:.2f}, extrapolated {r.extrapolated:.4g} "
+                     "(fenicsvoid.fibre.convergence)")
+    else:
+        notes.append(f"tip error estimate: surface minimum (pbar) {rungs} on the tip ladder "
+                     "is not in the asymptotic range (differences change sign or the order is "
+                     "outside [0.3, 4]): no order claimed, p_min_extrapolated is the finest "
+                     "rung and its error the largest spread of the rungs")
+    return out
 
 
 def _at_rest(s):
