@@ -383,9 +383,6 @@ def test_rve_voxels_file_is_budgeted_on_its_shape(tmp_path, monkeypatch):
 def test_melt_law_parameters_are_required(scene, model):
     required = dict(case_tables.MELT_LAW_KEYS[model])
     full = {"model": model, **{key: 0.5 if key == "power_index" else 817.0 for key in required}}
-    if scene == "multiscale" and model != "newtonian":
-        _refused({"scene": scene, "fluid": full}, "[fluid] model")   # its own rule
-        return
     cases.parse_case({"scene": scene, "fluid": full})
     for key, what in required.items():
         fluid = {k: v for k, v in full.items() if k != key}

@@ -49,8 +49,8 @@ def test_summary_contract(result):
     for h in f["jeffery"] + list(f["fea"].values()):
         for e in pb.extremes(h, f["by_label"][h.label]):
             assert e["tip_min"] == (abs(e["theta0"]) < 0.5 * np.pi - 1e-12)
-    models = {row["label"]: row["model"] for row in rows}
-    assert models["psi4"] == models["psi_c"] == "fea" and models["psi1"] == "jeffery"
+    assert {row["model"] for row in rows} == {"fea"}        # FEA on every streamline
+    assert r["jeffery_error_streamline"] in {row["label"] for row in rows}
 
 
 def test_confinement_exacerbates_pressure(result):
@@ -107,3 +107,34 @@ def test_corner_flags(result):
     none = pb.streamline_summary(h, line, corners=corner, corner_radius=0.0)
     assert not none["min_in_corner"]
     assert none["p_fibre_min_outside_corners"] == plain["p_fibre_min"]
+
+
+def test_shear_thinning_fibres_on_every_streamline():
+    """A power-law melt: the FEA path from the response table on every streamline (issue 16).
+
+    The stagnation flow is a pure extension of rate ε along every streamline, so the table
+    needs one rate node, and the row of each streamline reports Jeffery's error against it.
+    A power law lowers the magnitude of the fibre's suction at the same rate against the
+    Newtonian melt of the same viscosity at that rate (Table 5.2: −2.83 at n = 0.2 against
+    −7.65 at n = 1, per μ(γ̇)γ̇): the global minimum of n = 0.5 lies above the Newtonian one.
+    """
+    from fenicsvoid import rheology
+
+    eps = 24e-3 / 9e-3
+    flow = af.LinearFlow.stagnation(eps, ((0.3e-3, 9e-3), (5.38e-3, 9e-3)), 16.585e-3,
+                                    capillary_entrance_y=7.54e-3, nozzle_exit_y=1.2e-3,
+                                    bounds=((0.0, 1.0), (0.0, 1.0)), pressure=2e5,
+                                    print_speed=0.1016)
+    law = rheology.PowerLaw(817.0 * (2 * eps) ** 0.5, 0.5, 1e-6)   # μ(2ε) = 817 Pa s
+    common = {"n_streamlines": 4, "initial_angles": 3, "domain_factor": 4.0,
+              "fea_sizes": COARSE, "critical_pressure": 1.9e5}
+    gnf = scene.run_on_flow(flow, MPI.COMM_WORLD, scene.MultiscaleOptions(
+        law=law, table_angles=9, **common), progress=False)
+    newt = scene.run_on_flow(flow, MPI.COMM_WORLD, scene.MultiscaleOptions(**common),
+                             progress=False)
+    r = gnf.results
+    assert {row["model"] for row in r["streamlines"]} == {"fea_gnf"}
+    assert r["table_solves"] == 9 and r["fibre_fluid"].startswith("PowerLaw")
+    for row in r["streamlines"]:
+        assert row["jeffery_error"] is not None and row["jeffery_error"] >= 0
+    assert newt.results["global_p_fibre_min"] < r["global_p_fibre_min"] < 2e5

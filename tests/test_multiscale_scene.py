@@ -2,7 +2,7 @@
 """``scene = "multiscale"`` end to end on the FE deposition flow (spec 07 §7 V10), 2 MPI ranks.
 
 Coarse fixed-shape (FS0) macro flow, 4 flux streamlines + ψc, 3 initial angles, m given (the
-effective-domain chain has its own tests), the FEA path on the feature streamlines.
+effective-domain chain has its own tests), the FEA path on every streamline.
 """
 
 import json
@@ -45,9 +45,12 @@ def test_summary_contract_and_files(run):
     assert doc["domain_factor"] == 4.0
     rows = doc["streamlines"]
     assert [r["label"] for r in rows] == ["psi1", "psi2", "psi3", "psi4", "psi_c"]
-    assert {r["label"]: r["model"] for r in rows} == {"psi1": "fea", "psi2": "jeffery",
-                                                      "psi3": "jeffery", "psi4": "fea",
-                                                      "psi_c": "fea"}   # ψ4, ψ10, ψ18 = ψ(n−3)
+    # the confined FEA on every streamline (issue 16), Jeffery's fast path beside it
+    assert {r["model"] for r in rows} == {"fea"}
+    assert doc["fea_streamlines"] == [r["label"] for r in rows]
+    for r in rows:
+        assert r["jeffery_error"] >= 0 and r["jeffery_p_fibre_min"] < 0
+    assert doc["jeffery_error_max"] == max(r["jeffery_error"] for r in rows)
     for r in rows:
         assert set(ROW) <= set(r)
         assert r["p_fibre_min"] < r["p_fibre_max"]

@@ -6,12 +6,14 @@ models and the void-nucleation risk.
 
 Cross-table rules (:func:`check`):
 
-* ``[fluid] model = "newtonian"``: the multiscale chain of this version drives the fibre models
-  with a Newtonian macro flow (a shear-thinning melt runs as ``scene = "deposition"``), and
-  ``[fluid] viscosity`` must be given (the fibre pressures in Pa are the answer; no default
-  viscosity for a melt);
+* ``[fluid]``: any law of the deposition scene; the macro flow and the fibre models share it (a
+  shear-thinning law runs the fibre FEA from the response table of
+  :mod:`fenicsvoid.coupling.gnf_response`);
 * the deposition scene's rules on the macro-flow tables
   (:func:`fenicsvoid.deposition.case.check_macro_flow`);
+* the keys of the critical-pressure model (:meth:`MultiscaleTable._check_critical_pressure`,
+  at build time): ``"given"`` takes ``critical_pressure`` only, ``"moisture"`` requires
+  ``melt_temperature`` and ``moisture_activity`` (:mod:`fenicsvoid.coupling.nucleation`);
 * a memory budget on the fibre histories (:data:`BYTES_PER_SAMPLE`,
   :data:`BYTES_PER_SAMPLE_ANGLE`): every rank holds all streamlines and, after the ensemble's
   all-gather, every fibre history, at most :data:`MAX_SAMPLES` + 1 samples each; the estimate
@@ -23,7 +25,8 @@ import dataclasses
 import math
 
 from fenicsvoid.case_tables import FibreFluidTable, OutputTable, bytes_text, check_memory
-from fenicsvoid.cases import CaseError, Invalid, field
+from fenicsvoid.cases import Invalid, field
+from fenicsvoid.coupling.nucleation import IF97_TEMPERATURE_RANGE, MODELS
 from fenicsvoid.deposition.case import (
     DepositionFreeSurfaceTable,
     DepositionGeometryTable,
@@ -43,6 +46,9 @@ BYTES_PER_SAMPLE_ANGLE = 240
 """Bytes per sample and initial angle of the Jeffery fibre histories held by a rank: 80 kept,
 the same again pickled and unpickled by the ensemble's all-gather (tracemalloc, 5–40 angles)."""
 
+DEFAULT_CRITICAL_PRESSURE = -101325.0
+"""``[multiscale] critical_pressure`` left out (model ``"given"``): absolute zero, Pa gauge."""
+
 
 @dataclasses.dataclass(frozen=True)
 class MultiscaleTable:
@@ -50,10 +56,20 @@ class MultiscaleTable:
 
     ``domain_factor = 0`` computes the dissertation's m from the effective-domain chain (C_I
     from Bay's correlation, the Folgar–Tucker in-plane angle, the FEA stall angle); a positive
-    value is used as given. ``critical_pressure`` is the gauge pressure (Pa) below which a
-    fibre tip may nucleate a void; the default −101325 Pa is absolute zero (the melt in
-    tension), a user would give e.g. the vapour pressure of dissolved moisture minus the
-    ambient pressure.
+    value is used as given.
+
+    The critical pressure p_crit below which a fibre tip may nucleate a void
+    (:mod:`fenicsvoid.coupling.nucleation`) comes from ``critical_pressure_model``:
+
+    * ``"given"`` (default): ``critical_pressure``, the gauge pressure in Pa; left out, −101325
+      Pa, absolute zero (the melt in tension), which the table then holds;
+    * ``"moisture"``: the partial pressure of the dissolved moisture,
+      ``moisture_activity · p_sat(melt_temperature) − p_atm`` (IAPWS-IF97 saturation line,
+      nucleation Eq. N1), minus the Laplace term ``2 surface_tension / nucleus_radius`` when
+      both are given. ``melt_temperature`` (K, 273.15–647.096) and ``moisture_activity``
+      (0–1) are required; ``critical_pressure`` is then refused (it would not be read).
+
+    The moisture keys are refused with ``"given"``.
     """
 
     n_streamlines: int = field(22, unit="-")
@@ -63,11 +79,30 @@ class MultiscaleTable:
     aspect_ratio: float = field(6.0, unit="-")
     semi_major: float = field(42e-6, unit="m")
     feature_fea: bool = True
-    critical_pressure: float = field(-101325.0, unit="Pa")
+    critical_pressure: float | None = field(None, kind=float, unit="Pa")
     rtol: float = field(1e-8, unit="-")
     corner_radius: float = field(0.05, unit="D")
+    critical_pressure_model: str = field("given", kind=str)
+    melt_temperature: float | None = field(None, kind=float, unit="K")
+    moisture_activity: float | None = field(None, kind=float, unit="-")
+    surface_tension: float | None = field(None, kind=float, unit="N/m")
+    nucleus_radius: float | None = field(None, kind=float, unit="m")
+    fea_streamlines: str = field("all", kind=str)
+    table_angles: int = field(33, unit="-")
+    compare_with: str | None = field(None, kind=str)
 
     def __post_init__(self):
+        if self.fea_streamlines not in ("all", "features"):
+            raise Invalid("fea_streamlines", "'all' (the FEA path on every streamline) or "
+                          "'features' (ψ4, ψc, ψ(N−3))", f"'{self.fea_streamlines}'")
+        if self.table_angles < 5:
+            raise Invalid("table_angles", "an integer ≥ 5 (χ nodes of the shear-thinning "
+                          "fibre's response table on [0, π/2])", self.table_angles)
+        if self.compare_with is not None and (
+                not self.compare_with or any(c in self.compare_with for c in "/\\")
+                or self.compare_with in (".", "..")):
+            raise Invalid("compare_with", "the name of a sibling results folder (no path)",
+                          f"'{self.compare_with}'")
         if not (math.isfinite(self.corner_radius) and self.corner_radius >= 0):
             raise Invalid("corner_radius", "a non-negative radius in units of D (spec 07 §1.7)",
                           self.corner_radius)
@@ -86,11 +121,51 @@ class MultiscaleTable:
             raise Invalid("aspect_ratio", "r_e > 1 (a prolate fibre)", self.aspect_ratio)
         if not (self.semi_major > 0 and math.isfinite(self.semi_major)):
             raise Invalid("semi_major", "a positive half-length a (m)", self.semi_major)
-        if not math.isfinite(self.critical_pressure):
-            raise Invalid("critical_pressure", "a finite gauge pressure (Pa)",
-                          self.critical_pressure)
+        self._check_critical_pressure()
         if not 0 < self.rtol < 1e-2:
             raise Invalid("rtol", "a relative tolerance in (0, 1e-2)", self.rtol)
+
+    def _check_critical_pressure(self):
+        """The keys of the p_crit model (class docstring; nucleation Eq. N1)."""
+        moisture = ("melt_temperature", "moisture_activity", "surface_tension",
+                    "nucleus_radius")
+        model = self.critical_pressure_model
+        if model not in MODELS:
+            raise Invalid("critical_pressure_model", f"one of {', '.join(MODELS)}",
+                          f"'{model}'")
+        if model == "given":
+            for key in moisture:
+                if getattr(self, key) is not None:
+                    raise Invalid(key, "no moisture-model key with critical_pressure_model = "
+                                  "'given' (set critical_pressure_model = 'moisture')",
+                                  getattr(self, key))
+            if self.critical_pressure is None:
+                object.__setattr__(self, "critical_pressure", DEFAULT_CRITICAL_PRESSURE)
+            return
+        if self.critical_pressure is not None:
+            raise Invalid("critical_pressure", "no critical_pressure with "
+                          "critical_pressure_model = 'moisture' (p_crit is computed from "
+                          "melt_temperature and moisture_activity)", self.critical_pressure)
+        lo, hi = IF97_TEMPERATURE_RANGE
+        T = self.melt_temperature
+        if T is None or not lo <= T <= hi:
+            raise Invalid("melt_temperature", f"a melt temperature in [{lo}, {hi}] K (the "
+                          "IAPWS-IF97 saturation line) for critical_pressure_model = "
+                          "'moisture'", "nothing (missing key)" if T is None else T)
+        a = self.moisture_activity
+        if a is None or not 0 <= a <= 1:
+            raise Invalid("moisture_activity", "a water activity in [0, 1] for "
+                          "critical_pressure_model = 'moisture'",
+                          "nothing (missing key)" if a is None else a)
+        sigma, r = self.surface_tension, self.nucleus_radius
+        if (sigma is None) != (r is None):
+            key = "nucleus_radius" if r is None else "surface_tension"
+            raise Invalid(key, "both surface_tension (N/m) and nucleus_radius (m) for the "
+                          "Laplace term, or neither", "nothing (missing key)")
+        if sigma is not None and not sigma >= 0:
+            raise Invalid("surface_tension", "a surface tension ≥ 0 (N/m)", sigma)
+        if r is not None and not r > 0:
+            raise Invalid("nucleus_radius", "a nucleus radius > 0 (m)", r)
 
 
 TABLES = {"geometry": DepositionGeometryTable, "fluid": FibreFluidTable,
@@ -118,13 +193,9 @@ def check(case):
     """Cross-table rules of the multiscale scene (module docstring).
 
     Raises:
-        CaseError: a fluid model other than ``newtonian``, a missing viscosity, a macro-flow
-            rule of the deposition scene, or fibre histories beyond the physical memory.
+        CaseError: a macro-flow rule of the deposition scene (the melt law's keys), or fibre
+            histories beyond the physical memory.
     """
-    if case.fluid.model != "newtonian":
-        raise CaseError(case.path, "[fluid] model", "'newtonian' (the multiscale chain of this "
-                        "version drives the fibre models with a Newtonian macro flow; run "
-                        "scene = 'deposition' for a shear-thinning melt)", f"'{case.fluid.model}'")
     check_macro_flow(case, "multiscale")
     m = case.multiscale
     per_line = (MAX_SAMPLES + 1) * (BYTES_PER_SAMPLE + m.initial_angles * BYTES_PER_SAMPLE_ANGLE)

@@ -19,12 +19,16 @@ import time
 
 from mpi4py import MPI
 
-from fenicsvoid.coupling import fibre_fem, jeffery2d
+import numpy as np
 
-__all__ = ["FIDELITIES", "fibre_ensemble", "map_streamlines", "split"]
+from fenicsvoid.coupling import fibre_fem, gnf_response, jeffery2d
 
-FIDELITIES = ("jeffery", "fea", "fea_gnf")
-"""Fibre models: the 2D Jeffery fast path, Newtonian FEA by superposition, shear-thinning FEA."""
+__all__ = ["FIDELITIES", "fibre_ensemble", "map_streamlines", "response_table", "split"]
+
+FIDELITIES = ("jeffery", "fea", "fea_gnf", "fea_gnf_table")
+"""Fibre models: the 2D Jeffery fast path, Newtonian FEA by superposition, shear-thinning FEA
+(outer Newton at every RK4 stage), shear-thinning FEA from a response table
+(:mod:`fenicsvoid.coupling.gnf_response`, built by :func:`response_table`)."""
 
 
 def split(comm, n_groups=None):
@@ -74,7 +78,7 @@ def map_streamlines(task, lines, comm, *, n_groups=None, setup=None):
 def fibre_ensemble(lines, comm, *, fidelity="jeffery", theta0=None, viscosity=None, law=None,
                    n_groups=None, stride=1, aspect_ratio=6.0, semi_major=42e-6,
                    radius_factor=2.0, sizes=fibre_fem.DEFAULT_SIZES, options=None,
-                   labels=None):
+                   labels=None, table=None):
     """Fibre histories for streamlines × initial angles (collective over ``comm``).
 
     Args:
@@ -92,6 +96,7 @@ def fibre_ensemble(lines, comm, *, fidelity="jeffery", theta0=None, viscosity=No
         sizes: FEA mesh sizes (units of b).
         options: PETSc options (FEA).
         labels: only these streamline labels (e.g. the feature streamlines); default all.
+        table: :class:`fenicsvoid.coupling.gnf_response.ResponseTable` of ``"fea_gnf_table"``.
 
     Returns:
         ``(histories, wall_time)``: list of :class:`fenicsvoid.coupling.frames.FibreHistory`
@@ -101,13 +106,15 @@ def fibre_ensemble(lines, comm, *, fidelity="jeffery", theta0=None, viscosity=No
         raise ValueError(f"fidelity: expected one of {FIDELITIES}, found {fidelity!r}")
     if fidelity == "fea_gnf" and law is None:
         raise ValueError("law: the shear-thinning FEA path needs a viscosity law")
-    if fidelity != "fea_gnf" and viscosity is None:
+    if fidelity == "fea_gnf_table" and table is None:
+        raise ValueError("table: the tabulated shear-thinning FEA path needs a response table")
+    if fidelity in ("jeffery", "fea") and viscosity is None:
         raise ValueError(f"viscosity: the {fidelity} path needs a viscosity")
     chosen = [ln for ln in lines if labels is None or ln.label in labels]
     start = time.perf_counter()
 
     def setup(sub):
-        if fidelity == "jeffery":
+        if fidelity in ("jeffery", "fea_gnf_table"):
             return None
         return fibre_fem.FibreFEA(sub, aspect_ratio=aspect_ratio, semi_major=semi_major,
                                   radius_factor=radius_factor, sizes=sizes, options=options)
@@ -119,7 +126,52 @@ def fibre_ensemble(lines, comm, *, fidelity="jeffery", theta0=None, viscosity=No
                                               stride=stride)
         if fidelity == "fea":
             return fea.along_streamline(line, theta0=theta0, viscosity=viscosity, stride=stride)
+        if fidelity == "fea_gnf_table":
+            return fibre_fem.along_streamline_table(
+                line, table, theta0=theta0, stride=stride,
+                semi_axes=(semi_major, semi_major / aspect_ratio),
+                info={"radius_factor": radius_factor})
         return fea.along_streamline_gnf(line, law, theta0=theta0, stride=stride)
 
     out = map_streamlines(task, chosen, comm, n_groups=n_groups, setup=setup)
     return out, comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+
+
+def response_table(lines, comm, law, *, n_groups=None, angles=33, aspect_ratio=6.0,
+                   semi_major=42e-6, radius_factor=2.0, sizes=fibre_fem.DEFAULT_SIZES,
+                   options=None, rates=None):
+    """The shear-thinning fibre's response table for these streamlines (collective).
+
+    The rate rows (:meth:`gnf_response.ResponseTable.rate_nodes` of the law over the γ̇ sampled
+    on all ``lines``, or the given ``rates``), each cut into one contiguous block of χ nodes per
+    group, are dealt round robin to the sub-communicators, each with its own fibre mesh and
+    Newtonian factorisation (the outer Newton's tangent), and all-gathered.
+
+    Returns:
+        ``(table, wall_time)``; the table is identical on every rank.
+    """
+    start = time.perf_counter()
+    if rates is None:
+        gd = np.concatenate([np.asarray(ln.gamma_dot, float) for ln in lines])
+        rates = gnf_response.ResponseTable.rate_nodes(gd, law)
+    rates = [float(r) for r in rates]
+    chi = np.linspace(0.0, 0.5 * np.pi, int(angles))
+
+    def setup(sub):
+        return fibre_fem.FibreFEA(sub, aspect_ratio=aspect_ratio, semi_major=semi_major,
+                                  radius_factor=radius_factor, sizes=sizes)
+
+    def task(item, fea, sub):
+        rate, part = item
+        return gnf_response.ResponseTable.solve_row(fea, law, rate, chi[part], options=options)
+
+    # (rate, contiguous χ block) tasks: every group works even with one rate node; each block
+    # warm-starts along its own χ
+    groups = comm.size if n_groups is None else int(n_groups)
+    blocks = [b for b in np.array_split(np.arange(len(chi)), min(groups, len(chi))) if b.size]
+    items = [(r, b) for r in rates for b in blocks]
+    parts = map_streamlines(task, items, comm, n_groups=n_groups, setup=setup)
+    rows = [gnf_response.ResponseTable.join(parts[i * len(blocks):(i + 1) * len(blocks)])
+            for i in range(len(rates))]
+    table = gnf_response.ResponseTable.from_rows(law, chi, rates, rows)
+    return table, comm.allreduce(time.perf_counter() - start, op=MPI.MAX)

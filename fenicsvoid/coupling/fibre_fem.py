@@ -56,7 +56,7 @@ from fenicsvoid.coupling import frames
 from fenicsvoid.fibre import geometry, stokes
 from fenicsvoid.jeffery import orbits
 
-__all__ = ["DEFAULT_SIZES", "FibreFEA"]
+__all__ = ["DEFAULT_SIZES", "FibreFEA", "along_streamline_table"]
 
 DEFAULT_SIZES = geometry.MeshSizes(tip=0.025, surface=0.1, far=3.0, growth=0.2)
 """2D mesh sizes in units of b (the fibre scene's 2D defaults)."""
@@ -184,19 +184,8 @@ class FibreFEA:
                               "path_time": elapsed, "stride": stride})
 
     def _history(self, line, model, theta0, nodes, theta, rate, ext, scale, A, M, info):
-        p_stream = line.p[nodes]
-
-        def grid(v):
-            return np.asarray(v).reshape((A, M) + np.shape(v)[1:])
-
-        x_min, x_max = grid(ext["x_min"]), grid(ext["x_max"])
-        return frames.FibreHistory(
-            label=line.label, model=model, theta0=np.asarray(theta0, float), t=line.t[nodes],
-            index=nodes, x=line.x[nodes], p_stream=p_stream, theta=theta, theta_rate=rate,
-            p_min=p_stream + scale * grid(ext["min"]), p_max=p_stream + scale * grid(ext["max"]),
-            p_tip=p_stream + scale * grid(ext["tip"]), x_min=x_min, x_max=x_max,
-            min_at_tip=frames.at_tip(x_min, self.a), max_at_tip=frames.at_tip(x_max, self.a),
-            semi_axes=(self.a, self.b), info=info)
+        return _history(line, model, theta0, nodes, theta, rate, ext, scale, A, M, info,
+                        (self.a, self.b))
 
     def _newtonian_array(self, L_loc, omega):
         """Values of the superposed Newtonian solution w_N(L_loc, (0, 0, ω)) (local array)."""
@@ -294,3 +283,60 @@ class FibreFEA:
                               scaled.reference, "snes_iterations": gnf.snes_iterations,
                               "outer_iterations": int(np.sum(outer)), "solves": len(outer),
                               "path_time": elapsed, "stride": stride})
+
+
+def _history(line, model, theta0, nodes, theta, rate, ext, scale, A, M, info, semi_axes):
+    """The :class:`frames.FibreHistory` of extremes ``ext`` (per unit ``scale``) on ``nodes``."""
+    a, b = semi_axes
+    p_stream = line.p[nodes]
+
+    def grid(v):
+        return np.asarray(v).reshape((A, M) + np.shape(v)[1:])
+
+    x_min, x_max = grid(ext["x_min"]), grid(ext["x_max"])
+    return frames.FibreHistory(
+        label=line.label, model=model, theta0=np.asarray(theta0, float), t=line.t[nodes],
+        index=nodes, x=line.x[nodes], p_stream=p_stream, theta=theta, theta_rate=rate,
+        p_min=p_stream + scale * grid(ext["min"]), p_max=p_stream + scale * grid(ext["max"]),
+        p_tip=p_stream + scale * grid(ext["tip"]), x_min=x_min, x_max=x_max,
+        min_at_tip=frames.at_tip(x_min, a), max_at_tip=frames.at_tip(x_max, a),
+        semi_axes=(a, b), info=info)
+
+
+def along_streamline_table(line, table, *, theta0=None, stride=1, semi_axes=(42e-6, 7e-6),
+                           info=None):
+    """Shear-thinning FEA orbits and pressures along a streamline from a response table.
+
+    The RK4 of :func:`frames.rk4_angles` with θ' and the surface-pressure extremes of
+    :class:`fenicsvoid.coupling.gnf_response.ResponseTable` (numpy, no communication; every
+    angle and node at once).
+
+    Args:
+        line: :class:`fenicsvoid.coupling.streamlines.Streamline`.
+        table: :class:`fenicsvoid.coupling.gnf_response.ResponseTable`.
+        theta0: (A,) initial angles (rad); default the 13 of spec 07 §2.5.
+        stride: RK4 step in sampling intervals.
+        semi_axes: (a, b) of the fibre the table was built for, m.
+        info: extra entries of the history's ``info``.
+
+    Returns:
+        :class:`fenicsvoid.coupling.frames.FibreHistory` (``model = "fea_gnf"``).
+    """
+    theta0 = frames.default_initial_angles() if theta0 is None else np.atleast_1d(theta0)
+    path = frames.GradientPath(line.t, line.L)
+    start = time.perf_counter()
+
+    def rate(L2, theta):
+        L_loc = kinematics.local_gradient(L2, orbits.planar_rotation(theta))
+        return table.angular_velocity(L_loc)
+
+    nodes, theta, rt = frames.rk4_angles(rate, theta0, line.t, path, stride=stride)
+    L2 = frames.to_fibre_plane(line.L[nodes])
+    L_loc = kinematics.local_gradient(L2[None], orbits.planar_rotation(theta))
+    A, M = theta.shape
+    ext = table.evaluate(L_loc.reshape(-1, 2, 2))
+    extra = {"table_rates": len(table.rates), "table_angles": len(table.chi),
+             "path_time": time.perf_counter() - start, "stride": stride}
+    extra.update(info or {})
+    return _history(line, "fea_gnf", theta0, nodes, theta, rt, ext, 1.0, A, M, extra,
+                    semi_axes)

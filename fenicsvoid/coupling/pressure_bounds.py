@@ -19,6 +19,19 @@ gauge (0 = atmospheric, spec 07 §1.3); ``ΔP = p − p_ψ``.
   tip pressure p_tip(t) falls below p_c at some node. Per streamline: the fraction of fibres
   (initial angles) at risk; where: the position and zone of each fibre's first crossing; and, per
   node, the fraction of fibres below p_c then (the risk map over the domain).
+* Margin to nucleation (issue 16): ``m = p_tip − p_crit`` (A, M) with p_crit from
+  :mod:`fenicsvoid.coupling.nucleation`. Per streamline: ``margin_min`` (over angles and time),
+  ``margin_mean`` (the mean over angles of each fibre's minimum: how far the typical fibre
+  stays from p_crit), and the residence time with ``m < 0``, mean and max over angles
+  (:func:`time_below`: p_tip linear between the output nodes, so the crossing times are
+  interpolated and the time is exact for a piecewise-linear history). The risk fraction
+  saturates at 1 once every fibre dips below p_crit somewhere; the margin and the time below
+  keep separating streamlines there. :func:`margin_map` gives the margin at the streamline
+  nodes (min or mean over angles) for the map over the nozzle. Main job (22 + 1 streamlines ×
+  13 angles, Jeffery path, p_crit = −101325 Pa): the risk fraction is 0.92–1.00 on every
+  streamline (0.993 overall), while ``margin_min`` runs from −0.30 MPa (ψc) to −1.69 MPa (ψ22,
+  in a corner disk; −1.13 MPa outside), ``margin_mean`` from −0.23 to −1.64 MPa and
+  ``time_below_critical`` from 13 to 34 ms; only 3.6 % of the nodes (worst angle) are below.
 * Corner singularities (spec 07 §1.7): the lips are stick-slip corners (stress ~ r^(-1/2)) and
   the contact point a moving contact line; L sampled there grows under mesh refinement. A node
   within ``corner_radius`` (default D/20 in the scene) of a singular point is *flagged*; the
@@ -32,8 +45,9 @@ import numpy as np
 
 from fenicsvoid.coupling import frames
 
-__all__ = ["aggregate", "corner_mask", "extremes", "location_extremes", "relative_orientation",
-           "risk_map", "streamline_summary", "void_risk", "windows"]
+__all__ = ["aggregate", "corner_mask", "critical_margin", "extremes", "location_extremes",
+           "margin", "margin_map", "node_margin", "relative_orientation", "risk_map",
+           "streamline_summary", "time_below", "void_risk", "windows"]
 
 
 def aggregate(values):
@@ -166,6 +180,93 @@ def risk_map(histories, lines, critical_pressure):
     return np.vstack(xs), np.concatenate(fs)
 
 
+def margin(hist, critical_pressure):
+    """Margin to nucleation ``p_tip − p_crit`` (A, M), Pa (negative: below p_crit)."""
+    return hist.p_tip - float(critical_pressure)
+
+
+def time_below(t, values):
+    """Time with ``values < 0`` along t, values linear between the nodes (exact for them).
+
+    On an interval with end values f0, f1 the part below zero is
+    ``(max(−f0, 0) + max(−f1, 0)) / (|f0| + |f1|)`` of its length (1 if both are negative,
+    0 if neither is, the interpolated crossing otherwise; 0 if both are zero).
+
+    Args:
+        t: (M,) node times, s, non-decreasing.
+        values: (..., M), e.g. the margin (A, M).
+
+    Returns:
+        (...,) time below zero, s.
+    """
+    t = np.asarray(t, dtype=float)
+    f = np.asarray(values, dtype=float)
+    if f.shape[-1] != t.shape[0]:
+        raise ValueError(f"values: expected (..., {t.shape[0]}) over the times, found shape "
+                         f"{f.shape}")
+    if t.size < 2:
+        return np.zeros(f.shape[:-1])
+    f0, f1 = f[..., :-1], f[..., 1:]
+    neg = np.maximum(-f0, 0.0) + np.maximum(-f1, 0.0)
+    total = np.abs(f0) + np.abs(f1)
+    frac = np.divide(neg, total, out=np.zeros_like(total), where=total > 0)
+    return np.sum(frac * np.diff(t), axis=-1)
+
+
+def critical_margin(hist, line, critical_pressure):
+    """Margin to nucleation and time below p_crit on one streamline (issue 16).
+
+    Args:
+        hist: fibre history.
+        line: its streamline.
+        critical_pressure: p_crit, Pa (macro gauge).
+
+    Returns:
+        dict: ``margin_min`` (min over angles and nodes of p_tip − p_crit, Pa),
+        ``margin_mean`` (mean over angles of each angle's minimum, Pa), ``time_below_critical``
+        and ``time_below_critical_max`` (mean and max over angles of the time with
+        p_tip < p_crit, s), ``x_at_margin_min`` (m), ``zone_at_margin_min``,
+        ``theta0_at_margin_min`` (rad), and per angle ``margin_min_per_angle`` (A,) and
+        ``time_below_per_angle`` (A,).
+    """
+    m = margin(hist, critical_pressure)
+    per_angle = m.min(axis=1)
+    below = time_below(hist.t, m)
+    j, k = np.unravel_index(int(np.argmin(m)), m.shape)
+    w = _where(hist, line, int(k))
+    return {"margin_min": float(m[j, k]), "margin_mean": float(np.mean(per_angle)),
+            "time_below_critical": float(np.mean(below)),
+            "time_below_critical_max": float(np.max(below)),
+            "x_at_margin_min": w["x"], "zone_at_margin_min": w["zone"],
+            "theta0_at_margin_min": float(hist.theta0[j]),
+            "margin_min_per_angle": per_angle, "time_below_per_angle": below}
+
+
+_OVER = {"min": np.min, "mean": np.mean}
+
+
+def node_margin(hist, critical_pressure, *, over="min"):
+    """Margin p_tip − p_crit at the nodes (M,), Pa: min (the worst fibre) or mean over angles."""
+    if over not in _OVER:
+        raise ValueError(f"over: expected one of {', '.join(_OVER)}, found {over!r}")
+    return _OVER[over](margin(hist, critical_pressure), axis=0)
+
+
+def margin_map(histories, critical_pressure, *, over="min"):
+    """Margin map over the flow domain: node positions (P, 2), m, and margin (P,), Pa.
+
+    Args:
+        histories: fibre histories (one per streamline).
+        critical_pressure: p_crit, Pa (macro gauge).
+        over: ``"min"`` (the worst initial angle at each node) or ``"mean"`` over angles.
+    """
+    histories = list(histories)
+    if not histories:
+        return np.empty((0, 2)), np.empty(0)
+    return (np.vstack([h.x for h in histories]),
+            np.concatenate([node_margin(h, critical_pressure, over=over) for h in histories]))
+
+
 def corner_mask(x, corners, radius):
     """Points of x (M, 2) within ``radius`` of a singular point (spec 07 §1.7).
 
@@ -209,7 +310,11 @@ def streamline_summary(hist, line, *, capillary_width=None, critical_pressure=No
         (absolute, Pa, over all angles and nodes), ``x_at_min`` (m), ``zone_at_min``,
         ``dp_min`` / ``dp_max`` aggregates, ``min_at_tips`` / ``max_at_tips`` (the overall
         extreme of every angle at a tip), ``loc1`` / ``loc2`` aggregates and, with p_c,
-        ``risk_fraction``.
+        ``risk_fraction`` and the margin keys of :func:`critical_margin` (``margin_min``,
+        ``margin_mean``, ``time_below_critical``, ``time_below_critical_max``,
+        ``x_at_margin_min``, ``zone_at_margin_min``, ``theta0_at_margin_min``; Pa, s, m, rad);
+        with corners and p_c also ``margin_min_outside_corners`` (Pa, None if every node is
+        flagged).
     """
     ext = extremes(hist, line)
     j = int(np.argmin([e["p_min"] for e in ext]))
@@ -229,6 +334,12 @@ def streamline_summary(hist, line, *, capillary_width=None, critical_pressure=No
                                                 "dp_max": v["dp_max_stats"]}
     if critical_pressure is not None:
         out["risk_fraction"] = void_risk(hist, line, critical_pressure)["fraction"]
+        cm = critical_margin(hist, line, critical_pressure)
+        out.update({k: v for k, v in cm.items() if not k.endswith("_per_angle")})
     if corners is not None and corner_radius is not None:
         out.update(_outside_corners(hist, line, corners, corner_radius))
+        if critical_pressure is not None:
+            flagged, _ = corner_mask(hist.x, corners, corner_radius)
+            m = margin(hist, critical_pressure)[:, ~flagged]
+            out["margin_min_outside_corners"] = float(m.min()) if m.size else None
     return out

@@ -16,9 +16,15 @@ Steps (spec 07 §2–4, §8):
    is reported in the notes and left out of the fibre stage.
 2. Effective domain (:func:`fenicsvoid.coupling.effective_domain.effective_domain`): C_I (Bay),
    θ_FT (orientation Newton), θ_s(m) (FEA) → m; or a given ``domain_factor``.
-3. The Jeffery fast path on every streamline, every initial angle; the Newtonian FEA path
-   (domain factor m, R = m a/2) on the feature streamlines ψ4, ψc (paper ψ10), ψ(N−3) (paper ψ18),
-   both through :func:`fenicsvoid.coupling.ensemble.fibre_ensemble`.
+3. The Jeffery fast path on every streamline, every initial angle (the fast estimate), and the
+   confined FEA path (domain factor m, R = m a/2) on every streamline that reaches Γ5
+   (``fea_streamlines = "all"``; ``"features"``: ψ4, ψc (paper ψ10), ψ(N−3) (paper ψ18)), both
+   over MPI sub-communicators (:func:`fenicsvoid.coupling.ensemble.fibre_ensemble`). A
+   Newtonian melt runs the FEA by superposition; a shear-thinning one (``law``: the case's
+   ``[fluid]``, the macro flow's own law) from the response table of
+   :mod:`fenicsvoid.coupling.gnf_response` (outer-Newton solves on χ × γ̇ nodes, built once over
+   the sub-communicators), and Jeffery's path with the local μ(γ̇_ψ). Each streamline's row
+   carries Jeffery's error against the FEA (``jeffery_error``, ``jeffery_p_fibre_min``).
 4. Bounds and risk (:mod:`fenicsvoid.coupling.pressure_bounds`).
 5. Corner singularities (spec 07 §1.7): streamline nodes within ``corner_radius · D`` (D/20 by
    default) of a singular point (both lips and the contact point of the left free surface with
@@ -52,12 +58,19 @@ text attributes its right-edge behaviour to the same corners only "a posteriori"
 
 Choices the spec leaves open:
 
-* The per-streamline summary uses the FEA path where it was run (the feature streamlines) and
-  the Jeffery path elsewhere; ``model`` says which. ``global_p_fibre_min`` is over that set.
-* ``critical_pressure`` default 0 Pa (gauge): a fibre tip below atmospheric pressure.
-* Figures (rank 0, matplotlib Agg): the streamlines over the flow (coloured by p_ψ), ΔP_min /
-  ΔP_max bounds (mean, median, min–max band over angles) against arc length on the feature
-  streamlines (as Figs. 7.8–7.12), and the risk map (fraction of fibres below p_c at each node).
+* The per-streamline summary uses the FEA path where it was run (every streamline by default)
+  and the Jeffery path elsewhere; ``model`` says which. ``global_p_fibre_min`` is over that set.
+* The fibre domain factor m of a shear-thinning run is the Newtonian effective-domain chain's
+  (Eqs. 7.7–7.9 are Newtonian fits; spec 07 §5 item 8 leaves the non-Newtonian m open).
+* ``critical_pressure`` default 0 Pa (gauge) in :class:`MultiscaleOptions`; a case gives it, or
+  the moisture model of :mod:`fenicsvoid.coupling.nucleation` computes it (``[multiscale]
+  critical_pressure_model``). The margin ``p_tip − p_crit`` and the time spent below p_crit
+  (per streamline, :func:`fenicsvoid.coupling.pressure_bounds.streamline_summary`) separate the
+  streamlines where the fraction at risk does not.
+* Figures (rank 0, :mod:`fenicsvoid.coupling.figures`): the streamlines over the flow (coloured
+  by p_ψ), ΔP_min / ΔP_max bounds (mean, median, min–max band over angles) against arc length
+  on the feature streamlines (as Figs. 7.8–7.12), and the margin map over the nozzle with the
+  gap zoomed.
 """
 
 import dataclasses
@@ -70,7 +83,7 @@ import numpy as np
 
 from fenicsvoid import output
 from fenicsvoid.coupling import effective_domain as ed
-from fenicsvoid.coupling import ensemble, fibre_fem, frames
+from fenicsvoid.coupling import ensemble, fibre_fem, frames, nucleation
 from fenicsvoid.coupling import pressure_bounds as pb
 from fenicsvoid.coupling import streamlines as sl
 
@@ -83,7 +96,11 @@ UNITS = {"C_I": "", "domain_factor": "", "domain_factor_fit": "", "theta_FT": "r
          "corner_radius": "m", "corner_points": "m", "global_min_in_corner": "",
          "global_min_corner_distance": "m", "global_p_fibre_min_outside_corners": "Pa",
          "global_min_outside_corners_streamline": "", "global_min_outside_corners_x": "m",
-         "global_min_outside_corners_zone": "", "corner_flagged_streamlines": ""}
+         "global_min_outside_corners_zone": "", "corner_flagged_streamlines": "",
+         "fea_streamlines": "", "fibre_fluid": "", "table_time": "s", "table_solves": "",
+         "jeffery_error_max": "", "jeffery_error_streamline": "",
+         "global_margin_min": "Pa", "global_margin_min_streamline": "",
+         "global_margin_min_outside_corners": "Pa", "time_below_critical_max": "s"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,6 +120,12 @@ class MultiscaleOptions:
             (spec 07 §1.7; 1/20).
         critical_pressure: p_c (Pa, gauge) of the void-nucleation risk.
         rtol: streamline integration tolerance.
+        fea_streamlines: ``"all"`` (the FEA path on every streamline that reaches Γ5) or
+            ``"features"`` (ψ4, ψc, ψ(N−3) only); ignored without ``feature_fea``.
+        law: viscosity law of the fibre models (:mod:`fenicsvoid.rheology`); None: Newtonian
+            ``viscosity``. A shear-thinning law runs the FEA path from the response table of
+            :mod:`fenicsvoid.coupling.gnf_response` and Jeffery's path with the local μ(γ̇_ψ).
+        table_angles: χ nodes of that table on [0, π/2].
     """
 
     n_streamlines: int = 22
@@ -118,6 +141,9 @@ class MultiscaleOptions:
     critical_pressure: float = 0.0
     rtol: float = 1e-8
     corner_radius: float = 0.05
+    fea_streamlines: str = "all"
+    law: object = None
+    table_angles: int = 33
 
     def __post_init__(self):
         if not (isinstance(self.n_streamlines, int) and self.n_streamlines >= 4):
@@ -132,6 +158,12 @@ class MultiscaleOptions:
         if not self.corner_radius >= 0:
             raise ValueError(f"corner_radius: expected a non-negative fraction of D, found "
                              f"{self.corner_radius!r}")
+        if self.fea_streamlines not in ("all", "features"):
+            raise ValueError(f"fea_streamlines: expected 'all' or 'features', found "
+                             f"{self.fea_streamlines!r}")
+        if not (isinstance(self.table_angles, int) and self.table_angles >= 5):
+            raise ValueError(f"table_angles: expected an integer ≥ 5, found "
+                             f"{self.table_angles!r}")
         if self.domain_factor is not None and not self.domain_factor > 2:
             raise ValueError(f"domain_factor: expected m > 2 (R = m a/2 > a), found "
                              f"{self.domain_factor!r}")
@@ -188,23 +220,41 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
         m = float(o.domain_factor)
         notes.append(f"domain factor m = {m} given (not computed)")
     theta0 = frames.default_initial_angles(o.initial_angles)
-    jef, t_j = ensemble.fibre_ensemble(done, comm, viscosity=o.viscosity, theta0=theta0,
+    shear_thinning = o.law is not None and not o.law.newtonian
+    jef, t_j = ensemble.fibre_ensemble(done, comm, viscosity=o.law if shear_thinning
+                                       else o.viscosity, theta0=theta0,
                                        aspect_ratio=o.aspect_ratio, semi_major=o.semi_major)
     say(f"Jeffery path: {len(done)} streamlines × {len(theta0)} angles in {t_j:.2f} s")
     feature = sl.feature_labels(o.n_streamlines)
     chosen = {ln.label: h for ln, h in zip(done, jef, strict=True)}
-    fea_hist, t_f, dofs = {}, 0.0, None
+    fea_hist, t_f, dofs, table, t_table = {}, 0.0, None, None, 0.0
     if o.feature_fea:
-        wanted = {lab for lab in feature.values() if lab in chosen}
-        fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea", viscosity=o.viscosity,
-                                           theta0=theta0, aspect_ratio=o.aspect_ratio,
-                                           semi_major=o.semi_major,
-                                           radius_factor=ed.RADIUS_PER_DOMAIN_FACTOR * m,
-                                           sizes=o.fea_sizes, labels=wanted)
+        if o.fea_streamlines == "all":
+            wanted = set(chosen)
+        else:
+            wanted = {lab for lab in feature.values() if lab in chosen}
+        radius_factor = ed.RADIUS_PER_DOMAIN_FACTOR * m
+        common = {"theta0": theta0, "aspect_ratio": o.aspect_ratio, "semi_major": o.semi_major,
+                  "radius_factor": radius_factor, "sizes": o.fea_sizes, "labels": wanted}
+        if shear_thinning:
+            table, t_table = ensemble.response_table(
+                [ln for ln in done if ln.label in wanted], comm, o.law,
+                angles=o.table_angles, aspect_ratio=o.aspect_ratio, semi_major=o.semi_major,
+                radius_factor=radius_factor, sizes=o.fea_sizes)
+            say(f"shear-thinning fibre response: {table.solves} outer-Newton solves "
+                f"({len(table.rates)} rates × {len(table.chi)} angles, "
+                f"{table.snes_iterations} SNES iterations) in {t_table:.1f} s")
+            fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea_gnf_table",
+                                               table=table, **common)
+            dofs = None
+        else:
+            fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea",
+                                               viscosity=o.viscosity, **common)
+            dofs = fea[0].info["dofs"] if fea else None
         fea_hist = {h.label: h for h in fea}
-        dofs = fea[0].info["dofs"] if fea else None
         chosen.update(fea_hist)
-        say(f"FEA path (m = {m:.3f}): {sorted(wanted)} in {t_f:.2f} s, {dofs} dofs")
+        say(f"FEA path (m = {m:.3f}): {len(wanted)} streamlines × {len(theta0)} angles in "
+            f"{t_f:.2f} s")
     by_label = {ln.label: ln for ln in done}
     if singular_points is None:
         singular_points = getattr(flow, "singular_points", ())
@@ -213,6 +263,9 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
     rows = [pb.streamline_summary(chosen[ln.label], ln, capillary_width=o.capillary_width,
                                   critical_pressure=o.critical_pressure, corners=corners,
                                   corner_radius=radius) for ln in done]
+    jef_by = {h.label: h for h in jef}
+    for row in rows:
+        _jeffery_error(row, jef_by[row["label"]], fea_hist.get(row["label"]))
     k = int(np.argmin([r["p_fibre_min"] for r in rows]))
     outside = [r["p_fibre_min_outside_corners"] for r in rows]
     q = int(np.argmin([math.inf if v is None else v for v in outside]))
@@ -234,25 +287,69 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
         "global_min_outside_corners_x": rows[q]["x_at_min_outside_corners"],
         "global_min_outside_corners_zone": rows[q]["zone_at_min_outside_corners"],
         "corner_flagged_streamlines": [r["label"] for r in rows if r["min_in_corner"]],
+        "fea_streamlines": sorted(fea_hist, key=lambda lab: [ln.label for ln in done].index(
+            lab)),
+        "fibre_fluid": _fluid_name(o.law, o.viscosity),
+        "table_time": t_table, "table_solves": None if table is None else table.solves,
     }
+    errs = [(r["jeffery_error"], r["label"]) for r in rows if r.get("jeffery_error") is not None]
+    worst = max(errs) if errs else (None, None)
+    results["jeffery_error_max"], results["jeffery_error_streamline"] = worst
+    margins = [(r["margin_min"], r["label"]) for r in rows if r.get("margin_min") is not None]
+    if margins:
+        results["global_margin_min"], results["global_margin_min_streamline"] = min(margins)
+        out_m = [r["margin_min_outside_corners"] for r in rows
+                 if r.get("margin_min_outside_corners") is not None]
+        results["global_margin_min_outside_corners"] = min(out_m) if out_m else None
+        results["time_below_critical_max"] = max(r["time_below_critical_max"] for r in rows)
     figure = {"lines": done, "jeffery": jef, "fea": fea_hist, "feature": feature,
               "by_label": by_label, "critical_pressure": o.critical_pressure,
-              "capillary_width": o.capillary_width}
+              "capillary_width": o.capillary_width, "histories": chosen}
     return output.Result(results, {k: UNITS[k] for k in results}, notes, {"figure": figure},
                          _write)
+
+
+def _jeffery_error(row, jef, fea):
+    """Add the Jeffery fast path's error against the FEA path to a streamline's row.
+
+    ``jeffery_p_fibre_min`` (Pa): Jeffery's overall minimum on that streamline;
+    ``jeffery_error``: ``max_θ0 |ΔP_min,J − ΔP_min,FEA| / max_θ0 |ΔP_min,FEA|`` over the
+    per-angle overall minima of ΔP = p − p_ψ (None where the FEA did not run);
+    ``jeffery_angle_error`` (rad): the largest difference of the final orientations.
+    """
+    row["jeffery_p_fibre_min"] = float(jef.p_min.min())
+    row["jeffery_error"] = row["jeffery_angle_error"] = None
+    if fea is None:
+        return
+    dj, df = jef.dp_min.min(axis=1), fea.dp_min.min(axis=1)
+    row["jeffery_error"] = float(np.max(np.abs(dj - df)) / max(np.max(np.abs(df)), 1e-300))
+    row["jeffery_angle_error"] = float(np.max(np.abs(frames.fold(jef.theta[:, -1]
+                                                                  - fea.theta[:, -1]))))
+
+
+def _fluid_name(law, viscosity):
+    if law is None or law.newtonian:
+        mu = viscosity if law is None else float(law.viscosity(1.0))
+        return f"newtonian (μ = {mu:g} Pa·s)"
+    n = getattr(law, "power_index", None)
+    return f"{type(law).__name__}" + ("" if n is None else f" (n = {n:g})")
 
 
 def options_from_case(case):
     """:class:`MultiscaleOptions` from a case's ``[multiscale]``, ``[fluid]`` and ``[geometry]``."""
     m = case.multiscale
+    law = case.fluid.law(10.0 * case.geometry.inlet_speed / case.geometry.inlet_width)
+    viscosity = float(law.viscosity(6.0 * case.geometry.inlet_speed * case.geometry.inlet_width
+                                    / case.geometry.capillary_width ** 2))
     return MultiscaleOptions(
         n_streamlines=m.n_streamlines, initial_angles=m.initial_angles,
-        viscosity=case.fluid.value("viscosity"),
+        viscosity=viscosity, law=None if law.newtonian else law,
+        fea_streamlines=m.fea_streamlines, table_angles=m.table_angles,
         domain_factor=m.domain_factor if m.domain_factor > 0 else None,
         volume_fraction=m.volume_fraction, aspect_ratio=m.aspect_ratio,
         semi_major=m.semi_major, feature_fea=m.feature_fea,
         capillary_width=case.geometry.capillary_width,
-        critical_pressure=m.critical_pressure, rtol=m.rtol,
+        critical_pressure=nucleation.critical_pressure(m), rtol=m.rtol,
         corner_radius=getattr(m, "corner_radius", 0.05))
 
 
@@ -280,6 +377,7 @@ def run(case, comm):
                          singular_points=singular_points(solution))
     result.results["deposition"] = macro
     result.results["macro_time"] = t_macro
+    result.data["compare_with"] = case.multiscale.compare_with
     result.units["deposition"] = "units as in the deposition scene (SI)"
     result.units["macro_time"] = "s"
     if macro["kinematic_residual_below_tolerance"] is False:
@@ -333,57 +431,10 @@ def _write(folder, result):
             "dp_min_median": np.median(hist.dp_min, axis=0),
             "dp_min_min": hist.dp_min.min(axis=0), "dp_max_max": hist.dp_max.max(axis=0),
             "dp_max_mean": hist.dp_max.mean(axis=0)})
-    _figures(folder, result)
+    from fenicsvoid.coupling import figures
+
+    figures.write_figures(folder, result)
     _report(folder, result)
-
-def _figures(folder, result):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    f = result.data["figure"]
-    fig, ax = plt.subplots(figsize=(7, 6))
-    for ln in f["lines"]:
-        sc = ax.scatter(ln.x[::5, 0] * 1e3, ln.x[::5, 1] * 1e3, c=ln.p[::5] * 1e-6, s=1,
-                        cmap="viridis")
-    fig.colorbar(sc, ax=ax, label=r"$p_\psi$ (MPa)")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_title("streamlines")
-    fig.savefig(folder.file("streamlines.png"), dpi=120)
-    plt.close(fig)
-    fig, axes = plt.subplots(len(f["feature"]), 1, figsize=(7, 8), sharex=True)
-    for ax, (paper, label) in zip(np.atleast_1d(axes), f["feature"].items(), strict=True):
-        hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
-                                           None)
-        if hist is None:
-            continue
-        s = f["by_label"][label].s[hist.index] * 1e3
-        for dp, color in ((hist.dp_min, "C0"), (hist.dp_max, "C3")):
-            ax.fill_between(s, dp.min(axis=0) * 1e-6, dp.max(axis=0) * 1e-6, color=color,
-                            alpha=0.25, lw=0)
-            ax.plot(s, dp.mean(axis=0) * 1e-6, color=color, lw=1)
-            ax.plot(s, np.median(dp, axis=0) * 1e-6, color=color, lw=1, ls="--")
-        ax.set_ylabel(r"$\Delta P$ (MPa)")
-        ax.set_title(f"{paper} ({label}, {hist.model}): mean —, median - -, min–max band",
-                     fontsize=9)
-    np.atleast_1d(axes)[-1].set_xlabel("arc length (mm)")
-    fig.tight_layout()
-    fig.savefig(folder.file("pressure_bounds.png"), dpi=120)
-    plt.close(fig)
-    x, frac = pb.risk_map(f["jeffery"], f["lines"], f["critical_pressure"])
-    fig, ax = plt.subplots(figsize=(7, 6))
-    sc = ax.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=frac, s=1, vmin=0, vmax=1, cmap="magma")
-    fig.colorbar(sc, ax=ax, label=f"fraction of fibres with p_tip < {f['critical_pressure']:g}"
-                 " Pa")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_title("void-nucleation risk (Jeffery path)")
-    fig.savefig(folder.file("risk_map.png"), dpi=120)
-    plt.close(fig)
 
 def _corner_lines(result):
     r = result.results
@@ -403,6 +454,15 @@ def _corner_lines(result):
             "- streamlines whose minimum lies in a corner disk: "
             + (", ".join(flagged) if flagged else "none")]
 
+def _margin_lines(r):
+    if r.get("global_margin_min") is None:
+        return []
+    return [f"- smallest margin p_tip − p_crit {r['global_margin_min'] * 1e-6:.3f} MPa on "
+            f"{r['global_margin_min_streamline']} (outside the corner disks "
+            f"{_fmt(r.get('global_margin_min_outside_corners'), 1e-6)} MPa); longest time "
+            f"below p_crit {r['time_below_critical_max'] * 1e3:.1f} ms"]
+
+
 def _report(folder, result):
     r = result.results
     lines = ["# Multiscale fibre pressure along nozzle streamlines", "",
@@ -413,10 +473,16 @@ def _report(folder, result):
              f" m ({r['global_min_zone']})",
              f"- mean risk fraction (p_tip < {r['critical_pressure']:g} Pa): "
              f"{r['risk_fraction']:.3f}",
+             f"- fibre model: FEA on {len(r['fea_streamlines'])} of {len(r['streamlines'])} "
+             f"streamlines, {r['fibre_fluid']}; Jeffery's fast path differs from it by at most "
+             f"{_fmt(r['jeffery_error_max'], 100.0)} % ({r['jeffery_error_streamline']})",
+             *_margin_lines(r),
              *_corner_lines(result), "",
              "| streamline | model | residence (s) | p_min (MPa) | zone | in corner | p_min "
-             "outside corners (MPa) | Loc.1 ΔP_min mean (MPa) | Loc.2 ΔP_min mean (MPa) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "outside corners (MPa) | Loc.1 ΔP_min mean (MPa) | Loc.2 ΔP_min mean (MPa) | "
+             "margin min (MPa) | time below p_crit (ms) | Jeffery p_min (MPa) | Jeffery error "
+             "(%) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in r["streamlines"]:
         def mean(loc, row=row):
             v = row.get(loc)
@@ -427,8 +493,98 @@ def _report(folder, result):
                      f"{row['p_fibre_min'] * 1e-6:.3f} | {row['zone_at_min']} | "
                      f"{'—' if flag is None else ('yes' if flag else 'no')} | "
                      f"{'—' if out is None else f'{out * 1e-6:.3f}'} | "
-                     f"{mean('loc1')} | {mean('loc2')} |")
+                     f"{mean('loc1')} | {mean('loc2')} | {_fmt(row.get('margin_min'), 1e-6)} | "
+                     f"{_fmt(row.get('time_below_critical'), 1e3)} | "
+                     f"{_fmt(row.get('jeffery_p_fibre_min'), 1e-6)} | "
+                     f"{_fmt(row.get('jeffery_error'), 100.0)} |")
+    lines += _comparison(folder, result)
+    lines += _dissertation(result)
     lines += ["", "![streamlines](streamlines.png)", "",
               "![pressure bounds](pressure_bounds.png)", "", "![risk](risk_map.png)", ""]
     lines += [f"- note: {n}" for n in result.notes]
     folder.file("report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+COMPARED = (("global_p_fibre_min", "global fibre-surface minimum", 1e-6, "MPa"),
+            ("global_p_fibre_min_outside_corners", "minimum outside the corner disks", 1e-6,
+             "MPa"),
+            ("global_margin_min", "smallest margin p_tip − p_crit", 1e-6, "MPa"),
+            ("time_below_critical_max", "longest time below p_crit", 1e3, "ms"),
+            ("jeffery_error_max", "largest Jeffery error against the FEA", 100.0, "%"),
+            ("risk_fraction", "mean risk fraction", 1.0, ""))
+"""Headline results set side by side with the ``compare_with`` run: key, label, scale, unit."""
+
+
+def _sibling(folder, name):
+    """The summary of the results folder ``name`` beside this one, or None (not run yet)."""
+    import json
+
+    if not name:
+        return None
+    other = folder.destination.parent / name
+    try:
+        doc = json.loads((other / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and doc.get("scene") == "multiscale" else None
+
+
+def _fmt(value, scale):
+    return "—" if value is None else f"{value * scale:.4g}"
+
+
+def _comparison(folder, result):
+    """Both fluids side by side when the ``compare_with`` run's summary exists (issue 16)."""
+    name = result.data.get("compare_with")
+    other = _sibling(folder, name)
+    if other is None:
+        return ["", f"(No results of `{name}` beside this folder: run that case with the same "
+                "parent folder to see both fluids side by side.)" if name else ""]
+    r = result.results
+    head = ["", f"## This run and `{name}`", "",
+            f"| result | this run: {r.get('fibre_fluid', '')} | {name}: "
+            f"{other.get('fibre_fluid', '')} |", "|---|---|---|"]
+    rows = [f"| {label} ({unit}) | {_fmt(r.get(k), sc)} | {_fmt(other.get(k), sc)} |"
+            for k, label, sc, unit in COMPARED]
+    mine = {row["label"]: row for row in r["streamlines"]}
+    theirs = {row["label"]: row for row in other.get("streamlines", [])}
+    per = ["", "| streamline | p_min here (MPa) | p_min there (MPa) | margin here (MPa) | "
+           "margin there (MPa) |", "|---|---|---|---|---|"]
+    for label, row in mine.items():
+        o = theirs.get(label, {})
+        per.append(f"| {label} | {_fmt(row.get('p_fibre_min'), 1e-6)} | "
+                   f"{_fmt(o.get('p_fibre_min'), 1e-6)} | {_fmt(row.get('margin_min'), 1e-6)} | "
+                   f"{_fmt(o.get('margin_min'), 1e-6)} |")
+    return head + rows + per
+
+
+def _dissertation(result):
+    """The dissertation's Chapter 7 statements beside ours (spec 07 §4), with the reasons."""
+    rows = {row["label"]: row for row in result.results["streamlines"]}
+
+    def loc(label, key):
+        v = rows.get(label, {}).get(key)
+        return None if v is None else v["dp_min"]["mean"]
+
+    labels = [row["label"] for row in result.results["streamlines"] if row["label"] != "psi_c"]
+    loc1 = [loc(lab, "loc1") for lab in labels]
+    loc1 = [v for v in loc1 if v is not None]
+    left, right = (loc(labels[0], "loc2"), loc(labels[-1], "loc2")) if labels else (None, None)
+    c = rows.get("psi_c", {})
+    return ["", "## Beside the dissertation (Chapter 7, spec 07 §4)", "",
+            "| statement (L4408–L4444) | dissertation | here |", "|---|---|---|",
+            "| Loc. 1 mean ΔP_min, across streamlines | ≈ −0.5 MPa, nearly uniform | "
+            + ("—" if not loc1 else f"{min(loc1) * 1e-6:.3f} … {max(loc1) * 1e-6:.3f} MPa")
+            + " |",
+            f"| Loc. 2 mean ΔP_min, left edge → right edge | −0.8 → −0.1 MPa | "
+            f"{_fmt(left, 1e-6)} → {_fmt(right, 1e-6)} MPa |",
+            f"| centre streamline (ψ10 ↔ ψc) minimum | ≈ −0.4 MPa | "
+            f"{_fmt(c.get('p_fibre_min'), 1e-6)} MPa |", "",
+            "Why they differ: the nozzle's internal geometry is not in the dissertation (its "
+            "Fig. 3.1/7.1a are missing); ours is the stated stand-in of spec 07 §9.5 (30° "
+            "contraction from W_in = 5.08 mm), whose contraction carries an extension rate "
+            "≈ 3.7× smaller than the one that gives −0.5 MPa at Loc. 1 (see the scene's module "
+            "documentation). The domain factor m is read as 2R/a (the measured erratum of spec "
+            "07 §5 item 10), so the confined FEA uses R = m a/2. The edges of Loc. 2 pass the "
+            "lips and the contact point, singular points whose values are mesh-dependent (spec "
+            "07 §1.7): the corner columns above flag them."]
