@@ -13,6 +13,9 @@ solver's flow) the benchmark measures
 * per fidelity, the wall time per streamline per initial angle: the Jeffery fast path, the
   Newtonian FEA by superposition (setup = mesh + factorisation reported separately), and, on one
   streamline and one angle with a coarse RK4 stride, the shear-thinning FEA (power law n = 0.5);
+* the shear-thinning FEA from the response table (:mod:`fenicsvoid.coupling.gnf_response`,
+  17 and 33 χ nodes): its build time, the time per streamline per angle on every streamline,
+  and its difference from the direct outer Newton on the same streamline and stride;
 * the error of the analytic (Jeffery) path against the FEA path on the feature streamlines
   (ψ4, ψc, ψ19): largest |ΔP_min,Jeffery − ΔP_min,FEA| over angles of the overall extremes, relative
   to |ΔP_min,FEA|, and the largest angle difference, for the dilute domain (R = 40a) and the
@@ -285,6 +288,28 @@ def main():
                                                     / np.max(np.abs(base.dp_min)))}
             say(comm, f"GNF FEA variant {name}: {t_g:.1f} s")
         report["gnf"].update(report["gnf"]["variants"]["predictor"])
+        # the response table (gnf_response): built once, then every streamline and angle
+        for angles in (17, 33):
+            table, t_tab = timed(comm, lambda angles=angles: ensemble.response_table(
+                [line], comm, law, angles=angles, radius_factor=2.0, sizes=sizes)[0])
+            semi = (42e-6, 7e-6)
+            hist, t_p = timed(comm, lambda table=table: fibre_fem.along_streamline_table(
+                line, table, theta0=[0.0], stride=stride, semi_axes=semi))
+            full, t_full = timed(comm, lambda table=table: ensemble.fibre_ensemble(
+                lines, comm, fidelity="fea_gnf_table", table=table)[0])
+            report["gnf"]["variants"][f"table_{angles}"] = {
+                "table_time": t_tab, "table_solves": table.solves,
+                "table_rates": len(table.rates),
+                "time_per_streamline_angle": t_p,
+                "all_streamlines_time_per_streamline_angle": t_full / (n_lines * n_angles),
+                "cpu_time": None, "snes_iterations": table.snes_iterations,
+                "outer_iterations": table.outer_iterations, "solves": table.solves,
+                "dp_min_gnf": float(hist.dp_min.min()),
+                "theta_difference": float(np.max(np.abs(hist.theta - base.theta))),
+                "dp_min_relative_difference": float(np.max(np.abs(hist.dp_min - base.dp_min))
+                                                    / np.max(np.abs(base.dp_min)))}
+            say(comm, f"GNF response table, {angles} angles: {t_tab:.1f} s to build, "
+                      f"{t_full:.1f} s for all streamlines × {n_angles} angles")
 
     chain_m = (2.5, 3.0, 3.5, 4.0, 4.5, 5.0)
     chain, t_c = timed(comm, lambda: ed.effective_domain(comm, m_values=chain_m, sizes=sizes))
@@ -309,8 +334,9 @@ def main():
         if "gnf" in report:
             g = report["gnf"]
             for name, v in g["variants"].items():
-                print(f"GNF FEA n = 0.5 ({name}): {v['time_per_streamline_angle']:.1f} s wall, "
-                      f"{v['cpu_time']:.1f} s CPU per streamline per angle ({g['rk4_steps']} RK4 "
+                cpu = "—" if v["cpu_time"] is None else f"{v['cpu_time']:.1f} s"
+                print(f"GNF FEA n = 0.5 ({name}): {v['time_per_streamline_angle']:.3g} s wall, "
+                      f"{cpu} CPU per streamline per angle ({g['rk4_steps']} RK4 "
                       f"steps, {v['solves']} solves, {v['outer_iterations']} outer, "
                       f"{v['snes_iterations']} SNES iterations), ΔP_min {v['dp_min_gnf']:.4g} Pa "
                       f"(Newtonian {g['dp_min_newtonian']:.4g} Pa); vs plain: θ "

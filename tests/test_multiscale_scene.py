@@ -95,11 +95,17 @@ def test_the_dissertations_qualitative_findings(run):
     assert all(r["p_fibre_min"] < 0 for r in rows.values())
 
 
-def test_shear_thinning_macro_flow_is_refused():
+def test_case_rules_of_the_multiscale_tables():
+    """A shear-thinning melt is accepted (issue 16: macro flow and fibres share the law); bad
+    [multiscale] values are refused with their key."""
     data = _data()
     data["fluid"] = {"model": "power_law", "consistency": 1.03e4, "power_index": 0.45}
-    with pytest.raises(cases.CaseError, match=r"\[fluid\] model: expected 'newtonian'"):
-        cases.parse_case(data, "<test>")
+    assert cases.parse_case(data, "<test>").fluid.model == "power_law"
+    for key, value, expected in (("fea_streamlines", "some", "'all'"),
+                                 ("table_angles", 4, "an integer ≥ 5"),
+                                 ("compare_with", "../x", "the name of a sibling")):
+        with pytest.raises(cases.CaseError, match=rf"\[multiscale\] {key}: expected {expected}"):
+            cases.parse_case(_data(**{key: value}), "<test>")
     with pytest.raises(cases.CaseError, match=r"\[multiscale\] domain_factor"):
         cases.parse_case(_data(domain_factor=0.5), "<test>")
     with pytest.raises(cases.CaseError, match=r"\[multiscale\] n_streamlines: expected an "
