@@ -129,7 +129,7 @@ def test_shear_thinning_fibres_on_every_streamline():
     common = {"n_streamlines": 4, "initial_angles": 3, "domain_factor": 4.0,
               "fea_sizes": COARSE, "critical_pressure": 1.9e5}
     gnf = scene.run_on_flow(flow, MPI.COMM_WORLD, scene.MultiscaleOptions(
-        law=law, table_angles=9, **common), progress=False)
+        law=law, table_angles=9, tip_error_estimate=True, **common), progress=False)
     newt = scene.run_on_flow(flow, MPI.COMM_WORLD, scene.MultiscaleOptions(**common),
                              progress=False)
     r = gnf.results
@@ -138,3 +138,11 @@ def test_shear_thinning_fibres_on_every_streamline():
     for row in r["streamlines"]:
         assert row["jeffery_error"] is not None and row["jeffery_error"] >= 0
     assert newt.results["global_p_fibre_min"] < r["global_p_fibre_min"] < 2e5
+    # the tip-error estimate starts from the table's own node of strongest suction: its first
+    # rung is that node's minimum (the same mesh and law; SNES tolerance)
+    tip = r["fea_tip_error"]
+    assert tip["relative_error"] >= 0 and len(tip["p_min"]) == 3
+    assert tip["p_min"][0] == pytest.approx(tip["table_p_min"], rel=1e-6) and tip["p_min"][0] < 0
+    for row in r["streamlines"]:
+        assert row["dp_min_error"] == pytest.approx(tip["relative_error"]
+                                                    * abs(row["dp_min"]["min"]), rel=1e-12)

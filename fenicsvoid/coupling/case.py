@@ -70,6 +70,13 @@ class MultiscaleTable:
       (0–1) are required; ``critical_pressure`` is then refused (it would not be read).
 
     The moisture keys are refused with ``"given"``.
+
+    The fibre models (issue 16): ``feature_fea`` switches the confined FEA path on,
+    ``fea_streamlines`` runs it on ``"all"`` streamlines or the ``"features"`` ψ4, ψc, ψ(N−3);
+    a shear-thinning ``[fluid]`` law runs it from a response table of ``table_angles`` strain
+    angles; ``tip_error_estimate`` adds the tip-refinement error of its strongest suction.
+    ``compare_with`` names a sibling results folder (e.g. the other fluid's run) whose
+    headline results ``report.md`` shows beside this run's.
     """
 
     n_streamlines: int = field(22, unit="-")
@@ -90,6 +97,7 @@ class MultiscaleTable:
     fea_streamlines: str = field("all", kind=str)
     table_angles: int = field(33, unit="-")
     compare_with: str | None = field(None, kind=str)
+    tip_error_estimate: bool = True
 
     def __post_init__(self):
         if self.fea_streamlines not in ("all", "features"):

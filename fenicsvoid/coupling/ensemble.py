@@ -23,7 +23,8 @@ import numpy as np
 
 from fenicsvoid.coupling import fibre_fem, gnf_response, jeffery2d
 
-__all__ = ["FIDELITIES", "fibre_ensemble", "map_streamlines", "response_table", "split"]
+__all__ = ["FIDELITIES", "fibre_ensemble", "map_streamlines", "response_table", "split",
+           "tip_error"]
 
 FIDELITIES = ("jeffery", "fea", "fea_gnf", "fea_gnf_table")
 """Fibre models: the 2D Jeffery fast path, Newtonian FEA by superposition, shear-thinning FEA
@@ -175,3 +176,63 @@ def response_table(lines, comm, law, *, n_groups=None, angles=33, aspect_ratio=6
             for i in range(len(rates))]
     table = gnf_response.ResponseTable.from_rows(law, chi, rates, rows)
     return table, comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+
+
+def tip_error(comm, law=None, *, table=None, aspect_ratio=6.0, semi_major=42e-6,
+              radius_factor=2.0, sizes=fibre_fem.DEFAULT_SIZES, angles=33):
+    """The FEA path's tip-pressure discretisation error at its strongest suction (collective).
+
+    The state: the strain angle χ* (and, with a response table, its rate node) of the most
+    negative surface pressure per μ(γ̇)γ̇ over χ ∈ [0, π/2] (the table's nodes, or ``angles``
+    nodes of the Newtonian superposition). At χ* the estimate of
+    :func:`fenicsvoid.fibre.convergence.estimate` (the tip zone refined 2× and 4×, Richardson
+    with the observed order) runs on the first sub-communicator.
+
+    Returns:
+        dict: ``chi`` (rad), ``rate`` (1/s, None when Newtonian), ``p_min`` (the three rung
+        values per μ(γ̇)γ̇), ``order`` (None when not asymptotic), ``relative_error`` (estimated
+        |p_min − p∞|/|p∞| of the given mesh), ``extrapolated_relative_error``, ``dofs``,
+        ``asymptotic``, ``table_p_min`` (the table's node value the first rung repeats; None
+        without a table), ``time`` (s).
+    """
+    from fenicsvoid.fibre import convergence, stokes
+
+    start = time.perf_counter()
+    if table is not None:
+        hat = table.surface.min(axis=2)                       # (J, K)
+        j, k = np.unravel_index(int(np.argmin(hat)), hat.shape)
+        chi, rate, node = float(table.chi[k]), float(table.rates[j]), float(hat[j, k])
+    else:
+        chi, rate, node = None, None, None
+
+    def setup(sub):
+        return fibre_fem.FibreFEA(sub, aspect_ratio=aspect_ratio, semi_major=semi_major,
+                                  radius_factor=radius_factor, sizes=sizes)
+
+    def task(_, fea, sub):
+        c = chi
+        if c is None:
+            grid = np.linspace(0.0, 0.5 * np.pi, int(angles))
+            ext = fea.surface_extremes(gnf_response.strain(grid, 0.5))
+            c = float(grid[int(np.argmin(ext["min"]))])
+        L_nd = gnf_response.strain(c, 0.5)
+        nonlinear = None
+        if law is not None and not law.newtonian:
+            nonlinear = stokes.NonlinearStokes(fea.problem, fea.sup,
+                                               stokes.ScaledLaw(law, rate),
+                                               torque_tolerance=1e-8 * fea.r_e ** 2)
+        est = convergence.estimate(fea.problem, L_nd, nonlinear=nonlinear,
+                                   superposition=fea.sup, sizes=sizes)
+        r = est.p_min
+        scale = 1.0
+        if nonlinear is not None:
+            scale = nonlinear.law.reference / float(law.viscosity(rate))
+        ref = abs(r.extrapolated)
+        return {"chi": c, "rate": rate, "p_min": [v * scale for v in r.values],
+                "order": r.order, "asymptotic": r.asymptotic,
+                "relative_error": r.error / ref, "extrapolated_relative_error":
+                r.extrapolated_error / ref, "dofs": list(est.dofs), "table_p_min": node}
+
+    out = map_streamlines(task, [None], comm, setup=setup)[0]
+    out["time"] = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+    return out

@@ -98,6 +98,7 @@ UNITS = {"C_I": "", "domain_factor": "", "domain_factor_fit": "", "theta_FT": "r
          "global_min_outside_corners_streamline": "", "global_min_outside_corners_x": "m",
          "global_min_outside_corners_zone": "", "corner_flagged_streamlines": "",
          "fea_streamlines": "", "fibre_fluid": "", "table_time": "s", "table_solves": "",
+         "fea_tip_error": "chi rad, rate 1/s, p_min per μ(γ̇)γ̇, errors relative, time s",
          "jeffery_error_max": "", "jeffery_error_streamline": "",
          "global_margin_min": "Pa", "global_margin_min_streamline": "",
          "global_margin_min_outside_corners": "Pa", "time_below_critical_max": "s"}
@@ -126,6 +127,9 @@ class MultiscaleOptions:
             ``viscosity``. A shear-thinning law runs the FEA path from the response table of
             :mod:`fenicsvoid.coupling.gnf_response` and Jeffery's path with the local μ(γ̇_ψ).
         table_angles: χ nodes of that table on [0, π/2].
+        tip_error_estimate: estimate the FEA path's tip-pressure discretisation error at its
+            strongest suction (:func:`fenicsvoid.coupling.ensemble.tip_error`) and give each
+            streamline's ``dp_min_error``.
     """
 
     n_streamlines: int = 22
@@ -144,6 +148,7 @@ class MultiscaleOptions:
     fea_streamlines: str = "all"
     law: object = None
     table_angles: int = 33
+    tip_error_estimate: bool = False
 
     def __post_init__(self):
         if not (isinstance(self.n_streamlines, int) and self.n_streamlines >= 4):
@@ -227,7 +232,7 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
     say(f"Jeffery path: {len(done)} streamlines × {len(theta0)} angles in {t_j:.2f} s")
     feature = sl.feature_labels(o.n_streamlines)
     chosen = {ln.label: h for ln, h in zip(done, jef, strict=True)}
-    fea_hist, t_f, dofs, table, t_table = {}, 0.0, None, None, 0.0
+    fea_hist, t_f, dofs, table, t_table, tip = {}, 0.0, None, None, 0.0, None
     if o.feature_fea:
         if o.fea_streamlines == "all":
             wanted = set(chosen)
@@ -253,6 +258,14 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
             dofs = fea[0].info["dofs"] if fea else None
         fea_hist = {h.label: h for h in fea}
         chosen.update(fea_hist)
+        if o.tip_error_estimate:
+            tip = ensemble.tip_error(comm, o.law if shear_thinning else None, table=table,
+                                     aspect_ratio=o.aspect_ratio, semi_major=o.semi_major,
+                                     radius_factor=radius_factor, sizes=o.fea_sizes,
+                                     angles=o.table_angles)
+            order = "—" if tip["order"] is None else f"{tip['order']:.2f}"
+            say(f"FEA tip error at the strongest suction (χ = {tip['chi']:.3f}): "
+                f"{100 * tip['relative_error']:.2f} % (order {order}, {tip['time']:.1f} s)")
         say(f"FEA path (m = {m:.3f}): {len(wanted)} streamlines × {len(theta0)} angles in "
             f"{t_f:.2f} s")
     by_label = {ln.label: ln for ln in done}
@@ -266,6 +279,9 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
     jef_by = {h.label: h for h in jef}
     for row in rows:
         _jeffery_error(row, jef_by[row["label"]], fea_hist.get(row["label"]))
+        row["dp_min_error"] = None
+        if tip is not None and row["label"] in fea_hist and row["dp_min"]["min"] is not None:
+            row["dp_min_error"] = tip["relative_error"] * abs(row["dp_min"]["min"])
     k = int(np.argmin([r["p_fibre_min"] for r in rows]))
     outside = [r["p_fibre_min_outside_corners"] for r in rows]
     q = int(np.argmin([math.inf if v is None else v for v in outside]))
@@ -291,6 +307,7 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
             lab)),
         "fibre_fluid": _fluid_name(o.law, o.viscosity),
         "table_time": t_table, "table_solves": None if table is None else table.solves,
+        "fea_tip_error": tip,
     }
     errs = [(r["jeffery_error"], r["label"]) for r in rows if r.get("jeffery_error") is not None]
     worst = max(errs) if errs else (None, None)
@@ -345,6 +362,7 @@ def options_from_case(case):
         n_streamlines=m.n_streamlines, initial_angles=m.initial_angles,
         viscosity=viscosity, law=None if law.newtonian else law,
         fea_streamlines=m.fea_streamlines, table_angles=m.table_angles,
+        tip_error_estimate=m.tip_error_estimate,
         domain_factor=m.domain_factor if m.domain_factor > 0 else None,
         volume_fraction=m.volume_fraction, aspect_ratio=m.aspect_ratio,
         semi_major=m.semi_major, feature_fea=m.feature_fea,
@@ -454,6 +472,16 @@ def _corner_lines(result):
             "- streamlines whose minimum lies in a corner disk: "
             + (", ".join(flagged) if flagged else "none")]
 
+def _tip_lines(r):
+    tip = r.get("fea_tip_error")
+    if not tip:
+        return []
+    order = "no asymptotic order" if tip["order"] is None else f"order {tip['order']:.2f}"
+    return [f"- FEA tip pressure at its strongest suction (χ = {tip['chi']:.3f} rad): estimated "
+            f"discretisation error {100 * tip['relative_error']:.2f} % ({order}; tip zone "
+            f"refined 2× and 4×, {tip['dofs']} dofs); each row's ``dp_min_error`` applies it"]
+
+
 def _margin_lines(r):
     if r.get("global_margin_min") is None:
         return []
@@ -476,6 +504,7 @@ def _report(folder, result):
              f"- fibre model: FEA on {len(r['fea_streamlines'])} of {len(r['streamlines'])} "
              f"streamlines, {r['fibre_fluid']}; Jeffery's fast path differs from it by at most "
              f"{_fmt(r['jeffery_error_max'], 100.0)} % ({r['jeffery_error_streamline']})",
+             *_tip_lines(r),
              *_margin_lines(r),
              *_corner_lines(result), "",
              "| streamline | model | residence (s) | p_min (MPa) | zone | in corner | p_min "
