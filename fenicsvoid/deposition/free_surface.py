@@ -3,10 +3,25 @@
 
 The flow is solved with Γ3 traction-free (σ·n = 0, the natural condition); the surface is then
 moved so that it becomes the streamline through its pinned lip point, and the mesh follows. The
-streamline is found from the stream function ψ (u = ∂ψ/∂y, v = −∂ψ/∂x), computed from u by the
-Neumann projection ``∫ ∇ψ·∇φ dx = ∫ (−v, u)·∇φ dx`` (P2, pinned at one point; spec §1.4 "∇²ψ =
-−ω or flux integration"). Each surface vertex moves along its spine by one linearised step
-towards the contour ψ = ψ_lip of its side, under-relaxed by β:
+streamline is found from a stream function ψ (u = ∂ψ/∂y, v = −∂ψ/∂x; spec §1.4 "∇²ψ = −ω or
+flux integration"), one of two (``iterate(stream=...)``):
+
+* ``"flux"``: flux integration along the surface polyline itself,
+  ψ(P_k) − ψ(lip) = ∫ u·n ds over the facets from the lip to vertex k
+  (:func:`polyline_flux`, exact for the P2 trace). At its fixed point no surface facet
+  carries flux but the one at the contact point: the top side's distributed leak is gone
+  (measured on the bundled cases' mesh with the contact formulation below: 6.4e-4 of Q
+  through the top side with the projection, 2.7e-5 with flux integration).
+* ``"projection"`` (the default, and the scene's): the Neumann projection ``∫ ∇ψ·∇φ dx =
+  ∫ (−v, u)·∇φ dx`` (P2, pinned at one point) evaluated at the vertices. ψ_h is not the
+  stream function of u_h, so vertices on its contour still let u_h through the facets
+  between them (± a few 1e-4 of Q per side). With the scene's contact patch these errors
+  partly cancel the contact leak: on the bundled Newtonian case the leak is 3.3e-3 of Q with
+  the projection and 4.2e-3 with flux integration, which puts all of it at the contact
+  facet; flux integration is for the contact formulation below.
+
+Each surface vertex moves along its spine by one linearised step towards the contour ψ =
+ψ_lip of its side, under-relaxed by β:
 
 * top side ``y = h(x)`` (vertical spines): ``Δy = β (ψ_lip − ψ)/u``;
 * left side ``x = g(y)`` (horizontal spines): ``Δx = β (ψ − ψ_lip)/v``.
@@ -70,6 +85,85 @@ Choices the spec leaves open:
   |v| < 0.05 |u| (surface nearly parallel to the horizontal spine) move with their upper
   neighbour.
 * The top side's end on Γ5 is free; its height must come out ≈ h_b (reported).
+
+Contact line, measured (issue 16; :mod:`fenicsvoid.deposition.flux` measures the flux through
+cross-sections of the nozzle, the bead and the front region against Q, and the vertex-wise
+max |u·n|/|u| outside D/50 of the lips and the contact point). With the 2-cell free-slip
+patch the melt enters through the last facet of the left side: on the bundled cases' mesh
+(57.5k dofs, Newtonian, β = 0.7) the front region gains, and every bead section carries,
+4.1e-3 of Q too much (≈ V_s × the height of the last free vertex: the contact vertex moves at
+≈ 0.9 V_s). Any path from the left lip to the substrate carries the same flux ψ_substrate −
+ψ_lip (div u = 0, v = 0 on Γ4), so no placement of the vertices at a fixed flow changes the
+total leak: it is a property of the flow at the contact, not of the iteration. The
+formulation that holds mass there (``problems.deposition_flow(slip_length=ℓ_s,
+contact_stagnation=True)``):
+
+* the contact-line model: Navier slip with slip length ℓ_s on the whole of Γ4 (tangential
+  traction −(μ_ref/ℓ_s)(u_x − V_s), v = 0) and u = 0 at the contact vertex (v = 0 on Γ4 and
+  u·n = 0 on Γ3 at a corner whose angle is not 180°: with slip the melt stagnates at the
+  contact line, which is at rest in the nozzle frame); the contact angle is free (the
+  streamline rule above places the contact point);
+* contact cells of h_corner/9 or finer (``MeshSizes.contact``, ``[solver] h_contact``; the
+  leak is the contact facet's, and the horizontal spines stretch the last facets to ≈ 3×
+  h_contact along the slanted surface), β = 0.35 (at β = 0.7 the contact point oscillates
+  with growing amplitude once its cells are below ≈ D/600: the velocity of the last free
+  vertex, next to the stagnation point, turns with the contact x) and moves to 1e-5 D (at
+  1e-4 D the unconverged vertex positions still leave ≈ 1e-4 of Q).
+
+Measured on the bundled cases' mesh (h_corner D/100, h_surface D/80, flux integration; the
+largest flux error of the bead / front / nozzle sections, bead height mm, contact x mm,
+pressure drop kPa):
+
+===============================  ========================  ======  ======  =====
+model, h_contact, β (Newtonian)  flux errors               h_exit  x_c     Δp
+===============================  ========================  ======  ======  =====
+patch 2 cells, D/300, 0.7        4.1e-3 / 4.0e-3 / 3.9e-5  1.2049  −1.422  620.6
+ℓ_s = D/100, D/300, 0.7          5.5e-4 / 4.6e-4 / 3.9e-5  1.2007  −1.535  613.5
+ℓ_s = 0.03 D, D/300, 0.7         4.4e-4 / 3.7e-4 / 3.9e-5  1.2005  −1.656  608.4
+ℓ_s = D/10, D/300, 0.7           3.3e-4 / 2.4e-4 / 3.9e-5  1.2004  −2.070  602.1
+ℓ_s = D/30, D/900, 0.35          6.9e-5 / 5.6e-5 / 3.5e-5  1.2001  −1.664  607.5
+===============================  ========================  ======  ======  =====
+
+The power law n = 0.45 (same mesh, ℓ_s = D/30, β 0.35): with contact cells D/900 3.2e-4 /
+2.9e-4 / 6.3e-5 (h_exit 1.2004, x_c −1.709, Δp 838.1 kPa), with D/2640 (h_corner/26)
+1.0e-4 / 6.0e-5 / 7.1e-5 (h_exit 1.2001, x_c −1.698, Δp 837.2 kPa, 74 s on 2 ranks): the
+shear-thinning melt reaches the contact faster (|u| ≈ 60 mm/s at the last free vertex against
+≈ 30 for the Newtonian one) and needs the finer contact cells. The iteration is fragile in
+the contact cell size: the Newtonian flow on D/2640 contact cells did not converge in 80
+iterations at β = 0.35 (moves ≈ 1e-2 D), nor on the bench's f = 2 rung (h_surface D/40) with
+D/2700 cells; the bench uses h_corner/9 (``scripts/bench_deposition.py``).
+
+Sensitivity to the slip length (``scripts/bench_deposition.py --quick``, ladder ``slip``: 29.8k
+dofs, h_contact = h_corner/9 = D/600, β 0.35, 1e-5 D), ℓ_s = D/300 / D/100 / D/30 / D/10:
+bead-section flux error 1.9e-4 / 1.3e-4 / 1.1e-4 / 7.3e-5, front 2.2 / 1.8 / 1.7 / 1.6e-4,
+contact x −1.474 / −1.523 / −1.664 / −2.053 mm, pressure drop 614.7 / 612.2 / 606.6 / 601.2 kPa
+(the patch: 619.2), bead height 1.2002–1.2001 mm. The contact point moves
+upstream with ℓ_s (the melt slips further before the substrate drags it), the pressure drop
+falls by 2 % over two decades of ℓ_s, the bead height does not move. ℓ_s → 0 with the stagnation
+point is singular (u = 0 at the contact vertex next to a substrate moving at V_s); the no-slip
+limit of the slip condition itself is tested on the FS0 shape
+(``tests/test_deposition_contact.py``: ℓ_s = 1e-6 D reproduces no slip to 2e-7).
+
+Sections that end at the left lip carry a further ≈ 3e-4 of Q on this mesh (3.3e-4 with the last
+row; the FS0 shape, where u·n = 0 is imposed, has it too: Taylor–Hood's local divergence at the
+stick–slip point). The vertex-wise max |u·n|/|u| outside D/50 is 1.3–2.4e-2 with any contact
+model, at the third and fourth vertices from the left lip: the lip singularity, which the
+contact model does not touch (outside D/20: 1.3–2.2e-3). Both are the lips' resolution: with the
+slip formulation (ℓ_s = D/30, h_contact D/900, flux integration, β 0.35, 1e-5 D) and only the
+lips refined, h_corner D/400 / D/800 / D/1600 give max |u·n|/|u| outside D/50 of 1.9e-3 / 1.4e-3
+/ 1.2e-3 and lip-section flux errors 1.1e-4 / 8.3e-5 / 6.5e-5 (the pressure drop 605.0 / 604.3 /
+603.9 kPa against 607.5 at D/100: the lip singularity's share), the largest residual then sits
+0.18 mm down the left side, set by the D/80 surface facets. On the bench's ``fine`` rung
+(``scripts/bench_deposition.py``: the bundled cases' bulk mesh, h_surface D/120, h_contact
+D/2640; h_corner D/1600 Newtonian, D/3170 power law; 71.7k / 72.8k dofs, 24 / 80 s on 2 ranks)
+every cross-section holds the inlet flux within 4.0e-5 (Newtonian) and 9.8e-5 (power law) of Q,
+the bead height is 1.20002 / 1.20011 mm, and max |u·n|/|u| outside D/50 is 1.18e-3 (Newtonian:
+at the left lip, 0.087 mm away) and 9.5e-4 (power law). The Newtonian iteration on the D/3170
+lips did not converge in 80 steps.
+Tried and dropped: a secant on the contact x driven by the left side's flux (with the contact
+held, the last free vertex runs away: no surface of the lip's streamline ends there), and the
+last free facet continued straight as the contact rule (it oscillated as the streamline rule
+does at β = 0.7).
 """
 
 import dataclasses
@@ -81,7 +175,8 @@ import numpy as np
 from fenicsvoid import compat
 from fenicsvoid.deposition import fields, geometry
 
-__all__ = ["FreeSurfaceError", "Surface", "iterate", "stream_function", "surface_vertices"]
+__all__ = ["FreeSurfaceError", "Surface", "iterate", "polyline_flux", "stream_function",
+           "surface_vertices"]
 
 
 class FreeSurfaceError(RuntimeError):
@@ -214,6 +309,56 @@ def stream_function(flow, pin):
     return out
 
 
+_GAUSS3 = np.polynomial.legendre.leggauss(3)
+
+
+def polyline_flux(mesh, u, points):
+    """Cumulative flux ∫ u·n ds along a polyline from its first vertex (collective).
+
+    n is the right-hand normal of the traversal direction (the direction turned by −90°), so
+    the value at vertex k is ψ(P_k) − ψ(P_0) for the stream function of spec 07 §1.4 (u =
+    ∂ψ/∂y, v = −∂ψ/∂x): the "flux integration" stream function, evaluated on the discrete
+    boundary itself. u·n is quadratic along a straight facet of the P2 field, and the
+    3-point Gauss rule on each facet is exact for it.
+
+    Args:
+        mesh: the mesh of ``u``.
+        u: the P2 velocity Function.
+        points: (k, 2) polyline vertices (mesh vertices: the facets are mesh facets).
+
+    Returns:
+        (k,) array, 0 at the first vertex.
+    """
+    t, w = _GAUSS3
+    a, b = points[:-1], points[1:]
+    s = 0.5 * (t + 1.0)
+    q = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]
+    (uv,), found = fields.evaluate_functions(mesh, [u], q.reshape(-1, 2))
+    if not found.all():
+        raise RuntimeError(f"free surface: {int((~found).sum())} quadrature points of the "
+                           "surface facets not located in the mesh")
+    d = b - a
+    normal = np.column_stack([d[:, 1], -d[:, 0]])
+    uv = uv.reshape(len(a), len(t), 2)
+    facet = 0.5 * np.einsum("j,kjc,kc->k", w, uv, normal)
+    return np.concatenate([[0.0], np.cumsum(facet)])
+
+
+def flux_scale(flow):
+    """Q = ½ ∫ |u·n| ds over the whole boundary: the flux through the domain (collective).
+
+    The compiled form is kept on the flow (its mesh moves in place, its topology does not).
+    """
+    import ufl
+    from dolfinx import fem
+
+    form = getattr(flow, "_flux_scale_form", None)
+    if form is None:
+        form = fem.form(abs(ufl.dot(flow.velocity(), flow.n)) * flow.ds)
+        flow._flux_scale_form = form
+    return 0.5 * float(flow.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM))
+
+
 def kinematic_residual(surface, u, corners=None, radius=0.0):
     """The kinematic residuals of one side: vertex-wise maximum and length-weighted RMS.
 
@@ -272,7 +417,11 @@ def move_mesh(fmesh, old, new):
 
 @dataclasses.dataclass
 class History:
-    """Per-iteration record of the kinematic iteration."""
+    """Per-iteration record of the kinematic iteration.
+
+    ``contact_flux``: the flux through the left side, ∫ u·n ds / Q (Q = :func:`flux_scale`),
+    i.e. the contact point's leak (deposition only).
+    """
 
     residual_max: list = dataclasses.field(default_factory=list)
     residual: list = dataclasses.field(default_factory=list)
@@ -281,6 +430,7 @@ class History:
     contact_x: list = dataclasses.field(default_factory=list)
     residual_max_outside: list = dataclasses.field(default_factory=list)
     residual_outside: list = dataclasses.field(default_factory=list)
+    contact_flux: list = dataclasses.field(default_factory=list)
     converged_residual: bool | None = None
     converged_residual_outside: bool | None = None
 
@@ -292,6 +442,8 @@ class History:
                 "end_height": self.end_height}
         if self.contact_x:
             cols["contact_x"] = self.contact_x
+        if self.contact_flux:
+            cols["contact_flux"] = self.contact_flux
         if self.residual_outside:
             cols["kinematic_residual_outside_corners"] = self.residual_outside
             cols["kinematic_residual_max_outside_corners"] = self.residual_max_outside
@@ -300,7 +452,7 @@ class History:
 
 def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_tolerance=1e-4,
             max_step=0.05, max_iterations=40, pin=None, fixed=False, on_step=None,
-            exclude_radius=0.05):
+            exclude_radius=0.05, stream="projection"):
     """Kinematic free-surface iteration FS1 (or one FS0 solve with ``fixed=True``).
 
     Args:
@@ -320,6 +472,10 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
         exclude_radius: radius (units of ``length_scale``) of the disks around the lips and
             the contact point outside which the residual is also recorded
             (``History.residual_outside``); 0: not recorded.
+        stream: the stream function the vertices are moved onto: ``"flux"`` (the cumulative
+            flux through the surface polyline from its lip, :func:`polyline_flux`; its fixed
+            point has no flux through any facet but the contact point's) or
+            ``"projection"`` (the P2 projection :func:`stream_function`; module docstring).
 
     Returns:
         ``(surfaces, history)``: the converged sides (:class:`Surface`) and the :class:`History`.
@@ -328,29 +484,47 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
         FreeSurfaceError: not converged in ``max_iterations`` (message with the history).
         SolverError: a flow solve failed.
     """
-    fmesh = flow.fmesh
+    if stream not in ("flux", "projection"):
+        raise ValueError(f"stream: expected 'flux' or 'projection', found {stream!r}")
     history = History()
+    options = dict(length_scale=length_scale, relaxation=relaxation, tolerance=tolerance,
+                   move_tolerance=move_tolerance, max_step=max_step,
+                   max_iterations=max_iterations, pin=pin, fixed=fixed, on_step=on_step,
+                   exclude_radius=exclude_radius, stream=stream)
+    return _kinematic_loop(flow, history, **options)
+
+
+def _kinematic_loop(flow, history, *, length_scale, relaxation, tolerance, move_tolerance,
+                    max_step, max_iterations, pin, fixed, on_step, exclude_radius, stream):
+    """The FS1 iteration proper (:func:`iterate`), appending to ``history``."""
+    fmesh = flow.fmesh
     surfaces = split_surface(surface_vertices(fmesh), fmesh)
     pin = surfaces[-1].points[0] if pin is None else np.asarray(pin, dtype=float)
-    for it in range(1, max_iterations + 1):
+    first = len(history.residual)
+    for it in range(first + 1, first + max_iterations + 1):
         flow.solve(warm=it > 1)
-        psi = stream_function(flow, pin)
+        psi = stream_function(flow, pin) if stream == "projection" else None
         u_fn = flow.w.sub(0).collapse()
         new, worst, rms, move = [], 0.0, 0.0, 0.0
         worst_out, rms_out = 0.0, 0.0
         corners = np.vstack([fmesh.corners[:-1] if len(surfaces) > 1 else fmesh.corners]
                             + [sd.points[-1:] for sd in surfaces[1:]])
         for s in surfaces:
-            (pv, uv), found = fields.evaluate_functions(fmesh.mesh, [psi, u_fn], s.points)
+            evaluated = [u_fn] if psi is None else [u_fn, psi]
+            values, found = fields.evaluate_functions(fmesh.mesh, evaluated, s.points)
             if not found.all():
                 raise RuntimeError(f"free surface: vertices not located in the mesh: "
                                    f"{s.points[~found].tolist()}")
+            uv = values[0]
+            if psi is None:
+                psi_v, target = polyline_flux(fmesh.mesh, u_fn, s.points), 0.0
+            else:
+                psi_v, target = values[1][:, 0], values[1][0, 0]
             res, r2 = kinematic_residual(s, uv)
             worst, rms = max(worst, res), max(rms, r2)
             if exclude_radius > 0:
                 res, r2 = kinematic_residual(s, uv, corners, exclude_radius * length_scale)
                 worst_out, rms_out = max(worst_out, res), max(rms_out, r2)
-            psi_v, target = pv[:, 0], pv[0, 0]
             if s.name == "top":
                 speed = uv[:, 0]
                 delta = (target - psi_v) / np.where(np.abs(speed) > 0, speed, np.inf)
@@ -369,6 +543,8 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
                 P, uk = s.points[-2], uv[-2]
                 slope = uk[0] / uk[1] if uk[1] < 0 else 0.0
                 delta[-1] = (P[0] + delta[-2] - P[1] * slope) - s.points[-1, 0]
+                flux_v = psi_v if psi is None else polyline_flux(fmesh.mesh, u_fn, s.points)
+                history.contact_flux.append(float(flux_v[-1] - flux_v[0]) / flux_scale(flow))
             delta = relaxation * np.clip(delta, -max_step * length_scale,
                                          max_step * length_scale)
             points = s.points.copy()
@@ -399,8 +575,8 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
         flow.update_bcs()
         # the moved vertices themselves (exact mesh points, no rounding off the boundary)
         surfaces = split_surface(surface_vertices(fmesh), fmesh)
-    rows = ", ".join(f"{r:.3g}/{m:.3g}" for r, m in zip(history.residual, history.move,
-                                                       strict=True))
+    rows = ", ".join(f"{r:.3g}/{m:.3g}" for r, m in zip(history.residual[first:],
+                                                       history.move[first:], strict=True))
     raise FreeSurfaceError(f"free surface: not converged in {max_iterations} iterations "
                            f"(largest vertex move < {move_tolerance:g}·L not reached); "
                            f"kinematic residual/move history: {rows}")
