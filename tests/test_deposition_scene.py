@@ -127,3 +127,44 @@ def test_free_surface_moves_only_the_bead_and_gap():
     nodes = np.unique(np.concatenate([f2v.links(f) for f in inlet])) if inlet.size else []
     if len(nodes):
         np.testing.assert_allclose(x[nodes, 1], params["inlet_y"], rtol=0, atol=1e-12)
+
+
+def test_contact_model_keys_are_checked():
+    base = {"scene": "deposition"}
+    for fs, match in (({"contact_model": "wet"}, r"contact_model: expected 'patch' or "
+                       r"'navier'"),
+                      ({"slip_length": 0.03}, r"slip_length: expected no slip_length with "
+                       r"contact_model = 'patch'"),
+                      ({"contact_model": "navier", "slip_length": -1.0},
+                       r"slip_length: expected a positive slip length"),
+                      ({"stream": "guess"}, r"stream: expected 'flux' or 'projection'")):
+        with pytest.raises(cases.CaseError, match=rf"\[free_surface\] {match}"):
+            cases.parse_case({**base, "free_surface": fs}, "<t>")
+
+
+def test_navier_contact_holds_mass(tmp_path):
+    """``contact_model = "navier"`` (issue 16): every cross-section carries the inlet flux.
+
+    With the 2-cell patch the surface leaks ≈ V_s × the height of its last free vertex
+    (3.3e-3 of Q on the bundled mesh, measured); with Navier slip (ℓ_s = D/30) and the melt at
+    rest at the contact vertex, flux-integrated surface and contact cells h_corner/9 the
+    sections of this coarse mesh carry Q within 1.8e-4 (bench_deposition --quick, ℓ_s = D/30:
+    1.1e-4 on the bead), so 3e-4 bounds it; the patch run above leaks 3.9e-3.
+    """
+    out = _shared_tmp(tmp_path) / "navier"
+    solver = dict(COARSE, h_contact=COARSE["h_corner"] / 9)
+    data = {"scene": "deposition", "title": "coarse navier",
+            "fluid": {"model": "newtonian", "viscosity": 817.0}, "solver": solver,
+            "free_surface": {"mode": "computed", "contact_model": "navier", "relaxation": 0.35,
+                             "move_tolerance": 1e-5, "max_iterations": 80},
+            "output": {"figures": False, "fields": False}}
+    doc = cli.run_case(cases.parse_case(data, "<test>"), out, MPI.COMM_WORLD)
+    assert doc["contact_model"] == "navier" and doc["surface_stream"] == "flux"
+    assert doc["navier_slip_length"] == pytest.approx(3.17e-3 / 30, rel=1e-12)
+    # measured here: nozzle 7.4e-5, bead 1.8e-4, front 1.1e-4 (the patch: 3.9e-3 through the
+    # front); the sections ending at the left lip carry its discretisation error (7.3e-4 here,
+    # 1.8e-5 with the bundled cases' D/1600 lips), not the contact's: not bounded here
+    for kind in ("nozzle", "bead", "front"):
+        assert doc[f"section_flux_error_{kind}"] < 3e-4, kind
+    assert doc["mass_balance_error"] < 3e-4
+    assert doc["bead_height"] == pytest.approx(1.2e-3, rel=3e-4)

@@ -171,6 +171,14 @@ class DepositionFreeSurfaceTable:
     ``contact_friction``: its friction β in units of μ_ref/(patch length) (0 = free slip).
     ``exclude_radius`` (units of D): the kinematic residual is also reported outside disks of
     that radius around the lips and the contact point (spec 07 §1.7).
+
+    ``contact_model`` (issue 16): ``"patch"`` — no slip on Γ4 but the patch above (the
+    surface leaks ≈ V_s × the height of its last free vertex); ``"navier"`` — Navier slip of
+    length ``slip_length`` (units of D, default 1/30) on the whole substrate with the melt at
+    rest at the contact vertex, free contact angle (:mod:`fenicsvoid.deposition.free_surface`,
+    "Contact line"). ``stream``: the stream function the surface is moved onto, ``"flux"``
+    (integrated along the surface; the default with ``"navier"``) or ``"projection"`` (the
+    default with ``"patch"``).
     """
 
     mode: str = "computed"
@@ -182,8 +190,23 @@ class DepositionFreeSurfaceTable:
     contact_slip_cells: float = field(2.0, unit="h_contact")
     contact_friction: float = field(0.0, unit="-")
     exclude_radius: float = field(0.05, unit="D")
+    contact_model: str = field("patch", kind=str)
+    slip_length: float | None = field(None, kind=float, unit="D")
+    stream: str | None = field(None, kind=str)
 
     def __post_init__(self):
+        if self.contact_model not in ("patch", "navier"):
+            raise Invalid("contact_model", "'patch' or 'navier'", f"'{self.contact_model}'")
+        if self.slip_length is not None:
+            if self.contact_model != "navier":
+                raise Invalid("slip_length", "no slip_length with contact_model = 'patch' (the "
+                              "patch has contact_slip_cells; set contact_model = 'navier')",
+                              self.slip_length)
+            if not (math.isfinite(self.slip_length) and self.slip_length > 0):
+                raise Invalid("slip_length", "a positive slip length in units of D",
+                              self.slip_length)
+        if self.stream is not None and self.stream not in ("flux", "projection"):
+            raise Invalid("stream", "'flux' or 'projection'", f"'{self.stream}'")
         if self.mode not in ("computed", "fixed"):
             raise Invalid("mode", "'computed' or 'fixed'", f"'{self.mode}'")
         if not 0 < self.relaxation <= 1:

@@ -24,7 +24,14 @@ Choices the spec leaves open:
   of the lips and the contact point (spec 07 §1.7); the spec's tolerance (max |u·n|/|u| <
   1e-3, §1.4) applies to the max: ``kinematic_residual_outside_corners_below_tolerance``.
 * ``contact_slip_length``: the Navier-slip patch on Γ4 next to the contact point (spec 07
-  §1.4; ``[free_surface] contact_slip_cells``, default 2 contact cells, free slip).
+  §1.4; ``[free_surface] contact_slip_cells``, default 2 contact cells, free slip), with
+  ``contact_model = "patch"``; ``navier_slip_length`` the slip length ℓ_s on the whole of Γ4
+  with ``contact_model = "navier"`` (0 otherwise), ``contact_model`` and ``surface_stream``.
+* ``section_flux_error_max`` (and per kind ``_nozzle``, ``_bead``, ``_front``, ``_front_lip``):
+  the largest |∫u·n − expected|/Q over cross-sections of the nozzle, the bead and the region
+  ahead of the nozzle (:func:`fenicsvoid.deposition.flux.section_fluxes`);
+  ``kinematic_residual_max_outside_d50``: max |u·n|/|u| at the surface vertices outside D/50
+  of the lips and the contact point (issue 16's target 1e-3).
 * ``mass_balance_error`` = |V_s·h_exit − U_in·W_in| / (U_in·W_in) with h_exit the computed
   height at Γ5 (0 for FS0 by construction); ``free_surface_leak`` = ∫_Γ3 u·n ds / Q is the flux
   through the free surface (it is concentrated at the contact point, spec §1.4).
@@ -67,6 +74,9 @@ UNITS = {
     "free_surface_mode": "", "max_surface_height": "m",
     "kinematic_residual_outside_corners": "", "kinematic_residual_max_outside_corners": "",
     "kinematic_residual_outside_corners_below_tolerance": "", "contact_slip_length": "m",
+    "contact_model": "", "navier_slip_length": "m", "surface_stream": "",
+    "section_flux_error_max": "", "kinematic_residual_max_outside_d50": "",
+    **{f"section_flux_error_{k}": "" for k in ("nozzle", "bead", "front", "front_lip")},
     **{f"pressure_drop_{k}{e}": "Pa" for k in ("inlet", "contraction", "capillary", "gap")
        for e in ("", "_lubrication")},
 }
@@ -119,6 +129,21 @@ def contact_slip(case, sizes, law, U_in, g):
     return length, fs.contact_friction * mu_ref / length
 
 
+def slip_length(case):
+    """ℓ_s (m) of ``contact_model = "navier"``: ``slip_length`` × D (default D/30)."""
+    fs = case.free_surface
+    factor = fs.slip_length if fs.slip_length is not None else 1.0 / 30.0
+    return factor * case.geometry.capillary_width
+
+
+def stream(case):
+    """The free-surface stream function: ``[free_surface] stream`` or the model's default."""
+    fs = case.free_surface
+    if fs.stream is not None:
+        return fs.stream
+    return "flux" if fs.contact_model == "navier" else "projection"
+
+
 def build(case, comm):
     """Mesh and Stokes problem of a deposition case on the FS0 shape (collective)."""
     g = nozzle_geometry(case)
@@ -126,9 +151,12 @@ def build(case, comm):
     fmesh = geometry.deposition_mesh(comm, g, sizes)
     U_in, V_s = case.geometry.inlet_speed / MM, case.geometry.print_speed / MM
     law = case.fluid.law(10.0 * U_in / g.inlet_width)
+    fs = case.free_surface
+    navier = fs.contact_model == "navier" and fs.mode != "fixed"
+    slip = {"slip_length": slip_length(case) / MM, "contact_stagnation": True} if navier else \
+        {"contact_slip": contact_slip(case, sizes, law, U_in, g)}
     flow = problems.deposition_flow(fmesh, law, U_in, V_s,
-                                    zero_penetration=case.free_surface.mode == "fixed",
-                                    contact_slip=contact_slip(case, sizes, law, U_in, g),
+                                    zero_penetration=fs.mode == "fixed", **slip,
                                     quadrature_degree=case.solver.quadrature_degree,
                                     options=dict(case.solver.petsc),
                                     snes_options=dict(case.solver.snes),
@@ -151,7 +179,7 @@ def solve(case, comm):
         flow, length_scale=g.capillary_width, relaxation=fs.relaxation,
         tolerance=fs.tolerance, move_tolerance=fs.move_tolerance, max_step=fs.max_step,
         max_iterations=fs.max_iterations, fixed=fs.mode == "fixed",
-        exclude_radius=fs.exclude_radius)
+        exclude_radius=fs.exclude_radius, stream=stream(case))
     return Solution(fmesh, flow, g, surfaces, history, U_in, V_s)
 
 
@@ -250,6 +278,9 @@ def _results(case, sol):
         "kinematic_residual_outside_corners_below_tolerance":
             hist.converged_residual_outside,
         "contact_slip_length": (sol.flow.slip_length if sol.flow.slip else 0.0) * MM,
+        "contact_model": case.free_surface.contact_model,
+        "navier_slip_length": getattr(sol.flow, "navier_slip_length", 0.0) * MM,
+        "surface_stream": stream(case),
         "free_surface_leak": leak,
         "free_surface_mode": case.free_surface.mode,
         "contact_point_x": float(sol.surfaces[1].points[-1, 0]) * MM,
@@ -260,6 +291,15 @@ def _results(case, sol):
         "snes_iterations": flow.snes_iterations, "continuations": flow.continuations,
         "solve_time": flow.solve_time, "model": case.fluid.model,
     }
+    from fenicsvoid.deposition import flux
+
+    fluxes = flux.section_fluxes(flow, g, sol.surfaces, Q)
+    res["section_flux_error_max"] = fluxes["max_error"]
+    for key, value in fluxes.items():
+        if key.startswith("max_error_"):
+            res[f"section_flux_error_{key[len('max_error_'):]}"] = value
+    worst, _ = flux.kinematic_outside(flow, sol.fmesh, sol.surfaces, g.capillary_width / 50)
+    res["kinematic_residual_max_outside_d50"] = worst
     for name, (fe, lub) in sections.items():
         res[f"pressure_drop_{name}"] = fe
         res[f"pressure_drop_{name}_lubrication"] = lub
