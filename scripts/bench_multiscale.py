@@ -23,6 +23,11 @@ solver's flow) the benchmark measures
 * scaling: the FEA ensemble on one rank (COMM_SELF, rank 0) against all ranks (split);
 * the effective-domain chain on the fine mesh: θ_s(m) for m = 2.5 … 5 against Eq. 7.7 and m.
 
+``--refinement-study 2,1.41,1 [--case lsam_multiscale_power_law]`` instead runs the main job
+(the whole scene: free surface, streamlines, FEA on every streamline) with the case's macro
+mesh sizes scaled by each factor and reports ψ1–ψ4 and ψ19–ψ22's minima per rung and their
+change between rungs (:func:`refinement_study`).
+
 ``--lip-study 50,100,200`` instead runs the lip-refinement study of spec 07 §1.7 on the main
 job's macro flow: for each lip mesh size h_corner = D/k (the contact point at h_corner/3, the
 deposition default), the free-surface flow, the streamlines and the Jeffery path on every
@@ -169,6 +174,61 @@ def lip_study(comm, divisors, n_lines, out):
     return rows
 
 
+def refinement_study(comm, factors, case_name, out):
+    """ψ1–ψ4 (and ψ19–ψ22) fibre minima of the main job under refinement of the macro mesh.
+
+    Each rung scales the case's ``[solver]`` sizes (bulk, lips, surface, contact) by f and runs
+    the multiscale scene (free surface, streamlines, FEA on every streamline); reported per
+    rung: DOFs, the flux and kinematic measures of the free surface, every edge streamline's
+    minimum with and without the corner disks, and the relative change between consecutive
+    rungs (issue 16's target: the two finest within 3 %).
+    """
+    import dataclasses
+
+    from fenicsvoid import cases
+    from fenicsvoid.coupling import scene as ms
+
+    base = cases.load_case(Path(__file__).resolve().parent.parent / "cases" / f"{case_name}.toml")
+    keys = ("h_bulk", "h_corner", "h_surface", "h_contact")
+    rows = []
+    for f in factors:
+        solver = dataclasses.replace(base.solver, **{k: getattr(base.solver, k) * f for k in keys
+                                                     if getattr(base.solver, k)})
+        case = dataclasses.replace(base, tables=dict(base.tables, solver=solver))
+        res, t = timed(comm, lambda case=case: ms.run(case, comm))
+        r = res.results
+        dep = r["deposition"]
+        lines = {row["label"]: row for row in r["streamlines"]}
+        n = case.multiscale.n_streamlines
+        edge = [f"psi{i}" for i in (1, 2, 3, 4, n - 3, n - 2, n - 1, n)]
+        rows.append({"factor": f, "dofs": dep["dofs"], "time": t,
+                     "free_surface_iterations": dep["free_surface_iterations"],
+                     "section_flux_error_max": dep.get("section_flux_error_max"),
+                     "kinematic_residual_max_outside_d50":
+                         dep.get("kinematic_residual_max_outside_d50"),
+                     "global_p_fibre_min": r["global_p_fibre_min"],
+                     "global_p_fibre_min_outside_corners":
+                         r["global_p_fibre_min_outside_corners"],
+                     "p_fibre_min": {k: lines[k]["p_fibre_min"] for k in edge},
+                     "p_fibre_min_outside_corners":
+                         {k: lines[k]["p_fibre_min_outside_corners"] for k in edge}})
+        say(comm, f"refinement f = {f}: {dep['dofs']} dofs, {t:.0f} s, "
+                  + ", ".join(f"{k} {lines[k]['p_fibre_min'] * 1e-6:.3f}" for k in edge)
+                  + " MPa")
+    for prev, row in zip(rows[:-1], rows[1:], strict=True):
+        row["change"] = {k: abs(row["p_fibre_min"][k] / prev["p_fibre_min"][k] - 1.0)
+                         for k in row["p_fibre_min"]}
+    if comm.rank == 0:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / f"bench_multiscale_refinement_{case_name}.json").write_text(json.dumps(
+            {"ranks": comm.size, "case": case_name, "study": rows}, indent=2, default=float))
+        for row in rows[1:]:
+            print(f"f = {row['factor']}: change against the coarser rung "
+                  + ", ".join(f"{k} {100 * v:.1f} %" for k, v in row["change"].items()))
+    return rows
+
+
 def say(comm, message):
     """Progress line on rank 0 (the stages take minutes)."""
     if comm.rank == 0:
@@ -200,8 +260,18 @@ def main():
     parser.add_argument("--no-gnf", action="store_true")
     parser.add_argument("--lip-study", default=None,
                         help="comma-separated k: lip mesh sizes h_corner = D/k (only this study)")
+    parser.add_argument("--refinement-study", default=None,
+                        help="comma-separated factors f of the main job's macro mesh sizes, "
+                             "coarse to fine (only this study)")
+    parser.add_argument("--case", default="lsam_multiscale",
+                        help="bundled case of --refinement-study (lsam_multiscale or "
+                             "lsam_multiscale_power_law)")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
+    if args.refinement_study:
+        refinement_study(comm, [float(f) for f in args.refinement_study.split(",")], args.case,
+                         args.out)
+        return
     if args.lip_study:
         lip_study(comm, [int(k) for k in args.lip_study.split(",")], args.streamlines, args.out)
         return
