@@ -479,7 +479,7 @@ def _tip_lines(r):
     order = "no asymptotic order" if tip["order"] is None else f"order {tip['order']:.2f}"
     return [f"- FEA tip pressure at its strongest suction (χ = {tip['chi']:.3f} rad): estimated "
             f"discretisation error {100 * tip['relative_error']:.2f} % ({order}; tip zone "
-            f"refined 2× and 4×, {tip['dofs']} dofs); each row's ``dp_min_error`` applies it"]
+            f"refined 2× and 4×, {tip['dofs']} dofs); each row's `dp_min_error` applies it"]
 
 
 def _margin_lines(r):
@@ -573,8 +573,8 @@ def _comparison(folder, result):
     head = ["", f"## This run and `{name}`", "",
             f"| result | this run: {r.get('fibre_fluid', '')} | {name}: "
             f"{other.get('fibre_fluid', '')} |", "|---|---|---|"]
-    rows = [f"| {label} ({unit}) | {_fmt(r.get(k), sc)} | {_fmt(other.get(k), sc)} |"
-            for k, label, sc, unit in COMPARED]
+    rows = [f"| {label}{f' ({unit})' if unit else ''} | {_fmt(r.get(k), sc)} | "
+            f"{_fmt(other.get(k), sc)} |" for k, label, sc, unit in COMPARED]
     mine = {row["label"]: row for row in r["streamlines"]}
     theirs = {row["label"]: row for row in other.get("streamlines", [])}
     per = ["", "| streamline | p_min here (MPa) | p_min there (MPa) | margin here (MPa) | "
