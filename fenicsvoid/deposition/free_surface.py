@@ -131,7 +131,12 @@ shear-thinning melt reaches the contact faster (|u| ≈ 60 mm/s at the last free
 ≈ 30 for the Newtonian one) and needs the finer contact cells. The iteration is fragile in
 the contact cell size: the Newtonian flow on D/2640 contact cells did not converge in 80
 iterations at β = 0.35 (moves ≈ 1e-2 D), nor on the bench's f = 2 rung (h_surface D/40) with
-D/2700 cells; the bench uses h_corner/9 (``scripts/bench_deposition.py``).
+D/2700 cells; the bench uses h_corner/9 (``scripts/bench_deposition.py``). The bundled cases'
+mesh with the contact at D/2640 and h_surface D/120 (Newtonian, ℓ_s = D/30, 1e-5 D): lips D/1585,
+β 0.35: 36 iterations, max |u·n|/|u| outside D/50 1.17e-3, sections ≤ 4.0e-5 of Q; lips D/2264,
+β 0.35: 73 iterations, 1.01e-3, 4.0e-5; lips D/3170, β 0.25: 32 iterations, 9.8e-4, 3.6e-5
+(Δp 603.9 / 603.7 / 603.6 kPa, contact x −1.6454 / −1.6448 / −1.6442 mm) — the bundled
+Newtonian cases' settings.
 
 Sensitivity to the slip length (``scripts/bench_deposition.py --quick``, ladder ``slip``: 29.8k
 dofs, h_contact = h_corner/9 = D/600, β 0.35, 1e-5 D), ℓ_s = D/300 / D/100 / D/30 / D/10:
