@@ -113,6 +113,15 @@ def test_power_law_2d_scene_steps(tmp_path):
     assert doc["jeffery_rate_difference"] is None  # Newtonian runs only
     # 2D shear-thinning hardly changes the rate (L3167); the tip suction drops (Table 5.2)
     assert -7.5 < doc["p_tip_min"] < -2.0
+    # the 2D default carries the tip error estimate: at n = 0.5 the tip-zone ladder converges
+    # from above in the asymptotic range (measured −3.629, −3.743, −3.775 Pa: order 1.8), so
+    # the extrapolated minimum is deeper than the mesh value by its estimated error
+    assert doc["tip_error_estimate"] is True
+    assert 0.3 < doc["tip_convergence_order"] < 4.0
+    assert doc["p_min_extrapolated"] < doc["p_surface_min"]
+    assert doc["tip_pressure_error"] == pytest.approx(
+        doc["p_surface_min"] - doc["p_min_extrapolated"], rel=1e-9)
+    assert doc["p_min_extrapolated_error"] < 0.5 * doc["tip_pressure_error"]
 
 
 @pytest.fixture(scope="module")

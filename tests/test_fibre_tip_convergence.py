@@ -85,8 +85,9 @@ def test_transfer_between_meshes_is_exact_for_linear_fields():
     np.testing.assert_allclose(p[inside], 2.0 + x[inside, 0] - 0.5 * x[inside, 1], atol=1e-10)
 
 
-def test_case_option_is_off_by_default():
-    assert fibre_case.FibreSolverTable().tip_error_estimate is False
+def test_case_option_is_on_in_2d_and_off_in_3d_by_default():
+    """Left out, the key is null and the scene decides by dimension (fibre.case docstring)."""
+    assert fibre_case.FibreSolverTable().tip_error_estimate is None
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +143,7 @@ def test_table_5_2_power_law_02_within_the_mesh_converged_value(table52):
 def test_scene_reports_the_estimate_of_its_minimum():
     """``[solver] tip_error_estimate = true``: the ladder starts from the run's own minimum
     (the same solution, so the same value to rounding) and the summary carries the estimate
-    with units; off (the default), the keys are null."""
+    with units; off (the 3D default), the keys are null."""
     from fenicsvoid.fibre import scene
 
     case = cases.load_case(REPO / "cases" / "fibre_power_law_2d.toml")
@@ -160,7 +161,7 @@ def test_scene_reports_the_estimate_of_its_minimum():
     assert out["tip_convergence_p_min"][0] == pytest.approx(out["p_surface_min"], abs=1e-9)
     assert out["tip_pressure_error"] == pytest.approx(
         abs(out["p_surface_min"] - out["p_min_extrapolated"]), rel=1e-9)
-    assert out["tip_convergence_h_tip"] == pytest.approx([0.05e-5 * f for f in (1, 0.5, 0.25)])
+    assert out["tip_convergence_h_tip"] == pytest.approx([0.025e-5 * f for f in (1, 0.5, 0.25)])
     off = scene.run(dataclasses.replace(case, tables=dict(
         case.tables, solver=dataclasses.replace(solver, tip_error_estimate=False))),
         MPI.COMM_WORLD).results

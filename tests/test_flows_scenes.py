@@ -47,7 +47,7 @@ MIX_3D = [[0.2, 0.5, -0.1], [-0.3, -0.5, 0.4], [0.6, 0.2, 0.3]]  # rotation + st
 MIX_2D = [[0.0, 0.0, 0.0], [0.0, 0.4, -0.3], [0.0, 0.9, -0.4]]  # the same, in (X2, X3)
 SHEAR_X1 = [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]  # v1 = γ̇ X2: not in the plane
 PRINTED_4 = 0.5e-4  # half a unit in the last digit of a value printed with 4 decimals
-TIMINGS = ("factor_time", "solve_time", "orbit_time")
+TIMINGS = ("factor_time", "solve_time", "orbit_time", "tip_estimate_time")
 
 
 def _named(flow_type, ratio=1.0):

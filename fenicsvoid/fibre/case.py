@@ -79,14 +79,16 @@ class FibreSolverTable:
     solver (``fenicsvoid_fibre_stokes_``) and the nonlinear one (``fenicsvoid_fibre_snes_``).
     ``linear`` selects the Newtonian unit-solution solver: ``"lu"`` (default) or ``"iterative"``
     (MINRES + block AMG/pressure-mass preconditioner; ``"iterative-gamg"``, ``"iterative-hypre"``).
-    ``tip_error_estimate = true`` adds the tip-refinement error estimate of the surface minimum
-    (:mod:`fenicsvoid.fibre.convergence`: two tip-refined solves at the instant of the minimum).
-    Off by default: measured at the 2D defaults (R = 10a, n = 0.2, Table 5.2 state) it costs
-    107 s (rungs of 38k and 106k DOFs, 24 s + 83 s) against 11–27 s for one cold torque-free
-    solve of the run's mesh (4–9×, load-dependent), above the 3× at which it would be on by
-    default; Newtonian 2D runs are converged to 3e-5 at the defaults (where the two extra
-    meshes would cost several times the whole superposition run).
-    """
+    ``tip_error_estimate`` adds the tip-refinement error estimate of the surface minimum
+    (:mod:`fenicsvoid.fibre.convergence`: two tip-refined solves at the instant of the minimum,
+    the reported minimum extrapolated with its estimated error). Left out (null), it is on in
+    2D and off in 3D. Measured in 2D on 2 ranks: the bundled Newtonian period
+    (``fibre_ellipse_2d``) 6.5 s run + 4.8 s estimate (rungs 30k, 43k, 111k DOFs); the bundled
+    n = 0.5 RK4 step 8.1 s + 8.5 s (17k, 30k, 104k DOFs); at the Table 5.2 state (R = 10a,
+    n = 0.2) 107 s against 11–27 s for one cold torque-free solve, i.e. a fraction of any
+    shear-thinning orbit (tens of such solves). In 3D the rungs are tip-refined 3D meshes
+    (several times the run's DOFs each): set ``true`` to pay for it.
+        """
 
     dimension: int = 0
     domain_factor: float = field(0.0, unit="a")
@@ -102,7 +104,7 @@ class FibreSolverTable:
     petsc: tuple = field((), kind="options")
     snes: tuple = field((), kind="options")
     linear: str = "lu"
-    tip_error_estimate: bool = False
+    tip_error_estimate: bool = field(None, kind=bool)
 
     def __post_init__(self):
         if self.linear not in ("lu", "iterative", "iterative-hypre", "iterative-gamg"):

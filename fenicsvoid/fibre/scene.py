@@ -49,8 +49,8 @@ Choices the spec leaves open:
   ``jeffery_period_difference`` is relative.
   Where Jeffery's amplitude is zero (TA: the deviatoric flow is at rest) they are normalised by
   γ̇_c and μ_ref γ̇_c instead, and a note says so.
-* Tip error estimate (``[solver] tip_error_estimate = true``; off by default, its cost is
-  4–9 cold solves of the run's mesh, :mod:`fenicsvoid.fibre.case`): at the instant of the
+* Tip error estimate (``[solver] tip_error_estimate``: on by default in 2D, off in 3D; its
+  cost, 4–9 cold solves of the run's mesh, in :mod:`fenicsvoid.fibre.case`): at the instant of the
   surface minimum the torque-free problem is solved again on two tip-refined meshes
   (:mod:`fenicsvoid.fibre.convergence`) and the minimum extrapolated by Richardson with the
   observed order: ``p_min_extrapolated`` (and its error ``p_min_extrapolated_error``),
@@ -382,7 +382,8 @@ def _tip_estimate(case, s, problem, sup, gnf, orb, k_min, notes):
                                               "tip_pressure_rel", "tip_estimate"))]
     out = dict.fromkeys(keys + ["p_min_extrapolated", "p_min_extrapolated_error",
                                 "pbar_min_extrapolated"])
-    out["tip_error_estimate"] = bool(case.solver.tip_error_estimate)
+    on = case.solver.tip_error_estimate
+    out["tip_error_estimate"] = bool(s.dim == 2 if on is None else on)
     if not out["tip_error_estimate"] or _at_rest(s):
         out["tip_error_estimate"] = False
         return out
