@@ -26,11 +26,25 @@ Choices the spec leaves open:
   compressed TIFF is read page by page into one preallocated array. A 1000³ uint16 volume is
   2 GB, so it fits the 24 GiB machine either way, and the segmentation works on it in slabs
   (:mod:`fenicsvoid.microct.segment`).
-* Format by name: ``.npy``; ``.tif``/``.tiff`` (a multi-page file); a folder (of TIFF slices,
-  whatever its name, except ``*.npy``); anything else is raw binary with ``shape`` and
-  ``dtype``. A path written with a trailing ``/`` must be a folder. ``offset`` belongs to raw
-  files (the other formats locate their data themselves): non-zero elsewhere is refused, and so
-  is a ``shape`` or ``dtype`` that the file's header contradicts (byte order aside).
+* Format by name: ``.npy``; ``.tif``/``.tiff`` (a multi-page file); ``.h5``/``.hdf5`` (an
+  HDF5 file); a folder named ``*.zarr``, or holding zarr metadata (``.zarray``, ``.zgroup``
+  or ``zarr.json``), is a zarr store; any other folder is one of TIFF slices, whatever its
+  name, except ``*.npy``; anything else is raw binary with ``shape`` and ``dtype``. A path
+  written with a trailing ``/`` must be a folder. ``offset`` belongs to raw files (the other
+  formats locate their data themselves): non-zero elsewhere is refused, and so is a ``shape``
+  or ``dtype`` that the file's header contradicts (byte order aside).
+* HDF5 and zarr hold named arrays: ``dataset`` names the volume's (an HDF5 dataset path such
+  as ``"scan/grey"``; the array's path in a zarr group, ``""`` for a zarr array at the top).
+  With ``dataset = ""`` the volume is the one 3-D array of the file or group (searched
+  through every subgroup), or its only array whatever its shape (then refused by the shape
+  rules); otherwise the probe refuses with the list of arrays found and their shapes. The
+  other formats hold one volume: a non-empty ``dataset`` is refused there, as ``offset`` is.
+  Only metadata is read (h5py's dataset shape, dtype and filter pipeline; zarr's array
+  metadata). An HDF5 dataset needs every filter of its pipeline available in this
+  installation (``h5py.h5z.filter_avail``), as a TIFF needs its codec; a zarr store must open
+  with the installed zarr (its codecs are checked as it opens). HDF5 and zarr volumes are
+  read through h5py and zarr (never memory-mapped, ``offset`` is None); ``chunks`` records
+  their storage chunks.
 * A raw file must hold exactly ``offset + prod(shape)·itemsize`` bytes; otherwise it is refused
   with both numbers (a header is declared with ``offset``; a trailer is not accepted silently).
   A ``.npy`` must hold at least its header plus its data (``np.save`` writes nothing after it).
@@ -214,7 +228,8 @@ CHUNK_BYTES = 2 << 20
 passes over a slab (minimum, then maximum), measured fastest among 0.25–64 MiB."""
 
 FORMATS = {"npy": "a .npy file", "raw": "a raw file", "tiff": "a multi-page TIFF",
-           "tiff_slices": "a folder of TIFF slices"}
+           "tiff_slices": "a folder of TIFF slices", "hdf5": "an HDF5 file",
+           "zarr": "a zarr store"}
 """The volume formats of :func:`probe_volume`, by :attr:`VolumeInfo.format`."""
 
 THREE_CLASS_METHODS = ("kmeans", "multiotsu")
@@ -247,6 +262,9 @@ class VolumeInfo:
             (``.npy``, raw, an uncompressed contiguous TIFF), else None.
         order: ``"C"``, or ``"F"`` for a Fortran-ordered ``.npy`` (the order of that block).
         files: the slice files in plane order (``tiff_slices``), else ().
+        dataset: the volume's array inside the file (``hdf5``: the dataset path; ``zarr``: the
+            array's path in the group, ``""`` for an array at the top), else ``""``.
+        chunks: the storage chunks (P, M, N) of a chunked HDF5 dataset or a zarr array, else ().
     """
 
     path: str
@@ -259,6 +277,8 @@ class VolumeInfo:
     offset: int | None = None
     order: str = "C"
     files: tuple = ()
+    dataset: str = ""
+    chunks: tuple = ()
 
     @property
     def shape_xyz(self):
@@ -268,13 +288,14 @@ class VolumeInfo:
 
 
 def probe_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, axes="zyx",
-                 content="grey"):
+                 content="grey", dataset=""):
     """Describe a volume file from its headers alone and refuse anything S0–S10 would refuse.
 
     The keys are those of the ``[volume]`` table. The format follows the name (see the module
     notes): ``.npy`` (its header, read with :func:`numpy.lib.format.read_magic` and
     ``read_array_header_*``), ``.tif``/``.tiff`` (every page directory, through
-    ``tifffile.TiffFile``, no pixel decoded), a folder (every slice's directory) or raw binary
+    ``tifffile.TiffFile``, no pixel decoded), ``.h5``/``.hdf5`` (h5py's dataset metadata), a
+    zarr store (its array metadata), another folder (every slice's directory) or raw binary
     (the file size). The cost is a few kB of reads per file or TIFF page, whatever the
     volume's size: well under a millisecond for ``.npy`` and raw, about 0.3 ms per TIFF page or
     slice file (0.2–0.7 s for 1000 of them).
@@ -289,6 +310,8 @@ def probe_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0,
         offset: header bytes before the data, raw files only (0 for the other formats).
         axes: array-axes mapping (see :func:`parse_axes`).
         content: ``"grey"`` (grey values to segment) or ``"labels"`` (0, 1, 2).
+        dataset: the volume's array in an HDF5 file or a zarr group (``""`` = the one 3-D
+            array there); ``""`` for the other formats.
 
     Returns:
         :class:`VolumeInfo`.
@@ -298,18 +321,23 @@ def probe_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0,
             corrupt file, a folder where a file is expected or the reverse, a truncated file,
             not 3-D, fewer than :data:`MIN_SIDE` voxels along an axis, a voxel type that is not
             grey values (or integer labels), a raw size that does not match, a stated shape or
-            dtype the header contradicts, a bad ``axes`` or ``content``.
+            dtype the header contradicts, a bad ``axes`` or ``content``, a ``dataset`` the file
+            does not hold (or any for a format without named arrays), an HDF5 filter this
+            installation lacks.
     """
     return _probe(path, None, shape=shape, dtype=dtype, byte_order=byte_order, offset=offset,
-                  axes=axes, content=content)
+                  axes=axes, content=content, dataset=dataset)
 
 
 def _probe(path, kind, *, shape=None, dtype=None, byte_order="little", offset=0, axes="zyx",
-           content="grey"):
+           content="grey", dataset=""):
     """:func:`probe_volume` with the format forced (``kind``) or taken from the name (None)."""
     parse_axes(axes)
     if content not in ("grey", "labels"):
         raise _fail("content", "'grey' or 'labels'", repr(content))
+    if not isinstance(dataset, str):
+        raise _fail("dataset", "the name of an array in the file (a str, '' = none)",
+                    repr(dataset))
     if isinstance(offset, bool) or not isinstance(offset, int | np.integer) or offset < 0:
         raise _fail("offset", "a non-negative byte count", repr(offset))
     offset = int(offset)
@@ -319,6 +347,9 @@ def _probe(path, kind, *, shape=None, dtype=None, byte_order="little", offset=0,
     text = os.fspath(path)
     path = Path(path)
     kind = _format_of(path, text, kind)
+    if dataset and kind not in ("hdf5", "zarr"):
+        raise _fail("dataset", f"'' for {FORMATS[kind]} (only HDF5 files and zarr groups hold "
+                    "named arrays)", repr(dataset))
     if kind == "raw":
         if stated_shape is None or stated_dtype is None:
             raise _fail("shape", "shape = [P, M, N] and dtype, since a raw volume needs shape "
@@ -328,16 +359,21 @@ def _probe(path, kind, *, shape=None, dtype=None, byte_order="little", offset=0,
     if offset != 0:
         raise _fail("offset", f"0 for {FORMATS[kind]} (its header locates the data; offset is "
                     "for raw files)", offset)
+    name, chunks = "", ()
     if kind == "npy":
         vol_shape, dt, data_offset, order, size = _npy_header(path)
         files = ()
     elif kind == "tiff":
         n_pages, page_shape, dt, data_offset = _tiff_header(path, path.name)
         vol_shape, order, files, size = (n_pages, *page_shape), "C", (), None
+    elif kind in ("hdf5", "zarr"):
+        header = _hdf5_header if kind == "hdf5" else _zarr_header
+        vol_shape, dt, name, chunks = header(path, dataset)
+        data_offset, order, files, size = None, "C", (), None
     else:
         vol_shape, dt, files = _slices_header(path)
         data_offset, order, size = None, "C", None
-    source = str(path)
+    source = str(path) if not name else f"dataset '{name}' of {path}"
     _check_ndim(vol_shape, source)
     if stated_shape is not None and stated_shape != tuple(vol_shape):
         raise _fail("shape", f"{stated_shape}", f"{source} has shape {tuple(vol_shape)}, but the "
@@ -351,8 +387,9 @@ def _probe(path, kind, *, shape=None, dtype=None, byte_order="little", offset=0,
         raise _fail("path", f"{data_offset + nbytes} bytes (a {data_offset} B header and "
                     f"{nbytes} B of {dt.name} for shape {tuple(vol_shape)})",
                     f"{source} holds {size} bytes: the file is truncated")
-    return VolumeInfo(source, kind, tuple(int(s) for s in vol_shape), dt, nbytes, axes, content,
-                      data_offset, order, tuple(str(f) for f in files))
+    return VolumeInfo(str(path), kind, tuple(int(s) for s in vol_shape), dt, nbytes, axes,
+                      content, data_offset, order, tuple(str(f) for f in files), name,
+                      tuple(int(c) for c in chunks))
 
 
 def _stated_shape(shape):
@@ -381,11 +418,14 @@ def _format_of(path, text, kind):
                  else f"{path} does not exist")
         raise _fail("path", "an existing volume file or folder", found)
     if path.is_dir():
-        if kind in ("npy", "raw", "tiff") or (kind is None and path.suffix.lower() == ".npy"):
+        if kind in ("npy", "raw", "tiff", "hdf5") or (kind is None
+                                                       and path.suffix.lower() == ".npy"):
             raise _fail("path", FORMATS[kind or "npy"], f"{path} is a folder")
-        return "tiff_slices"
-    if kind == "tiff_slices" or text.endswith(("/", os.sep)):
-        raise _fail("path", "a folder of TIFF slices", f"{path} is a file")
+        if kind is None and _is_zarr(path):
+            return "zarr"
+        return kind or "tiff_slices"
+    if kind in ("tiff_slices", "zarr") or text.endswith(("/", os.sep)):
+        raise _fail("path", FORMATS[kind or "tiff_slices"], f"{path} is a file")
     mode = path.stat().st_mode
     if not stat.S_ISREG(mode):
         what = ("a named pipe" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
@@ -396,7 +436,14 @@ def _format_of(path, text, kind):
     if kind is not None:
         return kind
     suffix = path.suffix.lower()
-    return {".npy": "npy", ".tif": "tiff", ".tiff": "tiff"}.get(suffix, "raw")
+    return {".npy": "npy", ".tif": "tiff", ".tiff": "tiff", ".h5": "hdf5",
+            ".hdf5": "hdf5"}.get(suffix, "raw")
+
+
+def _is_zarr(folder):
+    """A zarr store: named ``*.zarr`` or holding zarr 2 or 3 metadata at its top."""
+    return folder.suffix.lower() == ".zarr" or any(
+        (folder / name).is_file() for name in (".zarray", ".zgroup", "zarr.json"))
 
 
 def _open(path, buffering=-1):
@@ -491,6 +538,84 @@ def _npy_header(path):
             raise _fail("path", "a .npy file with a valid header",
                         f"{path}: {err}") from None
         return tuple(shape), dt, fh.tell(), "F" if fortran else "C", os.fstat(fh.fileno()).st_size
+
+
+def _select_array(source, dataset, found):
+    """The name of the volume among ``found`` (name → shape) of an HDF5 file or zarr group."""
+    listing = ", ".join(f"'{n}' {tuple(int(d) for d in shp)}" for n, shp in found.items())
+    listing = f"the arrays {listing}" if found else "no array"
+    if dataset:
+        name = dataset.strip("/")
+        if name not in found:
+            raise _fail("dataset", f"the name of an array in {source}",
+                        f"{dataset!r}, but it holds {listing}")
+        return name
+    volumes = [n for n, shp in found.items() if len(shp) == 3]
+    if len(volumes) == 1:
+        return volumes[0]
+    if not volumes and len(found) == 1:
+        return next(iter(found))        # the only array: the shape rules say what is wrong
+    raise _fail("dataset", f"the name of the volume's array (dataset = '' takes the one 3-D "
+                f"array, and {source} does not hold exactly one)", f"{listing}")
+
+
+def _hdf5_header(path, dataset):
+    """(shape, dtype, dataset name, storage chunks) of an HDF5 volume; no voxel is read."""
+    import h5py
+
+    _open(path).close()
+    try:
+        fh = h5py.File(path, "r")
+    except OSError as err:
+        raise _fail("path", "a readable HDF5 file", f"{path} is not a readable HDF5 file "
+                    f"({err})") from None
+    with fh:
+        found = {}
+
+        def visit(name, node):
+            if isinstance(node, h5py.Dataset):
+                found[name] = node.shape
+
+        fh.visititems(visit)
+        name = _select_array(path, dataset, found)
+        data = fh[name]
+        plist = data.id.get_create_plist()
+        for k in range(plist.get_nfilters()):
+            code, _, _, label = plist.get_filter(k)
+            if not h5py.h5z.filter_avail(code):
+                label = label.decode(errors="replace") if isinstance(label, bytes) else label
+                raise _fail("path", "an HDF5 filter this installation decodes",
+                            f"filter {code} ({label}) of dataset '{name}' in {path}")
+        return tuple(data.shape), data.dtype, name, tuple(data.chunks or ())
+
+
+def _zarr_arrays(group, prefix=""):
+    """name → array of every array in a zarr group and its subgroups (zarr 2 and 3)."""
+    out = {prefix + name: array for name, array in group.arrays()}
+    for name, sub in group.groups():
+        out.update(_zarr_arrays(sub, f"{prefix}{name}/"))
+    return out
+
+
+def _zarr_header(path, dataset):
+    """(shape, dtype, array path, storage chunks) of a zarr volume; only metadata is read."""
+    import zarr
+
+    try:
+        node = zarr.open(str(path), mode="r")
+    except Exception as err:  # zarr 2 and 3 raise several types for a missing or bad store
+        raise _fail("path", "a readable zarr array or group", f"{path} ({type(err).__name__}: "
+                    f"{err})") from None
+    if isinstance(node, zarr.Array):
+        if dataset:
+            raise _fail("dataset", f"'' for {path}, a zarr array (only a group holds named "
+                        "arrays)", repr(dataset))
+        name = ""
+    else:
+        found = _zarr_arrays(node)
+        name = _select_array(path, dataset, {n: a.shape for n, a in found.items()})
+        node = found[name]
+    return tuple(node.shape), np.dtype(node.dtype), name, tuple(node.chunks)
 
 
 @contextlib.contextmanager
@@ -776,6 +901,13 @@ def _slabs(info, chunk_bytes):
                 block_shape[axis] = n
                 yield axis, start, values.reshape(block_shape, order=info.order)
         return
+    if info.format in ("hdf5", "zarr"):
+        count = info.shape[0]
+        per = max(1, min(count, chunk_bytes // (info.nbytes // count)))
+        with _stored_array(info) as data:
+            for start in range(0, count, per):
+                yield 0, start, np.asarray(data[start:start + per], native)
+        return
     import tifffile
 
     if info.format == "tiff":
@@ -786,6 +918,21 @@ def _slabs(info, chunk_bytes):
     for k, name in enumerate(info.files):
         with _tiff_log(), tifffile.TiffFile(name) as tif:
             yield 0, k, np.asarray(tif.pages[0].asarray(), native)[None]
+
+
+@contextlib.contextmanager
+def _stored_array(info):
+    """The probed HDF5 dataset or zarr array of ``info``, open for reading (nothing read yet)."""
+    if info.format == "hdf5":
+        import h5py
+
+        with h5py.File(info.path, "r") as fh:
+            yield fh[info.dataset]
+        return
+    import zarr
+
+    node = zarr.open(info.path, mode="r")
+    yield node[info.dataset] if info.dataset else node
 
 
 class _Region:
@@ -861,12 +1008,13 @@ class _Offenders:
 
 def scan_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, axes="zyx",
                 content="grey", roi_size=0, roi_corners=(), method=None, bins=None,
-                chunk_bytes=CHUNK_BYTES):
+                chunk_bytes=CHUNK_BYTES, dataset=""):
     """Refuse the voxel values S1–S10 cannot work with, streaming the volume once.
 
     After :func:`probe_volume` (same keys) and :func:`check_rois`, the voxels are read once,
-    slab by slab (``chunk_bytes`` per slab, or one plane if larger; a TIFF page by page), so
-    the memory is a few slabs whatever the volume's size. Each slab costs a minimum and a
+    slab by slab (``chunk_bytes`` per slab, or one plane if larger; a TIFF page by page; an
+    HDF5 or zarr array in slabs of whole planes, each storage chunk decoded once per slab it
+    meets), so the memory is a few slabs whatever the volume's size. Each slab costs a minimum and a
     maximum; the rest only where they signal something. Refused:
 
     * a float volume with NaN or ±inf anywhere;
@@ -901,6 +1049,7 @@ def scan_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, 
             ``THRESHOLD_METHODS``, or None (only the constant rule).
         bins: S3's histogram bins, or None to skip the histogram rule.
         chunk_bytes: slab size, bytes.
+        dataset: as :func:`probe_volume`.
 
     Returns:
         :class:`VolumeStats`.
@@ -911,7 +1060,7 @@ def scan_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, 
             offending voxel [p, m, n] in file order and how many voxels offend.
     """
     info = probe_volume(path, shape=shape, dtype=dtype, byte_order=byte_order, offset=offset,
-                        axes=axes, content=content)
+                        axes=axes, content=content, dataset=dataset)
     rois = check_rois(info.shape, roi_size, roi_corners)
     if isinstance(chunk_bytes, bool) or not isinstance(chunk_bytes, int) or chunk_bytes < 1:
         raise ValueError(f"chunk_bytes: expected a positive byte count, found {chunk_bytes!r}")
@@ -1005,6 +1154,9 @@ def _check_bins(info, rois, regions, method, bins, chunk_bytes):
 
 def _load(info, mmap):
     """The voxels of a probed volume: memory-mapped or read whole, never rescaled."""
+    if info.format in ("hdf5", "zarr"):
+        with _stored_array(info) as data:
+            return np.asarray(data[...], info.dtype)
     if info.offset is not None:
         if mmap:
             return np.memmap(info.path, dtype=info.dtype, mode="r", offset=info.offset,
@@ -1078,12 +1230,15 @@ def _natural_key(path):
     return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", path.name)]
 
 
-def read_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, mmap=True):
+def read_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, mmap=True,
+                dataset=""):
     """Read a grey-value or label volume by its file type (S0).
 
     :func:`probe_volume` first (so the reader refuses exactly what the probe refuses), then
-    ``.npy`` → :func:`read_npy`; ``.tif``/``.tiff`` or a folder → :func:`read_tiff`; anything
-    else is raw binary and needs ``shape`` and ``dtype`` (:func:`read_raw`).
+    ``.npy`` → :func:`read_npy`; ``.tif``/``.tiff`` or a folder → :func:`read_tiff`; an HDF5
+    file or a zarr store → its array read whole through h5py or zarr (``np.asarray``, never
+    memory-mapped); anything else is raw binary and needs ``shape`` and ``dtype``
+    (:func:`read_raw`). :mod:`fenicsvoid.microct.lazy` reads the same formats out of core.
 
     Args:
         path: file or folder.
@@ -1092,6 +1247,7 @@ def read_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, 
         byte_order: raw files only.
         offset: raw files only, header bytes.
         mmap: memory-map where the format allows.
+        dataset: the volume's array in an HDF5 file or a zarr group (see :func:`probe_volume`).
 
     Returns:
         Array (P, M, N), never rescaled.
@@ -1100,4 +1256,4 @@ def read_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, 
         ValueError: what :func:`probe_volume` refuses.
     """
     return _load(probe_volume(path, shape=shape, dtype=dtype, byte_order=byte_order,
-                              offset=offset), mmap)
+                              offset=offset, dataset=dataset), mmap)

@@ -1,0 +1,178 @@
+# SPDX-License-Identifier: MIT
+"""Where the chunked micro-CT pipeline runs: dask's local cluster, a running scheduler, or threads.
+
+Images larger than memory run on dask (DESIGN.md, MPI): :class:`Engine` is the one place the
+pipeline meets it. It computes dask collections (with a progress bar over chunks on the
+console), stores them into zarr, and maps a function over a list of independent items (the
+per-object steps: fibre components, tips, voids).
+
+Choices:
+
+* ``[compute] scheduler = "tcp://host:port"``: the address of a running dask scheduler
+  (``dask-scheduler``, dask-jobqueue, dask-mpi); only a client is opened and closed, the
+  cluster is the user's. The workers must see the run's scratch folder (beside ``--out``):
+  on a cluster that is a shared file system.
+* Otherwise ``workers`` local worker processes (0 = the cores this process may use,
+  ``os.sched_getaffinity``), ``threads_per_worker`` threads each (default 1: the per-object
+  steps are Python loops holding the GIL) and ``memory_limit`` bytes per worker (0 = 80 % of
+  the physical memory shared among the workers). Their spill folder is inside the run's
+  scratch, so nothing is left behind on any exit.
+* ``workers = 1`` with ``threads_per_worker = 1``, or :class:`Engine` without a table, runs
+  on dask's synchronous scheduler in this process (no cluster; the tests' reference).
+* Progress: with a client, :func:`distributed.progress` (a text bar on the console, one tick
+  per task); without, :class:`dask.diagnostics.ProgressBar`. ``progress = false`` silences
+  both.
+"""
+
+import contextlib
+import dataclasses
+import os
+
+import numpy as np
+
+__all__ = ["Engine", "default_workers"]
+
+
+def default_workers():
+    """Cores this process may use (``os.sched_getaffinity``), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _physical_memory():
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2 ** 30
+
+
+@dataclasses.dataclass
+class Engine:
+    """A dask client (local cluster or a scheduler's address) or the synchronous scheduler.
+
+    Attributes:
+        workers: local worker processes (0 = :func:`default_workers`); ignored with
+            ``scheduler``.
+        threads_per_worker: threads per local worker.
+        memory_limit: bytes per local worker (0 = 80 % of the physical memory / workers).
+        scheduler: address of a running scheduler ("" = start a local cluster).
+        local_directory: the workers' spill folder (inside the run's scratch).
+        progress: print a progress bar for every computation.
+    """
+
+    workers: int = 1
+    threads_per_worker: int = 1
+    memory_limit: float = 0
+    scheduler: str = ""
+    local_directory: str | None = None
+    progress: bool = False
+    client: object = dataclasses.field(default=None, init=False, repr=False)
+    _cluster: object = dataclasses.field(default=None, init=False, repr=False)
+
+    def __enter__(self):
+        """Start the client (or nothing, for the synchronous scheduler)."""
+        if self.scheduler:
+            import distributed
+
+            self.client = distributed.Client(self.scheduler, set_as_default=False)
+        elif self.n_workers > 1 or self.threads_per_worker > 1:
+            import distributed
+
+            n = self.n_workers
+            limit = self.memory_limit or int(0.8 * _physical_memory() / n)
+            self._cluster = distributed.LocalCluster(
+                n_workers=n, threads_per_worker=int(self.threads_per_worker),
+                processes=True, memory_limit=int(limit), dashboard_address=":0",
+                local_directory=self.local_directory, silence_logs=40)
+            self.client = distributed.Client(self._cluster, set_as_default=False)
+        return self
+
+    def __exit__(self, *exc):
+        """Close the client and the local cluster (never a scheduler given by address)."""
+        for obj in (self.client, self._cluster):
+            if obj is not None:
+                with contextlib.suppress(Exception):
+                    obj.close()
+        self.client = self._cluster = None
+        return False
+
+    @property
+    def n_workers(self):
+        """Local worker processes."""
+        return int(self.workers) if self.workers else default_workers()
+
+    @property
+    def description(self):
+        """One line for the summary and the console."""
+        if self.scheduler:
+            return f"dask scheduler {self.scheduler}"
+        if self.client is None:
+            return "dask synchronous scheduler (one process)"
+        return (f"dask local cluster: {self.n_workers} workers × {self.threads_per_worker} "
+                "threads")
+
+    def compute(self, *collections, label=""):
+        """Compute dask collections (a tuple of results), with a progress bar if asked."""
+        import dask
+
+        if not collections:
+            return ()
+        if self.client is None:
+            ctx = contextlib.nullcontext()
+            if self.progress:
+                from dask.diagnostics import ProgressBar
+
+                ctx = ProgressBar(minimum=1.0)
+                _say(label)
+            with ctx:
+                return dask.compute(*collections, scheduler="synchronous")
+        futures = self.client.compute(list(collections))
+        if self.progress:
+            import distributed
+
+            _say(label)
+            distributed.progress(futures)
+        return tuple(self.client.gather(futures))
+
+    def store(self, darr, path, *, label=""):
+        """Write a dask array into a new zarr array at ``path`` and return it, lazily re-read."""
+        import dask.array as da
+
+        task = da.to_zarr(darr, str(path), compute=False, overwrite=False)
+        self.compute(task, label=label)
+        return da.from_zarr(str(path))
+
+    def map(self, func, items, *, label=""):
+        """``[func(item) for item in items]`` on the workers (in order)."""
+        items = list(items)
+        if not items:
+            return []
+        if self.client is None:
+            import dask
+
+            tasks = [dask.delayed(func, pure=False)(it) for it in items]
+            return list(self.compute(*tasks, label=label))
+        futures = self.client.map(func, items, pure=False)
+        if self.progress:
+            import distributed
+
+            _say(label)
+            distributed.progress(futures)
+        return self.client.gather(futures)
+
+
+def _say(label):
+    if label:
+        print(f"fenicsvoid: {label}", flush=True)
+
+
+def chunk_shape(shape, chunk):
+    """Chunks of side ``chunk`` (clipped to the shape), as a tuple for dask."""
+    return tuple(int(min(chunk, s)) for s in shape)
+
+
+def as_int(values):
+    """Plain Python ints (for JSON) from an integer array."""
+    return [int(v) for v in np.asarray(values).ravel()]

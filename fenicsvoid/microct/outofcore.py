@@ -1,0 +1,789 @@
+# SPDX-License-Identifier: MIT
+"""S4–S10 of spec 03 §3 chunk by chunk: a label volume larger than memory characterised on dask.
+
+:func:`characterise_chunked` gives the tables of :func:`fenicsvoid.microct.analysis.characterise`
+(so the same :func:`~fenicsvoid.microct.analysis.metrics_from_tables`) for a label volume held
+as a dask array, never holding the volume, nor any full-size intermediate, in one process.
+On a volume that fits it reproduces the in-memory pipeline: labels of every component, fibres,
+tips and voids in the same order, every count exactly, every metric to rounding (the
+reductions are summed chunk by chunk, so a mean may differ in its last bits).
+
+How (the in-memory pipeline is object-based, so is this one):
+
+* The volume and every full-size intermediate (fibre components, ``fibre_id``, void labels,
+  the tip mask) live as zarr arrays in a scratch folder (the run's, removed on every exit),
+  chunked like the volume. Connected components across chunk borders, in the numbering of
+  ``scipy.ndimage.label``, come from :func:`fenicsvoid.microct.blockwise.label`, their sizes
+  and bounding boxes from :func:`~fenicsvoid.microct.blockwise.objects`.
+* **Per-object steps** (S5 a–d fragments of each fibre component, S5 g end extension, S6 fibre
+  volume and fragment aspect ratio, S7 tip regions, the marching-cubes area of each void) run
+  the in-memory functions of :mod:`fenicsvoid.microct.features` and
+  :mod:`fenicsvoid.microct.metrics` on the object's own crop, read from the zarr store: the
+  same input, so the same output. Objects are batched by the chunk that holds their bounding
+  box's low corner; a batch reads the union of its objects' boxes once.
+* **Global steps on small tables** (S5 e merging of overlapping fragments and stitching
+  across components, hence across chunks) run on the client with the in-memory code: they see
+  fragments (skeleton points), never voxels.
+* **Per-chunk steps** (S5 h voxel assignment to the nearest skeleton voxel, S8 contact by
+  dilation, the voxel-face areas, the phase counts, the structure tensor) read the chunk with
+  the halo the operation needs (the component boxes that meet the chunk for S5 h; ``contact_gap``
+  voxels for S8; one voxel for the faces; ``4(σ + ρ) + 2`` for the structure tensor), so each
+  voxel sees what it sees in the whole volume, and write only their own chunk (no two tasks
+  write one zarr chunk).
+* ``fibre_intensity = "grey"`` reads the grey volume's crop for each cluster.
+
+Memory: a task holds its chunk (or its batch's region) and a few int32 copies of it; the client
+holds the object tables (fragments: about 100 skeleton points per fibre; tips: the voxel
+indices of each tip region) — O(number of objects), not O(voxels).
+"""
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+from scipy import ndimage
+
+from fenicsvoid.microct import analysis, blockwise, features, metrics
+from fenicsvoid.microct.io import check_spacing, index_to_physical, parse_axes
+from fenicsvoid.microct.parameters import PipelineParameters
+
+__all__ = ["ChunkedCharacterisation", "characterise_chunked"]
+
+
+@dataclasses.dataclass
+class ChunkedCharacterisation:
+    """What :func:`characterise_chunked` measured.
+
+    Attributes:
+        tables: as :attr:`fenicsvoid.microct.analysis.Characterisation.tables`.
+        spacing: voxel size, m.
+        axes: array-axes mapping.
+        params: the pipeline parameters.
+        shape: (P, M, N).
+        stores: zarr paths of ``labels``, ``fibre_component``, ``fibre_id``, ``void_label``
+            (in the scratch folder).
+        void_centroid: (n_voids, 3) index coordinates of each void's centroid.
+        segment_midpoint: (n_segments, 3) index coordinates of each orientation segment's
+            midpoint (the order of ``tables["segments"]``).
+        fibres: the :class:`~fenicsvoid.microct.features.Fibre` list (skeletons, ends).
+    """
+
+    tables: dict
+    spacing: float
+    axes: str
+    params: PipelineParameters
+    shape: tuple
+    stores: dict
+    void_centroid: np.ndarray
+    segment_midpoint: np.ndarray
+    fibres: list
+
+    @property
+    def metrics(self):
+        """The metrics of spec 03 §4 (:func:`~fenicsvoid.microct.analysis.metrics_from_tables`)."""
+        if "_metrics" not in self.__dict__:
+            self.__dict__["_metrics"] = analysis.metrics_from_tables(self.tables)
+        return self.__dict__["_metrics"]
+
+
+# ----------------------------------------------------------------------------- geometry helpers
+
+def _chunk_slices(chunks):
+    """Every chunk of a dask chunk tuple as a tuple of slices, in C order."""
+    bounds = [np.concatenate([[0], np.cumsum(c)]) for c in chunks]
+    out = []
+    for i in range(len(chunks[0])):
+        for j in range(len(chunks[1])):
+            for k in range(len(chunks[2])):
+                out.append(tuple(slice(int(b[n]), int(b[n + 1]))
+                                 for b, n in zip(bounds, (i, j, k), strict=True)))
+    return out
+
+
+def _chunk_index(points, bounds):
+    """Flat C-order chunk index of integer points (n, 3) under chunk ``bounds``."""
+    idx = [np.searchsorted(b[1:], points[:, a], side="right") for a, b in enumerate(bounds)]
+    dims = [len(b) - 1 for b in bounds]
+    return np.ravel_multi_index(idx, dims)
+
+
+def _union(boxes):
+    """Bounding box (lo, hi) of boxes given as (lo (n, 3), hi (n, 3)), hi exclusive."""
+    lo, hi = boxes
+    return np.min(lo, axis=0), np.max(hi, axis=0)
+
+
+def _slices(lo, hi):
+    return tuple(slice(int(a), int(b)) for a, b in zip(lo, hi, strict=True))
+
+
+def _read(path, lo, hi):
+    import zarr
+
+    return np.asarray(zarr.open(str(path), mode="r")[_slices(lo, hi)])
+
+
+def _batches(lo, bounds, *, limit=4096):
+    """Group objects by the chunk holding their box's low corner (at most ``limit`` each)."""
+    if not len(lo):
+        return []
+    key = _chunk_index(np.asarray(lo), bounds)
+    order = np.argsort(key, kind="stable")
+    groups = np.split(order, np.flatnonzero(np.diff(key[order])) + 1)
+    out = []
+    for g in groups:
+        out.extend(g[i:i + limit] for i in range(0, len(g), limit))
+    return out
+
+
+class _Window:
+    """A crop that answers global indices (``shape`` is the whole volume's), for S5 g."""
+
+    def __init__(self, crop, lo, shape):
+        self.crop, self.lo, self.shape = crop, np.asarray(lo), tuple(shape)
+
+    def __getitem__(self, index):
+        return self.crop[tuple(np.asarray(index) - self.lo)]
+
+
+# ----------------------------------------------------------------------------- per-object tasks
+
+def _fragments_task(args):
+    """S5 a–d on a batch of fibre components (as in :func:`features.detect_fibres`)."""
+    comp_path, grey_path, items, params, d_f = args
+    lo, hi = _union((np.array([b[0] for _, b in items]), np.array([b[1] for _, b in items])))
+    comp = _read(comp_path, lo, hi)
+    grey = None if grey_path is None else _read(grey_path, lo, hi)
+    out = []
+    for c, (blo, bhi) in items:
+        local = _slices(np.asarray(blo) - lo, np.asarray(bhi) - lo)
+        crop = comp[local] == c
+        g = None if grey is None else grey[local]
+        segs, cluster = features._component_fragments(crop, g, params, d_f)
+        offset = np.asarray(blo)
+        if not segs:
+            segs = [features.axis_points(np.argwhere(crop))]
+        out.append((c, [s + offset for s in segs], bool(cluster)))
+    return out
+
+
+def _extend_task(args):
+    """S5 g for a batch of free ends, on a window of the labels around them."""
+    labels_path, items, cap, shape = args
+    reach = int(cap) + 2
+    pts = np.array([p for _, p, _ in items])
+    lo = np.maximum(np.floor(pts.min(axis=0)).astype(int) - reach, 0)
+    hi = np.minimum(np.ceil(pts.max(axis=0)).astype(int) + reach + 1, shape)
+    window = _Window(_read(labels_path, lo, hi) == 1, lo, shape)
+    return [(key,) + features._extend(p, u, window, cap) for key, (p, u) in
+            ((k, (p, u)) for k, p, u in items)]
+
+
+def _finish_task(args):
+    """S6 volume, fragment aspect ratio and box of a batch of fibres (``finish_fibres``)."""
+    fid_path, items = args
+    lo, hi = _union((np.array([b[0] for _, b in items]), np.array([b[1] for _, b in items])))
+    fid = _read(fid_path, lo, hi)
+    out = []
+    for k, (blo, bhi) in items:
+        local = _slices(np.asarray(blo) - lo, np.asarray(bhi) - lo)
+        coords = np.argwhere(fid[local] == k + 1) + np.asarray(blo)
+        _, _, lam = features.principal_axis(coords)
+        ar = math.sqrt(lam[-1] / lam[0]) if lam[0] > 1e-12 else math.inf
+        out.append((k, int(len(coords)), ar, np.column_stack([coords.min(axis=0),
+                                                               coords.max(axis=0)])))
+    return out
+
+
+def _tips_task(args):
+    """S7 tip regions of a batch of fibres (as :func:`features.tip_regions`, per fibre)."""
+    fid_path, labels_path, items, params, shape = args
+    shape = np.asarray(shape)
+    r = params.tip_radius
+    ri = int(math.ceil(r))
+    los, his = [], []
+    for _, whole, ends, bbox in items:
+        if whole:
+            los.append(bbox[:, 0]), his.append(bbox[:, 1] + 1)
+        for e in ends:
+            q = np.rint(e).astype(int)
+            los.append(np.maximum(q - ri, 0)), his.append(np.minimum(q + ri + 1, shape))
+    lo, hi = _union((np.array(los), np.array(his)))
+    fid = _read(fid_path, lo, hi)
+    lab = _read(labels_path, lo, hi) if params.tip_region == "phase" else None
+    out = []
+    for k, whole, ends, bbox in items:
+        if whole:
+            blo, bhi = bbox[:, 0], bbox[:, 1] + 1
+            local = np.argwhere(fid[_slices(blo - lo, bhi - lo)] == k + 1) + blo
+            ok = bool(np.all(blo >= params.border)
+                      and np.all(bbox[:, 1] <= shape - 1 - params.border))
+            out.append((k, np.full(3, np.nan), True, ok,
+                        np.ravel_multi_index(tuple(local.T), tuple(shape))))
+            continue
+        for e in ends:
+            q = np.rint(e).astype(int)
+            ok = bool(np.all(q >= params.border) and np.all(q <= shape - 1 - params.border))
+            blo = np.maximum(q - ri, 0)
+            bhi = np.minimum(q + ri + 1, shape)
+            sl = _slices(blo - lo, bhi - lo)
+            grid = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(blo, bhi, strict=True)],
+                                        indexing="ij"), axis=-1)
+            ball = np.sum((grid - e) ** 2, axis=-1) <= r * r
+            if params.tip_region == "fibre":
+                sel = ball & (fid[sl] == k + 1)
+            elif params.tip_region == "phase":
+                sel = ball & (lab[sl] == 1)
+            else:
+                sel = ball
+            out.append((k, np.asarray(e, float), False, ok,
+                        np.ravel_multi_index(tuple(grid[sel].T), tuple(shape))))
+    return out
+
+
+def _mc_task(args):
+    """Marching-cubes area of a batch of voids (as :func:`metrics.component_table`)."""
+    vlab_path, items, h = args
+    lo, hi = _union((np.array([b[0] for _, b in items]), np.array([b[1] for _, b in items])))
+    vlab = _read(vlab_path, lo, hi)
+    return [(j, metrics.marching_cubes_area(
+        vlab[_slices(np.asarray(blo) - lo, np.asarray(bhi) - lo)] == j + 1, spacing=h))
+        for j, (blo, bhi) in items]
+
+
+# ----------------------------------------------------------------------------- per-chunk tasks
+
+def _assign_chunk(args):
+    """S5 h on one chunk: each component voxel to its nearest skeleton voxel's fibre.
+
+    The components that meet the chunk are solved on their whole boxes (as in
+    :func:`features.assign_fibre_voxels`); only the chunk's part is returned.
+    """
+    comp_path, skel_path, box_path, bounds, chunk, shape = args
+    boxes = np.load(box_path, mmap_mode="r")
+    box_lo, box_hi = boxes[:, :3], boxes[:, 3:]
+    clo = np.array([s.start for s in chunk])
+    chi = np.array([s.stop for s in chunk])
+    out = np.zeros(tuple(chi - clo), np.int32)
+    meet = np.flatnonzero(np.all(box_lo < chi, axis=1) & np.all(box_hi > clo, axis=1))
+    if not meet.size:
+        return chunk, out
+    lo = np.minimum(box_lo[meet].min(axis=0), clo)
+    hi = np.maximum(box_hi[meet].max(axis=0), chi)
+    comp = _read(comp_path, lo, hi)
+    skel = np.zeros(comp.shape, np.int32)
+    rows = _load_buckets(skel_path, lo, hi, bounds)
+    q, k = rows[:, :3] - lo, rows[:, 3].astype(np.int32)
+    keep = comp[tuple(q.T)] > 0
+    q, k = q[keep], k[keep]
+    # features.assign_fibre_voxels writes fibres in order: the last (largest) index wins
+    np.maximum.at(skel, tuple(q.T), k)
+    region = np.zeros(comp.shape, np.int32)
+    for c in meet + 1:
+        blo, bhi = np.asarray(box_lo[c - 1]) - lo, np.asarray(box_hi[c - 1]) - lo
+        sl = _slices(blo, bhi)
+        mask = comp[sl] == c
+        s = np.where(mask, skel[sl], 0)
+        if not s.any():
+            continue
+        _, idx = ndimage.distance_transform_edt(s == 0, return_indices=True)
+        nearest = s[tuple(idx)]
+        sub = region[sl]
+        sub[mask] = nearest[mask]
+    return chunk, region[_slices(clo - lo, chi - lo)]
+
+
+def _halo(chunk, depth, shape):
+    lo = np.array([max(s.start - depth, 0) for s in chunk])
+    hi = np.array([min(s.stop + depth, n) for s, n in zip(chunk, shape, strict=True)])
+    inner = _slices(np.array([s.start for s in chunk]) - lo,
+                    np.array([s.stop for s in chunk]) - lo)
+    return lo, hi, inner
+
+
+def _contacts_chunk(args):
+    """S8 on one chunk: void labels near the analysed fibres and the valid tips; tips near voids.
+
+    Dilation by ``gap`` steps of the 3×3×3 cube needs a halo of ``gap`` voxels; outside the
+    volume the masks are empty (scipy's ``border_value = 0``).
+    """
+    vlab_path, fid_path, tips_path, tip_rows_path, bounds, chunk, shape, gap, n_void = args
+    lo, hi, inner = _halo(chunk, gap, shape)
+    vlab = _read(vlab_path, lo, hi)
+    fid = _read(fid_path, lo, hi)
+    tips = _read(tips_path, lo, hi)
+    v = vlab[inner]
+    near_fibre = features.dilate(fid > 0, gap)[inner]
+    near_tip = features.dilate(tips > 0, gap)[inner]
+    near_void = features.dilate(vlab > 0, gap)[inner]
+    t_fibre = np.bincount(v[near_fibre], minlength=n_void + 1)[1:] > 0
+    t_tip = np.bincount(v[near_tip], minlength=n_void + 1)[1:] > 0
+    clo = np.array([s.start for s in chunk])
+    chi = np.array([s.stop for s in chunk])
+    rows = _load_buckets(tip_rows_path, clo, chi, bounds)
+    hit = near_void[tuple((rows[:, :3] - clo).T)]
+    touched = np.unique(rows[hit, 3])
+    return t_fibre, t_tip, touched
+
+
+def _tip_mask_chunk(args):
+    """The tip mask of one chunk: a valid tip's id (1-based, the highest where tips overlap).
+
+    Only ``> 0`` is used (the union of the valid tip regions, ``Tips.mask``); which tip a
+    voxel belongs to is read from the tip rows themselves.
+    """
+    tip_path, bounds, chunk, shape = args
+    clo = np.array([s.start for s in chunk])
+    chi = np.array([s.stop for s in chunk])
+    out = np.zeros(tuple(chi - clo), np.int32)
+    rows = _load_buckets(tip_path, clo, chi, bounds)
+    np.maximum.at(out, tuple((rows[:, :3] - clo).T), rows[:, 3].astype(np.int32))
+    return chunk, out
+
+
+def _faces_chunk(args):
+    """Voxel faces, border contact, voxel-index sums and phase counts on one chunk.
+
+    A face is counted by the chunk that holds the voxel on its low side (or, on the volume's
+    low faces, by the chunk there), as :func:`metrics.face_counts` on the zero-padded volume.
+    """
+    vlab_path, labels_path, chunk, shape, n_void = args
+    shape = np.asarray(shape)
+    clo = np.array([s.start for s in chunk])
+    chi = np.array([s.stop for s in chunk])
+    hi = np.minimum(chi + 1, shape)
+    vl = _read(vlab_path, clo, hi)
+    pad = [(1 if clo[a] == 0 else 0, 1 if chi[a] == shape[a] else 0) for a in range(3)]
+    lab = np.pad(vl, pad)
+    faces = np.zeros(n_void + 1, np.int64)
+    # the chunk's voxels inside the padded array
+    start = np.array([p[0] for p in pad])
+    stop = start + (chi - clo)
+    for axis in range(3):
+        sel = [slice(int(a), int(b)) for a, b in zip(start, stop, strict=True)]
+        first = slice(int(start[axis] - pad[axis][0]), int(stop[axis]))
+        a_sel = list(sel)
+        b_sel = list(sel)
+        a_sel[axis] = first
+        b_sel[axis] = slice(first.start + 1, first.stop + 1)
+        a, b = lab[tuple(a_sel)], lab[tuple(b_sel)]
+        diff = a != b
+        faces += np.bincount(a[diff].ravel(), minlength=n_void + 1)
+        faces += np.bincount(b[diff].ravel(), minlength=n_void + 1)
+    faces[0] = 0
+    own = vl[_slices(np.zeros(3, int), chi - clo)]
+    border = np.zeros(n_void + 1, bool)
+    for axis in range(3):
+        if clo[axis] == 0:
+            border[np.unique(np.take(own, 0, axis=axis))] = True
+        if chi[axis] == shape[axis]:
+            border[np.unique(np.take(own, -1, axis=axis))] = True
+    flat = own.ravel()
+    nz = np.flatnonzero(flat)
+    where = np.unravel_index(nz, own.shape)
+    sums = np.zeros((n_void + 1, 3))
+    for a in range(3):
+        sums[:, a] = np.bincount(flat[nz], weights=where[a] + clo[a], minlength=n_void + 1)
+    phases = np.bincount(_read(labels_path, clo, chi).ravel(), minlength=3)[:3]
+    return faces, border, sums, phases
+
+
+def _structure_chunk(args):
+    """The structure-tensor orientation sum of one chunk (as the in-memory slabs)."""
+    labels_path, grey_path, chunk, shape, sigma, rho = args
+    halo = int(math.ceil(4.0 * (sigma + rho))) + 2
+    lo, hi, inner = _halo(chunk, halo, shape)
+    lab = _read(labels_path, lo, hi)
+    m = lab[inner] == 1
+    if not m.any():
+        return np.zeros((3, 3)), 0
+    image = _read(grey_path, lo, hi) if grey_path is not None else (lab == 1)
+    smooth = ndimage.gaussian_filter(image.astype(np.float32), sigma, mode="nearest")
+    grad = np.gradient(smooth)
+    S = np.empty((int(m.sum()), 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            sij = ndimage.gaussian_filter(grad[i] * grad[j], rho, mode="nearest")
+            S[:, i, j] = S[:, j, i] = sij[inner][m]
+    _, vec = np.linalg.eigh(S)
+    p = vec[:, :, 0]
+    return p.T @ p, int(p.shape[0])
+
+
+# ----------------------------------------------------------------------------- the pipeline
+
+def _write_chunks(engine, path, shape, chunks, dtype, tasks, func, label):
+    """Create a zarr array and fill it chunk by chunk from ``func(task) -> (slices, block)``."""
+    import zarr
+
+    zarr.open(str(path), mode="w-", shape=tuple(shape), chunks=chunks, dtype=dtype)
+    engine.map(_Writer(str(path), func), tasks, label=label)
+    return str(path)
+
+
+def _save_buckets(path, coords, values, bounds):
+    """Rows (coords (n, 3) int, values (n,) int) sorted by chunk, with per-chunk offsets."""
+    coords = np.asarray(coords, np.int64).reshape(-1, 3)
+    values = np.asarray(values, np.int64).reshape(-1)
+    key = _chunk_index(coords, bounds) if len(coords) else np.zeros(0, np.int64)
+    order = np.argsort(key, kind="stable")
+    n_chunks = int(np.prod([len(b) - 1 for b in bounds]))
+    offsets = np.searchsorted(key[order], np.arange(n_chunks + 1))
+    np.save(path, np.column_stack([coords[order], values[order]]))
+    np.save(path.replace(".npy", "_offsets.npy"), offsets)
+    return path
+
+
+def _load_buckets(path, lo, hi, bounds):
+    """The rows of :func:`_save_buckets` inside the box [lo, hi)."""
+    data = np.load(path, mmap_mode="r")
+    offsets = np.load(path.replace(".npy", "_offsets.npy"))
+    ranges = [np.arange(np.searchsorted(b[1:], a, side="right"),
+                        np.searchsorted(b[1:], c - 1, side="right") + 1)
+              for b, a, c in zip(bounds, lo, hi, strict=True)]
+    dims = [len(b) - 1 for b in bounds]
+    keys = np.ravel_multi_index(np.meshgrid(*ranges, indexing="ij"), dims).ravel()
+    rows = [np.asarray(data[offsets[k]:offsets[k + 1]]) for k in np.sort(keys)]
+    rows = np.vstack(rows) if rows else np.zeros((0, 4), np.int64)
+    inside = np.all((rows[:, :3] >= lo) & (rows[:, :3] < hi), axis=1)
+    return rows[inside]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Writer:
+    """Picklable ``task -> write func(task)'s block into its chunk`` (one chunk per task)."""
+
+    path: str
+    func: object
+
+    def __call__(self, task):
+        import zarr
+
+        chunk, block = self.func(task)
+        zarr.open(str(self.path), mode="r+")[chunk] = block
+
+
+def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, grey=None,
+                         engine=None):
+    """Characterise a segmented volume chunk by chunk (S4–S10), as :func:`analysis.characterise`.
+
+    Args:
+        labels: dask array (P, M, N) of labels 0 matrix / 1 fibre / 2 void (any integer type),
+            or a numpy array (wrapped with 64³ chunks).
+        spacing: voxel size, m.
+        scratch: a folder for the zarr intermediates (created if missing; the caller removes
+            it, e.g. the run's scratch).
+        axes: array-axes mapping (see :mod:`fenicsvoid.microct.io`).
+        params: :class:`PipelineParameters` (defaults if None).
+        grey: optional dask/numpy grey volume of the same shape and chunks (needed for
+            ``fibre_intensity = "grey"`` and the structure tensor of grey data).
+        engine: :class:`fenicsvoid.microct.compute.Engine` (default: the synchronous
+            scheduler).
+
+    Returns:
+        :class:`ChunkedCharacterisation`.
+
+    Raises:
+        ValueError: bad labels, spacing or axes.
+    """
+    import dask.array as da
+
+    from fenicsvoid.microct.compute import Engine
+
+    h = check_spacing(spacing)
+    parse_axes(axes)
+    params = params or PipelineParameters()
+    engine = engine or Engine()
+    if not isinstance(labels, da.Array):
+        labels = da.from_array(np.asarray(labels), chunks=64)
+    if labels.ndim != 3:
+        raise ValueError(f"labels: expected a 3-D array (P, M, N), found shape {labels.shape}")
+    if not np.issubdtype(labels.dtype, np.integer):
+        raise ValueError("labels: expected integer labels 0 (matrix), 1 (fibre), 2 (void)")
+    os.makedirs(scratch, exist_ok=True)
+    store = {name: os.path.join(str(scratch), f"{name}.zarr")
+             for name in ("labels", "grey", "fibre_component", "fibre_id", "void_label",
+                          "tips")}
+    shape = tuple(int(s) for s in labels.shape)
+    chunks = tuple(int(c[0]) for c in labels.chunks)
+    lab = engine.store(labels.astype(np.uint8), store["labels"], label="S3 labels")
+    lo_hi = engine.compute(lab.min(), lab.max())
+    if lo_hi[0] < 0 or lo_hi[1] > 2:
+        raise ValueError("labels: expected integer labels 0 (matrix), 1 (fibre), 2 (void)")
+    grey_path = None
+    if grey is not None:
+        if not isinstance(grey, da.Array):
+            grey = da.from_array(np.asarray(grey), chunks=lab.chunks)
+        engine.store(grey.rechunk(lab.chunks), store["grey"], label="grey")
+        grey_path = store["grey"]
+    bounds = [np.concatenate([[0], np.cumsum(c)]) for c in lab.chunks]
+    tasks_chunks = _chunk_slices(lab.chunks)
+    d_f = params.fibre_diameter_voxels(h)
+
+    # S4: fibre components across chunks, their sizes and boxes
+    comp, n = blockwise.label(lab == 1, connectivity=params.connectivity,
+                              compute=engine.compute)
+    comp = engine.store(comp.astype(np.int32), store["fibre_component"],
+                        label="S4 fibre components")
+    sizes, slices = blockwise.objects(comp, n, compute=engine.compute)
+    comps = [c for c in range(1, n + 1)
+             if slices[c - 1] is not None and sizes[c] >= params.min_fibre_voxels]
+    box_lo = np.array([[s.start for s in slices[c - 1]] for c in comps], int).reshape(-1, 3)
+    box_hi = np.array([[s.stop for s in slices[c - 1]] for c in comps], int).reshape(-1, 3)
+
+    # S5 a–d per component, in component order
+    items = [(c, (box_lo[i], box_hi[i])) for i, c in enumerate(comps)]
+    batches = _batches(box_lo, bounds)
+    results = engine.map(_fragments_task, [
+        (store["fibre_component"], grey_path if params.fibre_intensity == "grey" else None,
+         [items[i] for i in b], params, d_f) for b in batches], label="S5 fibre fragments")
+    frag_by_comp = {}
+    clusters = 0
+    for batch in results:
+        for c, segs, cluster in batch:
+            frag_by_comp[c] = segs
+            clusters += cluster
+    fragments = [features.Fragment(s, c) for c in comps for s in frag_by_comp[c]]
+
+    # S5 e on the client: merge overlaps, stitch (across components, hence chunks)
+    fragments, merges = features._merge_overlaps(fragments, params, d_f)
+    parent, joins, find = features._stitch(fragments, params, d_f)
+    groups = {}
+    for i in range(len(fragments)):
+        groups.setdefault(find(i), []).append(i)
+    used_ends = {a for pair in joins for a in pair}
+    fills = {}
+    for a, b in joins:
+        ea = fragments[a // 2].ends[a % 2]
+        eb = fragments[b // 2].ends[b % 2]
+        fills.setdefault(find(a // 2), []).append(features._line_voxels(ea, eb))
+
+    # S5 g: extension of every free end, batched by the chunk of the end point
+    cap = params.extension_cap * d_f
+    free = [(root, i, e) for root, members in groups.items() for i in members for e in (0, 1)
+            if 2 * i + e not in used_ends]
+    ends_pts = np.array([fragments[i].ends[e] for _, i, e in free]).reshape(-1, 3)
+    ext_items = [((root, i, e), fragments[i].ends[e], fragments[i].outward(e))
+                 for root, i, e in free]
+    corner = np.clip(np.floor(ends_pts).astype(int), 0, np.array(shape) - 1)
+    ext = engine.map(_extend_task, [
+        (store["labels"], [ext_items[j] for j in b], cap, shape)
+        for b in _batches(corner, bounds)], label="S5 end extension")
+    extended = {key: (end, added) for batch in ext for key, end, added in batch}
+    fibres = []
+    for root, members in groups.items():
+        pts = [fragments[i].coords for i in members] + fills.get(root, [])
+        ends = []
+        for i in members:
+            for e in (0, 1):
+                if 2 * i + e in used_ends:
+                    continue
+                end, added = extended[(root, i, e)]
+                ends.append(end)
+                if added:
+                    pts.append(np.array(added))
+        skeleton = np.unique(np.vstack(pts).astype(float), axis=0)
+        skeleton = np.vstack([skeleton] + [e[None] for e in ends])
+        c, p, _ = features.principal_axis(skeleton)
+        t = (skeleton - c) @ p
+        fibres.append(features.Fibre(skeleton=skeleton, ends=np.array(ends).reshape(-1, 3),
+                                     direction=p, length=float(t.max() - t.min() + 1.0),
+                                     segments=features._segments(skeleton, params, d_f),
+                                     fragments=len(members)))
+
+    # S5 h: fibre_id chunk by chunk
+    skel_q, skel_k = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)]
+    for k, f in enumerate(fibres, start=1):
+        q = np.rint(f.skeleton).astype(np.int64)
+        q = q[np.all((q >= 0) & (q < np.array(shape)), axis=1)]
+        skel_q.append(q), skel_k.append(np.full(len(q), k))
+    skel_path = _save_buckets(os.path.join(str(scratch), "skeleton.npy"), np.vstack(skel_q),
+                              np.concatenate(skel_k), bounds)
+    all_lo = np.array([[s.start for s in sl] for sl in slices if sl is not None], int)
+    all_hi = np.array([[s.stop for s in sl] for sl in slices if sl is not None], int)
+    present = np.array([sl is not None for sl in slices], bool)
+    # boxes indexed by component label - 1 (absent labels get an empty box)
+    box_all_lo = np.zeros((n, 3), int)
+    box_all_hi = np.zeros((n, 3), int)
+    box_all_lo[present], box_all_hi[present] = all_lo.reshape(-1, 3), all_hi.reshape(-1, 3)
+    box_path = os.path.join(str(scratch), "component_boxes.npy")
+    np.save(box_path, np.hstack([box_all_lo, box_all_hi]))
+    _write_chunks(engine, store["fibre_id"], shape, chunks, np.int32,
+                  [(store["fibre_component"], skel_path, box_path, bounds, ch, shape)
+                   for ch in tasks_chunks], _assign_chunk, "S5 fibre voxels")
+
+    # S6: each fibre's volume, fragment aspect ratio and box (boxes from per-chunk extremes)
+    nf = len(fibres)
+    if nf:
+        fid = da.from_zarr(store["fibre_id"])
+        fsizes, fslices = blockwise.objects(fid, nf, compute=engine.compute)
+        have = [k for k in range(nf) if fslices[k] is not None]
+        flo = np.array([[s.start for s in fslices[k]] for k in have], int).reshape(-1, 3)
+        fhi = np.array([[s.stop for s in fslices[k]] for k in have], int).reshape(-1, 3)
+        fin = engine.map(_finish_task, [
+            (store["fibre_id"], [(have[j], (flo[j], fhi[j])) for j in b])
+            for b in _batches(flo, bounds)], label="S6 fibre volumes")
+        for batch in fin:
+            for k, voxels, ar, bbox in batch:
+                fibres[k].voxels = voxels
+                fibres[k].fragment_aspect_ratio = ar
+                fibres[k].bbox = bbox
+        for k in range(nf):
+            if fslices[k] is None:
+                fibres[k].voxels = 0
+                fibres[k].fragment_aspect_ratio = math.nan
+
+    # S7: tip regions, per fibre in fibre order
+    tip_items = []
+    for k, f in enumerate(fibres):
+        if f.voxels == 0:
+            continue
+        whole = f.fragment_aspect_ratio < params.aspect_ratio_min
+        tip_items.append((k, whole, f.ends if not whole else np.zeros((0, 3)), f.bbox))
+    t_lo = np.array([it[3][:, 0] for it in tip_items], int).reshape(-1, 3)
+    tip_res = engine.map(_tips_task, [
+        (store["fibre_id"], store["labels"], [tip_items[j] for j in b], params, shape)
+        for b in _batches(t_lo, bounds)], label="S7 tip regions")
+    order = {it[0]: i for i, it in enumerate(tip_items)}
+    per_fibre = {}
+    for batch in tip_res:
+        for row in batch:
+            per_fibre.setdefault(row[0], []).append(row)
+    rows = [r for k in sorted(per_fibre, key=order.get) for r in per_fibre[k]]
+    tip_fibre = np.array([r[0] for r in rows], int)
+    tip_point = np.array([r[1] for r in rows], float).reshape(-1, 3)
+    tip_whole = np.array([r[2] for r in rows], bool)
+    tip_valid = np.array([r[3] for r in rows], bool)
+    tip_voxels = [r[4] for r in rows]
+    flat = [v for v, ok in zip(tip_voxels, tip_valid, strict=True) if ok]
+    ids = [np.full(len(v), t + 1) for t, (v, ok) in
+           enumerate(zip(tip_voxels, tip_valid, strict=True)) if ok]
+    flat = np.concatenate(flat) if flat else np.zeros(0, np.int64)
+    tip_path = _save_buckets(os.path.join(str(scratch), "tips.npy"),
+                             np.column_stack(np.unravel_index(flat, shape)),
+                             np.concatenate(ids) if ids else np.zeros(0, np.int64), bounds)
+    _write_chunks(engine, store["tips"], shape, chunks, np.int32,
+                  [(tip_path, bounds, ch, shape) for ch in tasks_chunks], _tip_mask_chunk,
+                  "S7 tip mask")
+
+    # S8: void components (min_void_voxels), contacts
+    vlab, nv = blockwise.label(lab == 2, connectivity=params.connectivity,
+                               compute=engine.compute)
+    vsizes, _ = blockwise.objects(vlab, nv, compute=engine.compute)
+    if params.min_void_voxels > 1 and nv:
+        keep = vsizes >= params.min_void_voxels
+        keep[0] = False
+        remap = np.zeros(nv + 1, np.int32)
+        remap[keep] = np.arange(1, keep.sum() + 1)
+        vlab = vlab.map_blocks(lambda b, r=remap: r[b], dtype=np.int32)
+        nv = int(keep.sum())
+    vlab = engine.store(vlab.astype(np.int32), store["void_label"], label="S8 void components")
+    vsizes, vslices = blockwise.objects(vlab, nv, compute=engine.compute)
+    contacts = engine.map(_contacts_chunk, [
+        (store["void_label"], store["fibre_id"], store["tips"], tip_path, bounds, ch, shape,
+         params.contact_gap, nv) for ch in tasks_chunks], label="S8 contacts")
+    touches_fibre = np.zeros(nv, bool)
+    touches_tip = np.zeros(nv, bool)
+    tip_touched = np.zeros(len(rows), bool)
+    for t_f, t_t, touched in contacts:
+        touches_fibre |= t_f
+        touches_tip |= t_t
+        tip_touched[touched[touched > 0] - 1] = True
+    tip_touched &= tip_valid
+    category = np.where(touches_tip, 1, np.where(touches_fibre, 2, 0))
+
+    # S9: the void table (faces, border contact, centroids, phase counts), chunk by chunk
+    parts = engine.map(_faces_chunk, [(store["void_label"], store["labels"], ch, shape, nv)
+                                      for ch in tasks_chunks], label="S9 void faces")
+    faces = sum(p[0] for p in parts)[1:]
+    border = np.logical_or.reduce([p[1] for p in parts])[1:]
+    sums = sum(p[2] for p in parts)[1:]
+    phase_voxels = sum(p[3] for p in parts)
+    voxels = np.asarray(vsizes[1:nv + 1], np.int64)
+    centroid = sums / np.maximum(voxels, 1)[:, None] if nv else np.zeros((0, 3))
+    volume = voxels * h ** 3
+    area = faces * h ** 2
+    mc = np.full(nv, np.nan)
+    if params.sphericity_mc and nv:
+        have = [j for j in range(nv) if vslices[j] is not None]
+        vlo = np.array([[s.start for s in vslices[j]] for j in have], int).reshape(-1, 3)
+        vhi = np.array([[s.stop for s in vslices[j]] for j in have], int).reshape(-1, 3)
+        res = engine.map(_mc_task, [
+            (store["void_label"], [(have[i], (vlo[i], vhi[i])) for i in b], h)
+            for b in _batches(vlo, bounds)], label="S9 void surfaces")
+        for batch in res:
+            for j, a in batch:
+                mc[j] = a
+        mc = metrics.sphericity(volume, mc)
+    comp_table = {"voxels": voxels, "volume": volume, "faces": faces, "area": area,
+                  "equivalent_diameter": metrics.equivalent_diameter(volume),
+                  "sphericity": metrics.sphericity(volume, area) if nv else np.zeros(0),
+                  "sphericity_mc": mc, "touches_border": border,
+                  "category": category, "touches_fibre": touches_fibre,
+                  "touches_tip": touches_tip}
+
+    # S10 tables, as analysis._tables
+    has_tip_void = np.zeros(nf, bool)
+    if tip_fibre.size:
+        np.logical_or.at(has_tip_void, tip_fibre, tip_touched)
+    fibre_tab = {
+        "length": np.array([f.length for f in fibres]) * h,
+        "diameter": np.array([f.diameter for f in fibres]) * h,
+        "aspect_ratio": np.array([f.aspect_ratio for f in fibres]),
+        "volume": np.array([f.voxels for f in fibres], float) * h ** 3,
+        "fragment_aspect_ratio": np.array([f.fragment_aspect_ratio for f in fibres]),
+        "fragments": np.array([f.fragments for f in fibres], int),
+        "has_tip_void": has_tip_void,
+        "direction": index_to_physical(np.array([f.direction for f in fibres]).reshape(-1, 3),
+                                       axes),
+    }
+    seg_p = [p for f in fibres if f.voxels > 0 for p, _ in f.segments]
+    seg_l = [length for f in fibres if f.voxels > 0 for _, length in f.segments]
+    segments = {"direction": index_to_physical(np.array(seg_p).reshape(-1, 3), axes),
+                "length": np.array(seg_l, float) * h}
+    tables = {"phase_voxels": phase_voxels, "voxel_volume": h ** 3, "voids": comp_table,
+              "fibres": fibre_tab, "segments": segments,
+              "tips": {"count": int(tip_fibre.size), "valid": int(tip_valid.sum()),
+                       "touched": int(tip_touched.sum()), "whole": int(tip_whole.sum())},
+              "clusters": int(clusters), "stitches": len(joins), "merges": int(merges)}
+    n_fibre = int(phase_voxels[1])
+    if params.structure_rho > 0 and n_fibre:
+        acc = engine.map(_structure_chunk, [
+            (store["labels"], grey_path, ch, shape, params.structure_sigma,
+             params.structure_rho) for ch in tasks_chunks], label="S10 structure tensor")
+        total = sum(a for a, _ in acc)
+        count = sum(c for _, c in acc)
+        a_st = total / count if count else np.full((3, 3), np.nan)
+        tables["structure"] = {"tensor_sum": index_to_physical(a_st, axes, order=2) * n_fibre,
+                               "voxels": n_fibre}
+    del tip_point
+    return ChunkedCharacterisation(tables, h, axes, params, shape, store, centroid,
+                                   _segment_midpoints(fibres), fibres)
+
+
+def _segment_midpoints(fibres):
+    """Midpoints (index frame) of the orientation segments, in the order of the tables.
+
+    Each fibre's segments come from its skeleton ordered along its direction
+    (:func:`features.straight_segments`); the midpoint of a segment is placed on the fibre's
+    axis at the middle of the skeleton points it spans, which for the default split is the
+    centroid of the fibre's skeleton when the fibre is one segment.
+    """
+    out = []
+    for f in fibres:
+        if f.voxels == 0:
+            continue
+        c, p, _ = features.principal_axis(f.skeleton)
+        t = (f.skeleton - c) @ p
+        order = np.argsort(t)
+        pts = f.skeleton[order]
+        lengths = np.array([length for _, length in f.segments], float)
+        if not len(lengths):
+            continue
+        edges = np.concatenate([[0.0], np.cumsum(lengths)]) / max(lengths.sum(), 1e-300)
+        n = len(pts)
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            i0, i1 = int(a * (n - 1)), int(math.ceil(b * (n - 1)))
+            out.append(pts[i0:i1 + 1].mean(axis=0))
+    return np.array(out, float).reshape(-1, 3)
