@@ -1,6 +1,11 @@
 # SPDX-License-Identifier: MIT
 """Command line: ``fenicsvoid run CASE.toml [--out DIR] [--force]``, ``cases``, ``check CASE.toml``.
 
+``fenicsvoid convert VOLUME STORE.zarr`` writes a micro-CT volume of any format (``.npy``, raw,
+TIFF, a folder of TIFF slices, HDF5, zarr) into a chunked zarr store, out of core
+(:func:`fenicsvoid.microct.lazy.convert_to_zarr`), so that the next runs start from it: exit 0,
+or 2 with one line for a volume or store it refuses (nothing is left behind).
+
 Exit status of ``run``:
 
 * 0: success; the results folder is in place.
@@ -69,6 +74,29 @@ def load_case(path):
 def _cmd_check(args):
     case = load_case(args.case)
     print(f"{args.case}: valid {case.scene} case: {case.title}")
+    return 0
+
+
+def _cmd_convert(args):
+    from fenicsvoid.microct import lazy
+
+    keys = {"byte_order": args.byte_order, "offset": args.offset, "axes": args.axes,
+            "content": args.content, "dataset": args.dataset}
+    if args.shape:
+        keys["shape"] = tuple(args.shape)
+    if args.dtype:
+        keys["dtype"] = args.dtype
+    chunks = None if not args.chunks else (args.chunks[0] if len(args.chunks) == 1
+                                          else tuple(args.chunks))
+    attrs = {"voxel_size": args.voxel_size} if args.voxel_size else None
+    try:
+        info = lazy.convert_to_zarr(args.volume, args.store, chunks=chunks, attrs=attrs,
+                                    progress=not args.quiet, **keys)
+    except ValueError as err:
+        _say(f"convert refused: {err}")
+        return 2
+    print(f"fenicsvoid: {args.store}: {' × '.join(map(str, info.shape))} {info.dtype} voxels "
+          f"in chunks of {' × '.join(map(str, info.chunks))}", flush=True)
     return 0
 
 
@@ -241,6 +269,22 @@ def main(argv=None):
     p = sub.add_parser("check", help="validate a case file without running it")
     p.add_argument("case", help="case file (TOML)")
     p.set_defaults(func=_cmd_check)
+    p = sub.add_parser("convert", help="write a micro-CT volume into a chunked zarr store")
+    p.add_argument("volume", help=".npy, raw, .tif/.tiff, a folder of TIFF slices, .h5, .zarr")
+    p.add_argument("store", help="the zarr store to create (a new folder ending in .zarr)")
+    p.add_argument("--shape", type=int, nargs=3, metavar=("P", "M", "N"),
+                   help="planes, rows, columns (raw files)")
+    p.add_argument("--dtype", default="", help="voxel type (raw files), e.g. uint16")
+    p.add_argument("--byte-order", default="little", choices=("little", "big"))
+    p.add_argument("--offset", type=int, default=0, help="header bytes (raw files)")
+    p.add_argument("--axes", default="zyx", help="physical axis of each array axis")
+    p.add_argument("--content", default="grey", choices=("grey", "labels"))
+    p.add_argument("--dataset", default="", help="dataset of an HDF5 file or zarr group")
+    p.add_argument("--chunks", type=int, nargs="+", metavar="C",
+                   help="chunk side, or three sides (default: 256³-voxel-class cubes)")
+    p.add_argument("--voxel-size", type=float, default=0.0, help="voxel size in m (stored)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_convert)
     args = parser.parse_args(argv)
     try:
         with scratch.handle_signals():

@@ -577,3 +577,27 @@ def test_conversion_on_a_distributed_cluster(tmp_path, client):
         assert info.chunks == CHUNKS
         assert np.array_equal(io.read_volume(dst), io.read_volume(path, **keys)), label
     assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+
+
+def test_the_convert_command(tmp_path, capsys):
+    """``fenicsvoid convert``: a store equal to the source, then a refusal in one line (exit 2)
+    that leaves the existing store as it was."""
+    from fenicsvoid import cli
+
+    tmp = _tmp(tmp_path)
+    src = tmp / "scan.npy"
+    values = np.random.default_rng(5).integers(0, 255, (20, 17, 13), dtype=np.uint8)
+    np.save(src, values)
+    dst = tmp / "scan.zarr"
+    assert cli.main(["convert", str(src), str(dst), "--chunks", "8", "--voxel-size", "1.4e-6",
+                     "-q"]) == 0
+    arr, info = lazy.open_volume(dst)
+    np.testing.assert_array_equal(arr.compute(), values)
+    assert info.chunks == (8, 8, 8)
+    assert _attrs(dst)["voxel_size"] == 1.4e-6
+    before = sorted(p.name for p in dst.rglob("*"))
+    capsys.readouterr()
+    assert cli.main(["convert", str(src), str(dst), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") <= 1 and "exists" in err
+    assert sorted(p.name for p in dst.rglob("*")) == before
