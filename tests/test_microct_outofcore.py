@@ -14,7 +14,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fenicsvoid.microct import analysis, outofcore, synthetic
+from fenicsvoid.microct import analysis, maps, outofcore, synthetic
 from fenicsvoid.microct.parameters import PipelineParameters
 
 da = pytest.importorskip("dask.array")
@@ -85,6 +85,10 @@ def test_chunked_equals_in_memory(bead, chunks, tmp_path):
     np.testing.assert_array_equal(fid, ref.fibres.fibre_id)
     vlab = np.asarray(zarr.open(got.stores["void_label"], mode="r")[...])
     np.testing.assert_array_equal(vlab, ref.voids.void_label)
+    # the positions of the map tables: segment midpoints and void centroids
+    voids, segments = maps.tables_for_maps(ref)
+    np.testing.assert_allclose(got.segment_midpoint, segments["midpoint"], rtol=RTOL)
+    np.testing.assert_allclose(got.void_centroid, voids["centroid"], rtol=RTOL)
 
 
 def test_grey_intensity_and_filters_equal_in_memory(bead, tmp_path):

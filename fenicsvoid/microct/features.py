@@ -255,13 +255,15 @@ def _line_voxels(a, b):
 
 
 def _piece(points):
+    """Direction, length, deviation and midpoint of one straight piece."""
     c, p, _ = principal_axis(points)
     t = (points - c) @ p
     r = points - c - t[:, None] * p[None]
-    return p, float(t.max() - t.min() + 1.0), float(np.linalg.norm(r, axis=1).max())
+    return (p, float(t.max() - t.min() + 1.0), float(np.linalg.norm(r, axis=1).max()),
+            c + 0.5 * (t.min() + t.max()) * p)
 
 
-def spectral_segments(points, *, tol=1.0, width=5.0, min_points=3, seed=0):
+def spectral_segments(points, *, tol=1.0, width=5.0, min_points=3, seed=0, midpoints=False):
     """Split a skeleton into straight pieces by spectral clustering (§4.6 option).
 
     Args:
@@ -270,6 +272,7 @@ def spectral_segments(points, *, tol=1.0, width=5.0, min_points=3, seed=0):
         width: Gaussian affinity width s, voxels (W_ij = exp(−|x_i − x_j|²/(2 s²))).
         min_points: smallest piece; k never exceeds n / min_points.
         seed: seed of the k-means initialisation.
+        midpoints: also return each piece's midpoint (as :func:`straight_segments`).
 
     Returns:
         list of (direction (3,), length) as :func:`straight_segments`.
@@ -282,11 +285,11 @@ def spectral_segments(points, *, tol=1.0, width=5.0, min_points=3, seed=0):
     from scipy.sparse.linalg import eigsh
 
     pts = np.asarray(points, float)
-    p, length, dev = _piece(pts)
+    whole = _piece(pts)
     n = len(pts)
     k_max = n // min_points
-    if dev <= tol or k_max < 2:
-        return [(p, length)]
+    if whole[2] <= tol or k_max < 2:
+        return [_entry(whole, midpoints)]
     d2 = np.sum((pts[:, None] - pts[None]) ** 2, axis=-1)
     W = np.exp(-d2 / (2.0 * width * width))
     np.fill_diagonal(W, 0.0)
@@ -299,27 +302,35 @@ def spectral_segments(points, *, tol=1.0, width=5.0, min_points=3, seed=0):
         lam, vec = eigsh(M, k=k_eig, which="LA")
     vec = vec[:, np.argsort(-lam)]                 # smallest Laplacian eigenvalues first
     rng = np.random.default_rng(seed)
-    pieces = [(p, length)]
+    pieces = [whole]
     for k in range(2, k_max + 1):
         emb = vec[:, :k] / np.linalg.norm(vec[:, :k], axis=1, keepdims=True)
         _, lab = kmeans2(emb, k, minit="++", seed=rng)
         groups = [pts[lab == j] for j in range(k) if np.count_nonzero(lab == j) >= 2]
         pieces = [_piece(g) for g in groups]
-        if all(dev <= tol for _, _, dev in pieces):
+        if all(piece[2] <= tol for piece in pieces):
             break
-    return [(p, length) for p, length, _ in pieces]
+    return [_entry(piece, midpoints) for piece in pieces]
 
 
-def straight_segments(points, *, tol=1.0, min_points=3):
+def _entry(piece, midpoints):
+    p, length, _, mid = piece
+    return (p, length, mid) if midpoints else (p, length)
+
+
+def straight_segments(points, *, tol=1.0, min_points=3, midpoints=False):
     """Split an ordered-along-its-axis point set into straight pieces (§4.6 default).
 
     Args:
         points: (n, 3) skeleton points.
         tol: largest allowed distance of a point from its piece's fitted line, voxels.
         min_points: pieces with fewer points are not split further.
+        midpoints: also return each piece's midpoint, the centre of its projection extent on
+            its direction (index frame; the position of the segment in block maps).
 
     Returns:
-        list of (direction (3,), length) with length = projection extent + 1 (voxels).
+        list of (direction (3,), length) with length = projection extent + 1 (voxels), or of
+        (direction, length, midpoint (3,)) with ``midpoints``.
     """
     pts = np.asarray(points, float)
     c, p, _ = principal_axis(pts)
@@ -329,11 +340,12 @@ def straight_segments(points, *, tol=1.0, min_points=3):
     r = pts - c - t[:, None] * p[None]
     dist = np.linalg.norm(r, axis=1)
     if len(pts) < 2 * min_points or dist.max() <= tol:
-        return [(p, float(t[-1] - t[0] + 1.0))]
+        length = float(t[-1] - t[0] + 1.0)
+        return [(p, length, c + 0.5 * (t[0] + t[-1]) * p) if midpoints else (p, length)]
     k = int(np.argmax(dist))
     k = min(max(k, min_points), len(pts) - min_points)
-    return (straight_segments(pts[:k], tol=tol, min_points=min_points)
-            + straight_segments(pts[k:], tol=tol, min_points=min_points))
+    return (straight_segments(pts[:k], tol=tol, min_points=min_points, midpoints=midpoints)
+            + straight_segments(pts[k:], tol=tol, min_points=min_points, midpoints=midpoints))
 
 
 def _frangi_fragments(mask, grey, params, d_f):

@@ -44,7 +44,7 @@ import os
 import numpy as np
 from scipy import ndimage
 
-from fenicsvoid.microct import analysis, blockwise, features, metrics
+from fenicsvoid.microct import analysis, blockwise, features, maps, metrics
 from fenicsvoid.microct.io import check_spacing, index_to_physical, parse_axes
 from fenicsvoid.microct.parameters import PipelineParameters
 
@@ -652,7 +652,6 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
             per_fibre.setdefault(row[0], []).append(row)
     rows = [r for k in sorted(per_fibre, key=order.get) for r in per_fibre[k]]
     tip_fibre = np.array([r[0] for r in rows], int)
-    tip_point = np.array([r[1] for r in rows], float).reshape(-1, 3)
     tip_whole = np.array([r[2] for r in rows], bool)
     tip_valid = np.array([r[3] for r in rows], bool)
     tip_voxels = [r[4] for r in rows]
@@ -757,33 +756,6 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         a_st = total / count if count else np.full((3, 3), np.nan)
         tables["structure"] = {"tensor_sum": index_to_physical(a_st, axes, order=2) * n_fibre,
                                "voxels": n_fibre}
-    del tip_point
+    mids = [m for f in fibres if f.voxels > 0 for m in maps.fibre_midpoints(f, params, d_f)]
     return ChunkedCharacterisation(tables, h, axes, params, shape, store, centroid,
-                                   _segment_midpoints(fibres), fibres)
-
-
-def _segment_midpoints(fibres):
-    """Midpoints (index frame) of the orientation segments, in the order of the tables.
-
-    Each fibre's segments come from its skeleton ordered along its direction
-    (:func:`features.straight_segments`); the midpoint of a segment is placed on the fibre's
-    axis at the middle of the skeleton points it spans, which for the default split is the
-    centroid of the fibre's skeleton when the fibre is one segment.
-    """
-    out = []
-    for f in fibres:
-        if f.voxels == 0:
-            continue
-        c, p, _ = features.principal_axis(f.skeleton)
-        t = (f.skeleton - c) @ p
-        order = np.argsort(t)
-        pts = f.skeleton[order]
-        lengths = np.array([length for _, length in f.segments], float)
-        if not len(lengths):
-            continue
-        edges = np.concatenate([[0.0], np.cumsum(lengths)]) / max(lengths.sum(), 1e-300)
-        n = len(pts)
-        for a, b in zip(edges[:-1], edges[1:], strict=True):
-            i0, i1 = int(a * (n - 1)), int(math.ceil(b * (n - 1)))
-            out.append(pts[i0:i1 + 1].mean(axis=0))
-    return np.array(out, float).reshape(-1, 3)
+                                   np.array(mids, float).reshape(-1, 3), fibres)
