@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 """Case tables of ``scene = "microct"``.
 
-The tables: ``[volume]``, ``[synthetic]``, ``[segmentation]``, ``[output]``.
+The tables: ``[volume]``, ``[synthetic]``, ``[segmentation]``, ``[compute]``, ``[maps]``,
+``[output]``.
 
 ``[synthetic]`` and ``[segmentation]`` take their keys and defaults from
 :mod:`fenicsvoid.microct.parameters` (the Python API holds the defaults). Cross-table rules
@@ -44,8 +45,10 @@ class MicroctVolumeTable:
     """``[volume]`` of the microct scene: a volume file, its voxel size, axes and ROIs.
 
     ``path`` (relative to the case file) is a ``.npy``, a ``.tif``/``.tiff`` (multi-page) or a
-    folder of TIFF slices, or raw binary with ``shape`` and ``dtype``; empty means "use
-    ``[synthetic]``". ``content = "labels"`` reads a volume already segmented (0 matrix,
+    folder of TIFF slices, an HDF5 file (``.h5``/``.hdf5``; ``dataset`` names the dataset when
+    it holds several 3-D ones), a zarr store (a ``*.zarr`` folder, e.g. from ``fenicsvoid
+    convert``; ``dataset`` names the array of a group), or raw binary with ``shape`` and
+    ``dtype``; empty means "use ``[synthetic]``". ``content = "labels"`` reads a volume already segmented (0 matrix,
     1 fibre, 2 void). ``roi_size = 0`` analyses the whole volume as one ROI; otherwise one cube
     of that side per ``roi_corners`` entry (array indices), named I, II, III, ...
     """
@@ -58,6 +61,7 @@ class MicroctVolumeTable:
     offset: int = field(0, unit="byte")
     axes: str = "zyx"
     content: str = "grey"
+    dataset: str = ""
     roi_size: int = field(0, unit="voxel")
     roi_corners: tuple = field((), kind="rows3", unit="voxel")
 
@@ -120,12 +124,97 @@ class MicroctSegmentationTable(microct_parameters.PipelineParameters):
             raise library_error(err) from None
 
 
+ENGINES = ("auto", "memory", "dask")
+"""``[compute] engine``: ``"memory"`` (numpy in one process), ``"dask"`` (chunk by chunk, out
+of core) or ``"auto"`` (dask when the volume's in-memory working set would exceed half the
+physical memory)."""
+
+MEMORY_BYTES_PER_VOXEL = 60
+"""Peak bytes per voxel of the in-memory pipeline on a volume file (the labels, fibre and void
+label volumes, distance transforms; :data:`SYNTHETIC_BYTES_PER_VOXEL` less the generator):
+the threshold of ``engine = "auto"``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MicroctComputeTable:
+    """``[compute]`` of the microct scene: where the pipeline runs (:mod:`fenicsvoid.microct.compute`).
+
+    ``engine`` is one of :data:`ENGINES`. With dask: ``scheduler`` the address of a running
+    dask scheduler (``"tcp://host:port"``: a cluster from dask-jobqueue or dask-mpi runs the
+    same case; its workers must see the results folder's file system), else ``workers`` local
+    worker processes (0 = the cores this process may use) of ``threads_per_worker`` threads
+    and ``memory_limit`` bytes each (0 = 80 % of the physical memory shared); ``chunk`` the
+    chunk side in voxels (0 = the reader's rule, 256³-class cubes); ``progress`` a bar over
+    the chunks of every stage on the console.
+    """
+
+    engine: str = "auto"
+    workers: int = field(0, unit="-")
+    threads_per_worker: int = field(1, unit="-")
+    memory_limit: float = field(0.0, unit="byte")
+    scheduler: str = ""
+    chunk: int = field(0, unit="voxel")
+    progress: bool = True
+
+    def __post_init__(self):
+        if self.engine not in ENGINES:
+            raise Invalid("engine", " or ".join(f"'{e}'" for e in ENGINES), f"'{self.engine}'")
+        if self.workers < 0:
+            raise Invalid("workers", "a non-negative number of workers (0 = the cores)",
+                          self.workers)
+        if self.threads_per_worker < 1:
+            raise Invalid("threads_per_worker", "an integer ≥ 1", self.threads_per_worker)
+        if not (self.memory_limit >= 0 and math.isfinite(self.memory_limit)):
+            raise Invalid("memory_limit", "bytes per worker ≥ 0 (0 = automatic)",
+                          self.memory_limit)
+        if self.scheduler and not self.scheduler.startswith(("tcp://", "tls://", "inproc://",
+                                                             "ucx://", "ws://", "wss://")):
+            raise Invalid("scheduler", "the address of a running dask scheduler, e.g. "
+                          "'tcp://10.0.0.1:8786' (empty: a local cluster)",
+                          f"'{self.scheduler}'")
+        if self.chunk != 0 and self.chunk < 16:
+            raise Invalid("chunk", "a chunk side ≥ 16 voxels (0 = automatic)", self.chunk)
+
+
+@dataclasses.dataclass(frozen=True)
+class MicroctMapsTable:
+    """``[maps]`` of the microct scene: the microstructure over the whole volume, block by block.
+
+    ``block`` the block side in voxels (0 = no maps); ``sizes`` the block sides of the
+    representative-size study (empty: ``block``·2^k, k = −2 … 2, those between 8 voxels and
+    half the volume's smallest side); the representative size is the smallest at which the
+    block-to-block noise of the void and fibre fractions falls below ``tolerance``
+    (:func:`fenicsvoid.microct.maps.representative_size`); ``roi_size`` > 0 picks the
+    dissertation's ROIs I–IV (base, centre, free edge, top) of that side out of the volume by
+    position (:func:`fenicsvoid.microct.maps.pick_rois`) and characterises each.
+    """
+
+    block: int = field(0, unit="voxel")
+    sizes: tuple = field((), kind="vector", unit="voxel")
+    tolerance: float = field(0.1, unit="-")
+    roi_size: int = field(0, unit="voxel")
+
+    def __post_init__(self):
+        if self.block < 0:
+            raise Invalid("block", "a block side ≥ 0 voxels (0 = no maps)", self.block)
+        if any(v != int(v) or v < 2 for v in self.sizes):
+            raise Invalid("sizes", "block sides, integers ≥ 2 voxels", list(self.sizes))
+        object.__setattr__(self, "sizes", tuple(int(v) for v in self.sizes))
+        if self.sizes and not self.block:
+            raise Invalid("sizes", "block > 0 with sizes", "block = 0")
+        if not 0 < self.tolerance < 1:
+            raise Invalid("tolerance", "a relative noise in (0, 1)", self.tolerance)
+        if self.roi_size < 0:
+            raise Invalid("roi_size", "an ROI side ≥ 0 voxels (0 = none)", self.roi_size)
+
+
 # RVE scene tables
 # ``scene = "rve"`` (issue 7, spec 04): a voxel RVE from a labels file or the generator, one
 
 
 TABLES = {"volume": MicroctVolumeTable, "synthetic": MicroctSyntheticTable,
-          "segmentation": MicroctSegmentationTable, "output": OutputTable}
+          "segmentation": MicroctSegmentationTable, "compute": MicroctComputeTable,
+          "maps": MicroctMapsTable, "output": OutputTable}
 """Tables of the microct scene; a table not listed is an error."""
 
 
@@ -156,7 +245,7 @@ def check_volume(case):
     try:
         return io.scan_volume(volume_path(case), shape=v.shape, dtype=v.dtype or None,
                               byte_order=v.byte_order, offset=v.offset, axes=v.axes,
-                              content=v.content, roi_size=v.roi_size,
+                              content=v.content, dataset=v.dataset, roi_size=v.roi_size,
                               roi_corners=v.roi_corners, method=seg.method, bins=seg.bins)
     except ValueError as err:
         raise _library_error(case, err) from None
@@ -212,12 +301,64 @@ def check(case):
         raise CaseError(case.path, "[synthetic]", "either [volume] path or [synthetic], "
                         "not both", f"path = '{case.volume.path}' and a [synthetic] table")
     if (case.volume.path
-            and not case.volume.path.lower().endswith((".npy", ".tif", ".tiff"))
+            and not case.volume.path.lower().endswith((".npy", ".tif", ".tiff", ".h5", ".hdf5"))
             and (case.volume.shape is None or not case.volume.dtype)
             and not volume_path(case).is_dir()):
         raise CaseError(case.path, "[volume] shape", "shape and dtype for a raw volume",
                         f"shape = {case.volume.shape}, dtype = '{case.volume.dtype}'")
     if case.volume.path:
-        check_volume(case)
+        stats = check_volume(case)
+        shape = tuple(stats.info.shape) if hasattr(stats, "info") else None
     else:
         check_synthetic(case)
+        shape = (case.synthetic.size,) * 3
+    check_compute(case, shape)
+
+
+def engine(case, shape):
+    """The engine a case runs on: ``[compute] engine``, ``"auto"`` decided by the volume's size.
+
+    ``"auto"`` is ``"dask"`` when :data:`MEMORY_BYTES_PER_VOXEL` × voxels exceeds half the
+    physical memory (or the volume comes from a zarr store or HDF5 file, formats made for
+    chunks), else ``"memory"``; a synthetic bead is always generated in memory.
+    """
+    from fenicsvoid.case_tables import physical_memory
+
+    e = case.compute.engine
+    if e != "auto":
+        return e
+    if not case.volume.path:
+        return "memory"
+    if str(case.volume.path).lower().rstrip("/").endswith((".zarr", ".h5", ".hdf5")):
+        return "dask"
+    total = physical_memory()
+    voxels = math.prod(shape) if shape else 0
+    return "dask" if total and voxels * MEMORY_BYTES_PER_VOXEL > 0.5 * total else "memory"
+
+
+def check_compute(case, shape):
+    """The rules of ``[compute]`` and ``[maps]`` against the volume's shape.
+
+    Raises:
+        CaseError: corner ROIs (``[volume] roi_size``) on the dask engine (its ROIs are picked
+            from the maps: ``[maps] roi_size``), maps or ROIs that do not fit the volume.
+    """
+    from fenicsvoid.microct import maps
+
+    m = case.maps
+    if engine(case, shape) == "dask" and case.volume.roi_size:
+        raise CaseError(case.path, "[volume] roi_size", "roi_size = 0 on the dask engine (it "
+                        "analyses the whole volume; [maps] roi_size picks ROIs I–IV from it)",
+                        f"roi_size = {case.volume.roi_size}")
+    if shape is None:
+        return
+    if m.block and m.block > min(shape):
+        raise CaseError(case.path, "[maps] block", f"a block side ≤ the volume's smallest side "
+                        f"({min(shape)} voxels)", m.block)
+    if m.roi_size:
+        try:
+            maps.pick_rois(shape, axes=case.volume.axes if case.volume.path
+                           else case.synthetic.axes, size=m.roi_size)
+        except ValueError as err:
+            raise CaseError(case.path, "[maps] roi_size", "ROIs I–IV that fit the volume "
+                            f"of shape {list(shape)}", str(err)) from None

@@ -75,6 +75,8 @@ UNITS = {
     "segmentation": "grey units", "voxel_size": "m", "shape": "voxel", "axes": "",
     "truth": "units as the top-level keys", "errors": "units as the top-level keys",
     "denoise_tau": "grey units",
+    "maps": "block side in voxels and m, noise relative, map values as the top-level keys",
+    "compute": "stage times in s",
 }
 
 _ROMAN = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
@@ -119,7 +121,7 @@ def _load(case):
     if not path.is_absolute():
         path = Path(case.path).resolve().parent / path
     volume = io.read_volume(path, shape=vt.shape, dtype=vt.dtype or None,
-                            byte_order=vt.byte_order, offset=vt.offset)
+                            byte_order=vt.byte_order, offset=vt.offset, dataset=vt.dataset)
     if vt.content == "labels":
         lab = np.asarray(volume)
         if not np.issubdtype(lab.dtype, np.integer) or lab.min() < 0 or lab.max() > 2:
@@ -159,32 +161,8 @@ def _compute(case):
             notes.extend(_segmentation_notes(name, seg))
         else:
             g, lab = None, np.asarray(labels[sl])
-        ch = analysis.characterise(lab, spacing=h, axes=axes, params=params, grey=g)
-        m = ch.metrics
-        per_roi[name] = _select(m)
-        rve[name] = {}
-        blocks = {}
-        for mdiv in params.rve_divisions:
-            mdiv = int(mdiv)
-            if mdiv > min(lab.shape):
-                continue
-            rows = analysis.sub_volumes(lab, m, spacing=h, axes=axes, params=params, m=mdiv)
-            best = analysis.characteristic_block(rows, tie_tolerance=params.tie_tolerance)
-            ars = np.array([r["fibre_aspect_ratio_mean"] for r in rows], float)
-            ars = ars[np.isfinite(ars)]
-            rve[name][str(mdiv)] = {
-                "side": rows[0]["size"], "blocks": len(rows),
-                "characteristic_block": None if best is None else list(rows[best]["block"]),
-                "characteristic": None if best is None else {
-                    k: rows[best][k] for k in ("d_fibre", "d_void", "d_p", "d_phi")},
-                "aspect_ratio_mean": float(ars.mean()) if ars.size else math.nan,
-                "aspect_ratio_cov": float(ars.std() / ars.mean()) if ars.size > 1 else math.nan,
-                "fibre_fraction_mean": float(np.mean([r["volume_fractions"]["fibre"]
-                                                      for r in rows])),
-                "void_fraction_mean": float(np.mean([r["volume_fractions"]["void"]
-                                                     for r in rows])),
-            }
-            blocks[mdiv] = rows
+        ch, per_roi[name], rve[name], blocks = characterise_roi(lab, spacing=h, axes=axes,
+                                                                params=params, grey=g)
         heavy.append((name, sl, ch, g, blocks))
     pooled = analysis.metrics_from_tables(analysis.pool([x[2].tables for x in heavy])) \
         if len(heavy) > 1 else heavy[0][2].metrics
@@ -204,6 +182,40 @@ def _compute(case):
         else:
             notes.append("synthetic ground truth is reported for roi_size = 0 only")
     return res, notes, heavy
+
+
+def characterise_roi(lab, *, spacing, axes, params, grey=None):
+    """One ROI: S4–S10 and its sub-volume study (spec 03 §8.7–8.8).
+
+    Returns:
+        ``(characterisation, ROI metrics (ROI_KEYS), rve entry per division, blocks)``.
+    """
+    h = spacing
+    ch = analysis.characterise(lab, spacing=h, axes=axes, params=params, grey=grey)
+    m = ch.metrics
+    rve, blocks = {}, {}
+    for mdiv in params.rve_divisions:
+        mdiv = int(mdiv)
+        if mdiv > min(lab.shape):
+            continue
+        rows = analysis.sub_volumes(lab, m, spacing=h, axes=axes, params=params, m=mdiv)
+        best = analysis.characteristic_block(rows, tie_tolerance=params.tie_tolerance)
+        ars = np.array([r["fibre_aspect_ratio_mean"] for r in rows], float)
+        ars = ars[np.isfinite(ars)]
+        rve[str(mdiv)] = {
+            "side": rows[0]["size"], "blocks": len(rows),
+            "characteristic_block": None if best is None else list(rows[best]["block"]),
+            "characteristic": None if best is None else {
+                k: rows[best][k] for k in ("d_fibre", "d_void", "d_p", "d_phi")},
+            "aspect_ratio_mean": float(ars.mean()) if ars.size else math.nan,
+            "aspect_ratio_cov": float(ars.std() / ars.mean()) if ars.size > 1 else math.nan,
+            "fibre_fraction_mean": float(np.mean([r["volume_fractions"]["fibre"]
+                                                  for r in rows])),
+            "void_fraction_mean": float(np.mean([r["volume_fractions"]["void"]
+                                                 for r in rows])),
+        }
+        blocks[mdiv] = rows
+    return ch, _select(m), rve, blocks
 
 
 def _segmentation_notes(name, seg):
@@ -259,6 +271,11 @@ def _write(folder, result):
     """Hand-over folders, CSV tables and figures into a :class:`ResultsFolder`."""
     from fenicsvoid.microct import figures, handover, render
 
+    if "tables" in result.data:  # the dask engine's whole volume: tables, maps
+        from fenicsvoid.microct import wholebead
+
+        wholebead.write(folder, result.data, result.data["figures"])
+
     for name, sl, ch, grey, blocks in result.data["heavy"]:
         handover.write_handover(folder.file(f"roi_{name}"), ch, name=name)
         v = ch.tables["voids"]
@@ -311,12 +328,29 @@ def _write(folder, result):
                 figures.phases_3d_fallback(cat_xyz, png, spacing=ch.spacing, title=title)
 
 
-def run(case, comm):
+def _engine(case):
+    """The engine of the run (:func:`fenicsvoid.microct.case.engine`), from the probed shape."""
+    from fenicsvoid.microct import case as mcase
+
+    vt = case.volume
+    if not vt.path:
+        return mcase.engine(case, (case.synthetic.size,) * 3)
+    info = io.probe_volume(mcase.volume_path(case), shape=vt.shape, dtype=vt.dtype or None,
+                           byte_order=vt.byte_order, offset=vt.offset, axes=vt.axes,
+                           content=vt.content, dataset=vt.dataset)
+    return mcase.engine(case, info.shape)
+
+
+def run(case, comm, scratch=None):
     """Run a microct case (numpy on rank 0, results broadcast to all ranks).
+
+    On the dask engine (``[compute]``, :mod:`fenicsvoid.microct.wholebead`) rank 0 drives the
+    dask cluster; the other ranks wait for its results.
 
     Args:
         case: validated :class:`fenicsvoid.cases.Case` with ``scene = "microct"``.
         comm: MPI communicator.
+        scratch: the run's scratch folder (the dask engine's intermediates live there).
 
     Returns:
         :class:`Result` (the arrays for the files on rank 0 only).
@@ -324,13 +358,22 @@ def run(case, comm):
     Raises:
         RuntimeError: on every rank if the computation fails on rank 0.
     """
+    def work():
+        if _engine(case) == "dask":
+            from fenicsvoid.microct import wholebead
+
+            res, notes, data = wholebead.compute_scene(case, scratch)
+            return res, notes, data
+        res, notes, heavy = _compute(case)
+        return res, notes, {"heavy": heavy}
+
     full, (res, notes) = output.compute_on_root(
-        comm, lambda: _compute(case), shared=lambda r: (output._plain(r[0]), r[1]))
-    heavy = full[2] if full is not None else []
+        comm, work, shared=lambda r: (output._plain(r[0]), r[1]))
+    data = full[2] if full is not None else {"heavy": []}
     notes = list(notes) + [
         "void_sphericity_mean uses the voxel-face area of the dissertation (Eq. 3.4): a "
         "digital ball scores 2/3 and any voxel box 0.806 on this scale (spec 03 §4.4); "
         "void_sphericity_mc_mean is the marching-cubes value (≈ 0.91 for a ball)"]
-    units = {k: UNITS[k] for k in res}
-    return output.Result(res, units, notes, {"heavy": heavy, "figures": case.output.figures,
-                                             "fields": case.output.fields}, _write)
+    units = {k: UNITS.get(k, "") for k in res}
+    data.update({"figures": case.output.figures, "fields": case.output.fields})
+    return output.Result(res, units, notes, data, _write)

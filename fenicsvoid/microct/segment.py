@@ -548,27 +548,30 @@ def classify(volume, thresholds, *, chunk=_CHUNK):
     return labels
 
 
-def segment_phases(volume, *, method="min_error", bins=1024, chunk=_CHUNK):
-    """Three-phase segmentation (S3): void (darkest), matrix, fibre (brightest).
+def thresholds_from_histogram(counts, edges, *, method="min_error"):
+    """Thresholds, centres, presence and detection of S3 from a histogram alone.
+
+    The middle of :func:`segment_phases`, between its histogram and its classification; the
+    chunked pipeline (:func:`fenicsvoid.microct.blockwise.segment_phases`) calls it on the
+    histogram of the whole volume.
 
     Args:
-        volume: grey values (P, M, N), any numeric dtype, possibly memory-mapped.
-        method: one of :data:`METHODS`.
-        bins: histogram bins.
-        chunk: planes per slab.
+        counts: histogram counts (B,).
+        edges: bin edges (B + 1,), grey units.
+        method: one of :data:`fenicsvoid.microct.METHODS`.
 
     Returns:
-        :class:`Segmentation`.
+        ``(thresholds, centres, present, detection)`` as the fields of
+        :class:`Segmentation`: (t1, t2) and (void, matrix, fibre)
+        centres in grey units (floats), (void, fibre) presence, the histogram evidence.
 
     Raises:
-        ValueError: unknown method, or a volume without three grey levels (k-means,
-            multi-Otsu).
+        ValueError: unknown method, or fewer than three grey levels (k-means, multi-Otsu).
         RuntimeError: ``"min_error"`` finds a phase that does not separate from the matrix.
     """
-    volume = _check_grey(volume)
     if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, found {method!r}")
-    counts, edges = histogram(volume, bins=bins, chunk=chunk)
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, "
+                         f"found {method!r}")
     x = 0.5 * (edges[1:] + edges[:-1])
     detection = phase_evidence(counts, edges)
     present = (True, True)
@@ -591,6 +594,32 @@ def segment_phases(volume, *, method="min_error", bins=1024, chunk=_CHUNK):
         cls = np.searchsorted(thresholds, x, side="right")
         centres = np.array([np.average(x[cls == j], weights=counts[cls == j])
                             if counts[cls == j].sum() else np.nan for j in range(3)])
+    return (tuple(float(t) for t in thresholds), tuple(float(c) for c in centres), present,
+            detection)
+
+
+def segment_phases(volume, *, method="min_error", bins=1024, chunk=_CHUNK):
+    """Three-phase segmentation (S3): void (darkest), matrix, fibre (brightest).
+
+    Args:
+        volume: grey values (P, M, N), any numeric dtype, possibly memory-mapped.
+        method: one of :data:`METHODS`.
+        bins: histogram bins.
+        chunk: planes per slab.
+
+    Returns:
+        :class:`Segmentation`.
+
+    Raises:
+        ValueError: unknown method, or a volume without three grey levels (k-means,
+            multi-Otsu).
+        RuntimeError: ``"min_error"`` finds a phase that does not separate from the matrix.
+    """
+    volume = _check_grey(volume)
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, found {method!r}")
+    counts, edges = histogram(volume, bins=bins, chunk=chunk)
+    thresholds, centres, present, detection = thresholds_from_histogram(counts, edges,
+                                                                        method=method)
     labels = classify(volume, thresholds, chunk=chunk)
-    return Segmentation(labels, tuple(float(t) for t in thresholds),
-                        tuple(float(c) for c in centres), method, present, detection)
+    return Segmentation(labels, thresholds, centres, method, present, detection)
