@@ -172,3 +172,61 @@ def test_two_workers_give_the_same_summary(slices, tmp_path):
     for key in CONTRACT:
         _close(b[key], a[key], key)
     assert "local cluster: 2 workers" in b["compute"]["scheduler"]
+
+
+def _bead_case(path, body, comm=MPI.COMM_WORLD):
+    if comm.rank == 0:
+        path.write_text(textwrap.dedent(body))
+    comm.Barrier()
+    return cases.load_case(path)
+
+
+def test_bead_scale_volume_maps_equal_its_exact_truth(tmp_path):
+    """A generated bead (noise 0.02 = 1/15 of the grey step: no voxel misclassified) through the
+    dask engine: whole-volume fractions and every block of the fraction maps equal the exact
+    truth; the void fraction is highest in the centre blocks, as prescribed."""
+    tmp = _shared(tmp_path)
+    case = _bead_case(tmp / "bead.toml", """\
+        scene = "microct"
+        title = "bead-scale synthetic"
+        [bead]
+        shape = [48, 96, 128]
+        seed = 4
+        chunk = 32
+        void_fraction_centre = 0.15
+        void_fraction_edge = 0.02
+        [compute]
+        workers = 1
+        chunk = 32
+        progress = false
+        [maps]
+        block = 32
+        [output]
+        figures = false
+        """)
+    got = _run(case, tmp / "out")
+    truth = got["truth"]
+    for k in ("matrix", "fibre", "void"):
+        assert truth["errors"]["volume_fractions"][k] == 0.0
+    for name in ("void_fraction", "fibre_fraction"):
+        assert truth["maps"]["errors"][name]["max"] == 0.0
+    assert truth["fibres_placed"] > 50
+    maps = np.load(tmp / "out" / "maps.npz")
+    vf = maps["void_fraction"] if "void_fraction" in maps else None
+    assert vf is not None and vf.shape == (2, 3, 4)
+    section = vf.mean(axis=0)  # (y blocks, x blocks)
+    centre = section[1, 1:3].mean()
+    edge = np.concatenate([section[:, 0], section[:, -1]]).mean()
+    assert centre > edge
+
+
+@pytest.mark.parametrize("body, key", [
+    ('[bead]\nshape = [48, 48, 48]\n[compute]\nengine = "memory"\n', r"\[compute\] engine"),
+    ('[bead]\nshape = [48, 48, 48]\n[synthetic]\nsize = 32\n', r"\[bead\] shape"),
+    ('[bead]\nshape = [48, 48]\n', r"\[bead\] shape"),
+    ('[bead]\nshape = [48, 48, 48]\nfibre_fraction = 0.7\n', r"\[bead\] fibre_fraction"),
+])
+def test_bead_table_refusals(tmp_path, body, key):
+    tmp = _shared(tmp_path)
+    with pytest.raises(cases.CaseError, match=key):
+        _bead_case(tmp / "b.toml", 'scene = "microct"\n' + body)

@@ -29,7 +29,9 @@ from pathlib import Path
 
 from fenicsvoid.case_tables import OutputTable, check_memory, count_text
 from fenicsvoid.cases import CaseError, Invalid, field, library_error
+from fenicsvoid.microct import bead as microct_bead
 from fenicsvoid.microct import parameters as microct_parameters
+from fenicsvoid.microct import synthetic as microct_synthetic
 
 SYNTHETIC_BYTES_PER_VOXEL = 80
 """Peak bytes per voxel of a synthetic bead run (generation, S1–S10 and the sub-volumes:
@@ -118,6 +120,29 @@ class MicroctSegmentationTable(microct_parameters.PipelineParameters):
     """
 
     def __post_init__(self):
+        try:
+            super().__post_init__()
+        except ValueError as err:
+            raise library_error(err) from None
+
+
+@dataclasses.dataclass(frozen=True)
+class MicroctBeadTable(microct_bead.BeadScaleParameters):
+    """``[bead]`` of the microct scene: a bead-scale synthetic volume with exact truth.
+
+    ``shape = [P, M, N]`` generates it (:mod:`fenicsvoid.microct.bead`: gradients of void
+    fraction and orientation across the bead section, written chunk by chunk) and runs the
+    dask engine on it; without ``shape`` the table is not used. The other keys and their
+    defaults are those of :class:`fenicsvoid.microct.bead.BeadScaleParameters`. The summary's
+    ``truth`` compares the maps with the exact block values of the generated bead.
+    """
+
+    shape: tuple | None = field(None, kind="vector", unit="voxel")
+    grey_levels: tuple = field(microct_synthetic.FIBRE_LEVELS, kind="vector", unit="grey")
+
+    def __post_init__(self):
+        if self.shape is None:
+            return
         try:
             super().__post_init__()
         except ValueError as err:
@@ -213,6 +238,7 @@ class MicroctMapsTable:
 
 
 TABLES = {"volume": MicroctVolumeTable, "synthetic": MicroctSyntheticTable,
+          "bead": MicroctBeadTable,
           "segmentation": MicroctSegmentationTable, "compute": MicroctComputeTable,
           "maps": MicroctMapsTable, "output": OutputTable}
 """Tables of the microct scene; a table not listed is an error."""
@@ -297,6 +323,16 @@ def check(case):
             volume file the pipeline cannot read or segment (:func:`check_volume`), or a
             synthetic bead it cannot generate (:func:`check_synthetic`).
     """
+    if case.bead.shape is not None:
+        if case.volume.path or case.synthetic != MicroctSyntheticTable():
+            raise CaseError(case.path, "[bead] shape", "one volume: [bead] shape, [volume] path "
+                            "or [synthetic]", "[bead] shape with "
+                            + ("a [volume] path" if case.volume.path else "a [synthetic] table"))
+        if case.compute.engine == "memory":
+            raise CaseError(case.path, "[compute] engine", "'dask' or 'auto' for a [bead] "
+                            "(it is generated and analysed chunk by chunk)", "'memory'")
+        check_compute(case, case.bead.shape)
+        return
     if case.volume.path and case.synthetic != MicroctSyntheticTable():
         raise CaseError(case.path, "[synthetic]", "either [volume] path or [synthetic], "
                         "not both", f"path = '{case.volume.path}' and a [synthetic] table")
@@ -325,6 +361,8 @@ def engine(case, shape):
     from fenicsvoid.case_tables import physical_memory
 
     e = case.compute.engine
+    if case.bead.shape is not None:
+        return "dask"
     if e != "auto":
         return e
     if not case.volume.path:
@@ -334,6 +372,12 @@ def engine(case, shape):
     total = physical_memory()
     voxels = math.prod(shape) if shape else 0
     return "dask" if total and voxels * MEMORY_BYTES_PER_VOXEL > 0.5 * total else "memory"
+
+
+def _axes(case):
+    if case.bead.shape is not None:
+        return case.bead.axes
+    return case.volume.axes if case.volume.path else case.synthetic.axes
 
 
 def check_compute(case, shape):
@@ -357,8 +401,7 @@ def check_compute(case, shape):
                         f"({min(shape)} voxels)", m.block)
     if m.roi_size:
         try:
-            maps.pick_rois(shape, axes=case.volume.axes if case.volume.path
-                           else case.synthetic.axes, size=m.roi_size)
+            maps.pick_rois(shape, axes=_axes(case), size=m.roi_size)
         except ValueError as err:
             raise CaseError(case.path, "[maps] roi_size", "ROIs I–IV that fit the volume "
                             f"of shape {list(shape)}", str(err)) from None

@@ -19,6 +19,8 @@ Choices:
   scratch, so nothing is left behind on any exit.
 * ``workers = 1`` with ``threads_per_worker = 1``, or :class:`Engine` without a table, runs
   on dask's synchronous scheduler in this process (no cluster; the tests' reference).
+* The client is dask's default while the engine is open (a dask computation anywhere in
+  the pipeline runs on it); closing the engine restores the previous scheduler.
 * Progress: with a client, :func:`distributed.progress` (a text bar on the console, one tick
   per task); without, :class:`dask.diagnostics.ProgressBar`. ``progress = false`` silences
   both.
@@ -76,7 +78,7 @@ class Engine:
         if self.scheduler:
             import distributed
 
-            self.client = distributed.Client(self.scheduler, set_as_default=False)
+            self.client = distributed.Client(self.scheduler)
         elif self.n_workers > 1 or self.threads_per_worker > 1:
             import distributed
 
@@ -86,7 +88,7 @@ class Engine:
                 n_workers=n, threads_per_worker=int(self.threads_per_worker),
                 processes=True, memory_limit=int(limit), dashboard_address=":0",
                 local_directory=self.local_directory, silence_logs=40)
-            self.client = distributed.Client(self._cluster, set_as_default=False)
+            self.client = distributed.Client(self._cluster)
         return self
 
     def __exit__(self, *exc):

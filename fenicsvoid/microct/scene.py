@@ -333,6 +333,8 @@ def _engine(case):
     from fenicsvoid.microct import case as mcase
 
     vt = case.volume
+    if case.bead.shape is not None:
+        return "dask"
     if not vt.path:
         return mcase.engine(case, (case.synthetic.size,) * 3)
     info = io.probe_volume(mcase.volume_path(case), shape=vt.shape, dtype=vt.dtype or None,

@@ -39,14 +39,24 @@ def default_sizes(block, shape):
     return sorted({s for s in out if 8 <= s <= min(shape) // 2} | {int(block)})
 
 
-def _open(case, chunk):
+def _open(case, chunk, work, engine):
     """The grey (or None) and label (or None) volumes as dask arrays, spacing, axes, bead."""
     import dask.array as da
 
+    from fenicsvoid.microct import bead as mbead
     from fenicsvoid.microct import case as mcase
     from fenicsvoid.microct import lazy, synthetic
 
     vt = case.volume
+    if case.bead.shape is not None:
+        params = mbead.BeadScaleParameters(**{
+            f: getattr(case.bead, f) for f in mbead.BeadScaleParameters.__dataclass_fields__})
+        dst = work / "bead.zarr"
+        mbead.write_bead(params, dst, client=engine.client, progress=engine.progress)
+        grey = da.from_zarr(str(dst), component="grey")
+        side = chunk or params.chunk
+        grey = grey.rechunk(tuple(min(side, s) for s in grey.shape))
+        return grey, None, params.voxel_size, params.axes, ("bead", params, dst)
     if not vt.path:
         params = case.synthetic
         bead = synthetic.synthetic_bead(synthetic.BeadParameters(
@@ -114,7 +124,7 @@ def _compute(case, work):
         if c.progress:
             print(f"fenicsvoid: microct on {engine.description}", flush=True)
         stages.start("S0 volume")
-        grey, labels, h, axes, bead = _open(case, c.chunk)
+        grey, labels, h, axes, bead = _open(case, c.chunk, work, engine)
         shape = tuple(int(s) for s in (grey if grey is not None else labels).shape)
         stages.stop()
         tau, seg_info = None, {}
@@ -212,13 +222,58 @@ def _compute(case, work):
                           "chunks": [int(x[0]) for x in lab_z.chunks],
                           "stage_times": {k: round(v, 3) for k, v in stages.times.items()}}
         notes.extend(scene._empty_set_notes(res))
-        if bead is not None:
+        if isinstance(bead, tuple):
+            res["truth"] = _bead_truth(bead, block_maps, ch, engine)
+        elif bead is not None:
             notes.append("synthetic ground truth is reported by the in-memory engine only")
         central = np.asarray(zarr.open(ch.stores["labels"], mode="r")[shape[0] // 2])
         data = {"tables": ch.tables, "maps": block_maps, "representative": rs,
                 "corners": corners, "roi_size": mt.roi_size, "heavy": heavy,
                 "central_plane": central}
     return res, notes, data
+
+
+def _bead_truth(bead, block_maps, ch, engine):
+    """The generated bead's exact values beside the measured ones (whole volume and per block).
+
+    Whole volume: the phase fractions of the true labels (exact counts). Per block (with
+    ``[maps] block``): the largest and RMS differences of the measured maps from the exact
+    block values of :func:`fenicsvoid.microct.bead.block_truth` (segmentation and detection
+    errors), and the correlation of the measured void-fraction map with the true one.
+    """
+    import zarr
+
+    from fenicsvoid.microct import bead as mbead
+
+    _, params, dst = bead
+    _, tables = mbead.read_truth(dst)
+    labels = zarr.open(str(dst), mode="r")["labels"]
+    counts = np.zeros(3, np.int64)
+    for k in range(0, labels.shape[0], max(1, params.chunk)):
+        counts += np.bincount(np.asarray(labels[k:k + params.chunk]).ravel(), minlength=3)[:3]
+    total = counts.sum()
+    measured = ch.metrics["volume_fractions"]
+    out = {"volume_fractions": {"matrix": counts[0] / total, "fibre": counts[1] / total,
+                                "void": counts[2] / total},
+           "fibres_placed": int(len(tables.fibres["length"])),
+           "voids_placed": int(len(tables.voids["centre"]) if "centre" in tables.voids else 0)}
+    out["errors"] = {"volume_fractions": {k: measured[k] - out["volume_fractions"][k]
+                                          for k in measured}}
+    if block_maps is None:
+        return out
+    bt = mbead.block_truth(params, tables, block_maps.block, client=engine.client)
+    maps_err = {}
+    for name in ("void_fraction", "fibre_fraction"):
+        d = np.asarray(getattr(block_maps, name), float) - np.asarray(getattr(bt, name), float)
+        maps_err[name] = {"max": float(np.nanmax(np.abs(d))),
+                          "rms": float(np.sqrt(np.nanmean(d ** 2)))}
+    a, b = np.asarray(block_maps.void_fraction).ravel(), np.asarray(bt.void_fraction).ravel()
+    out["maps"] = {"block": int(block_maps.block), "errors": maps_err,
+                   "void_fraction_correlation": float(np.corrcoef(a, b)[0, 1])
+                   if a.size > 1 and np.std(a) > 0 and np.std(b) > 0 else None,
+                   "target_void_fraction_range": [float(np.nanmin(bt.target_void_fraction)),
+                                                  float(np.nanmax(bt.target_void_fraction))]}
+    return out
 
 
 def _plain_values(values):
