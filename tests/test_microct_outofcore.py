@@ -4,12 +4,11 @@
 Equality is the test: the same components, fibres, tips and voids in the same order, every
 count exactly and every float to rounding (1e-12 relative: the chunked reductions sum in
 another order). Synthetic beads (spec 03 §7) with fibres and voids cut by many chunk borders;
-an absent phase; a 2-worker dask cluster.
+an absent phase; a 2-worker dask cluster. Every test is a serial computation (numpy and dask's
+own schedulers, no MPI): it runs on rank 0 only, since a second rank would repeat it.
 """
 
 from pathlib import Path
-
-from mpi4py import MPI
 
 import numpy as np
 import pytest
@@ -19,13 +18,14 @@ from fenicsvoid.microct.parameters import PipelineParameters
 
 da = pytest.importorskip("dask.array")
 
+pytestmark = pytest.mark.skip_in_parallel
+
 H = 1.4e-6
 RTOL = 1e-12
 
 
 def _scratch(tmp_path, name):
-    root = Path(MPI.COMM_WORLD.bcast(str(tmp_path), root=0)) / f"rank{MPI.COMM_WORLD.rank}"
-    return root / name
+    return Path(tmp_path) / name
 
 
 def _assert_tables_equal(a, b, where="tables"):
@@ -114,7 +114,6 @@ def test_an_absent_phase(bead, phase, tmp_path):
     _metrics_equal(got.metrics, ref.metrics)
 
 
-@pytest.mark.skip_in_parallel
 def test_two_workers_equal_in_memory(bead, tmp_path):
     """The same on a local dask cluster of 2 worker processes."""
     from fenicsvoid.microct.compute import Engine
