@@ -599,5 +599,6 @@ def test_the_convert_command(tmp_path, capsys):
     capsys.readouterr()
     assert cli.main(["convert", str(src), str(dst), "-q"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") <= 1 and "exists" in err
+    if MPI.COMM_WORLD.rank == 0:  # the one line comes from rank 0
+        assert err.count("\n") == 1 and "exists" in err
     assert sorted(p.name for p in dst.rglob("*")) == before
