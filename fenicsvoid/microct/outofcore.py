@@ -302,17 +302,49 @@ def _halo(chunk, depth, shape):
     return lo, hi, inner
 
 
-def _contacts_chunk(args):
+def _map_halo(engine, func, arrays, depth, chunks, args, label):
+    """``func(*blocks, chunk, *args)`` for every chunk, each block its chunk plus ``depth``.
+
+    The blocks come from :func:`dask.array.overlap.overlap` with ``boundary = "none"``: each
+    stored chunk is read once and its border slabs are shared with its neighbours (not re-read
+    and re-decompressed by every neighbour); at the volume's faces a block stops at the face,
+    as a crop of the whole volume does.
+    """
+    import dask
+    import dask.array as da
+
+    merged = tuple(_merge_thin(c, depth) for c in chunks)
+    if merged != tuple(tuple(c) for c in chunks):
+        arrays = [a.rechunk(merged) for a in arrays]
+    if depth:
+        arrays = [da.overlap.overlap(a, depth={0: depth, 1: depth, 2: depth}, boundary="none")
+                  for a in arrays]
+    call = dask.delayed(func, pure=True)
+    tasks = [call(*[a.blocks[idx] for a in arrays], chunk, *args)
+             for idx, chunk in zip(np.ndindex(*arrays[0].numblocks), _chunk_slices(merged),
+                                   strict=True)]
+    return list(engine.compute(*tasks, label=label))
+
+
+def _merge_thin(sizes, depth):
+    """Chunk sizes along one axis with every chunk at least ``depth`` (a thin last one merged
+    into its neighbour), as :func:`dask.array.overlap.overlap` needs."""
+    sizes = [int(c) for c in sizes]
+    while len(sizes) > 1 and min(sizes) < depth:
+        k = int(np.argmin(sizes))
+        j = k - 1 if k == len(sizes) - 1 or (k > 0 and sizes[k - 1] <= sizes[k + 1]) else k + 1
+        sizes[min(j, k)] = sizes[j] + sizes[k]
+        del sizes[max(j, k)]
+    return tuple(sizes)
+
+
+def _contacts_chunk(vlab, fid, tips, chunk, tip_rows_path, bounds, shape, gap, n_void):
     """S8 on one chunk: void labels near the analysed fibres and the valid tips; tips near voids.
 
-    Dilation by ``gap`` steps of the 3×3×3 cube needs a halo of ``gap`` voxels; outside the
-    volume the masks are empty (scipy's ``border_value = 0``).
+    Dilation by ``gap`` steps of the 3×3×3 cube needs a halo of ``gap`` voxels (the blocks
+    carry it); outside the volume the masks are empty (scipy's ``border_value = 0``).
     """
-    vlab_path, fid_path, tips_path, tip_rows_path, bounds, chunk, shape, gap, n_void = args
-    lo, hi, inner = _halo(chunk, gap, shape)
-    vlab = _read(vlab_path, lo, hi)
-    fid = _read(fid_path, lo, hi)
-    tips = _read(tips_path, lo, hi)
+    _, _, inner = _halo(chunk, gap, shape)
     v = vlab[inner]
     near_fibre = features.dilate(fid > 0, gap)[inner]
     near_tip = features.dilate(tips > 0, gap)[inner]
@@ -342,18 +374,18 @@ def _tip_mask_chunk(args):
     return chunk, out
 
 
-def _faces_chunk(args):
+def _faces_chunk(vl_halo, labels_halo, chunk, shape, n_void):
     """Voxel faces, border contact, voxel-index sums and phase counts on one chunk.
 
     A face is counted by the chunk that holds the voxel on its low side (or, on the volume's
     low faces, by the chunk there), as :func:`metrics.face_counts` on the zero-padded volume.
+    The blocks carry a one-voxel halo; the low one is not used.
     """
-    vlab_path, labels_path, chunk, shape, n_void = args
+    lo, _, inner = _halo(chunk, 1, shape)
     shape = np.asarray(shape)
     clo = np.array([s.start for s in chunk])
     chi = np.array([s.stop for s in chunk])
-    hi = np.minimum(chi + 1, shape)
-    vl = _read(vlab_path, clo, hi)
+    vl = vl_halo[tuple(slice(int(a), None) for a in clo - lo)]
     pad = [(1 if clo[a] == 0 else 0, 1 if chi[a] == shape[a] else 0) for a in range(3)]
     lab = np.pad(vl, pad)
     faces = np.zeros(n_void + 1, np.int64)
@@ -385,20 +417,23 @@ def _faces_chunk(args):
     sums = np.zeros((n_void + 1, 3))
     for a in range(3):
         sums[:, a] = np.bincount(flat[nz], weights=where[a] + clo[a], minlength=n_void + 1)
-    phases = np.bincount(_read(labels_path, clo, chi).ravel(), minlength=3)[:3]
+    phases = np.bincount(labels_halo[inner].ravel(), minlength=3)[:3]
     return faces, border, sums, phases
 
 
-def _structure_chunk(args):
+def _structure_halo(sigma, rho):
+    """Halo of the structure tensor: both Gaussians' reach (scipy truncates at 4σ) and the
+    gradient's voxel, as the in-memory slabs (:func:`metrics.structure_tensor_orientation`)."""
+    return int(math.ceil(4.0 * (sigma + rho))) + 2
+
+
+def _structure_chunk(lab, grey, chunk, shape, sigma, rho):
     """The structure-tensor orientation sum of one chunk (as the in-memory slabs)."""
-    labels_path, grey_path, chunk, shape, sigma, rho = args
-    halo = int(math.ceil(4.0 * (sigma + rho))) + 2
-    lo, hi, inner = _halo(chunk, halo, shape)
-    lab = _read(labels_path, lo, hi)
+    _, _, inner = _halo(chunk, _structure_halo(sigma, rho), shape)
     m = lab[inner] == 1
     if not m.any():
         return np.zeros((3, 3)), 0
-    image = _read(grey_path, lo, hi) if grey_path is not None else (lab == 1)
+    image = grey if grey is not None else (lab == 1)
     smooth = ndimage.gaussian_filter(image.astype(np.float32), sigma, mode="nearest")
     grad = np.gradient(smooth)
     S = np.empty((int(m.sum()), 3, 3))
@@ -409,6 +444,11 @@ def _structure_chunk(args):
     _, vec = np.linalg.eigh(S)
     p = vec[:, :, 0]
     return p.T @ p, int(p.shape[0])
+
+
+def _structure_labels_chunk(lab, chunk, shape, sigma, rho):
+    """:func:`_structure_chunk` of a label volume without grey values (the fibre indicator)."""
+    return _structure_chunk(lab, None, chunk, shape, sigma, rho)
 
 
 # ----------------------------------------------------------------------------- the pipeline
@@ -679,9 +719,11 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         nv = int(keep.sum())
     vlab = engine.store(vlab.astype(np.int32), store["void_label"], label="S8 void components")
     vsizes, vslices = blockwise.objects(vlab, nv, compute=engine.compute)
-    contacts = engine.map(_contacts_chunk, [
-        (store["void_label"], store["fibre_id"], store["tips"], tip_path, bounds, ch, shape,
-         params.contact_gap, nv) for ch in tasks_chunks], label="S8 contacts")
+    stored = {k: da.from_zarr(store[k]) for k in ("labels", "fibre_id", "tips")}
+    contacts = _map_halo(engine, _contacts_chunk,
+                         [vlab, stored["fibre_id"], stored["tips"]], params.contact_gap,
+                         lab.chunks, (tip_path, bounds, shape, params.contact_gap, nv),
+                         "S8 contacts")
     touches_fibre = np.zeros(nv, bool)
     touches_tip = np.zeros(nv, bool)
     tip_touched = np.zeros(len(rows), bool)
@@ -693,8 +735,8 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     category = np.where(touches_tip, 1, np.where(touches_fibre, 2, 0))
 
     # S9: the void table (faces, border contact, centroids, phase counts), chunk by chunk
-    parts = engine.map(_faces_chunk, [(store["void_label"], store["labels"], ch, shape, nv)
-                                      for ch in tasks_chunks], label="S9 void faces")
+    parts = _map_halo(engine, _faces_chunk, [vlab, stored["labels"]], 1, lab.chunks,
+                      (shape, nv), "S9 void faces")
     faces = sum(p[0] for p in parts)[1:]
     border = np.logical_or.reduce([p[1] for p in parts])[1:]
     sums = sum(p[2] for p in parts)[1:]
@@ -748,9 +790,12 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
               "clusters": int(clusters), "stitches": len(joins), "merges": int(merges)}
     n_fibre = int(phase_voxels[1])
     if params.structure_rho > 0 and n_fibre:
-        acc = engine.map(_structure_chunk, [
-            (store["labels"], grey_path, ch, shape, params.structure_sigma,
-             params.structure_rho) for ch in tasks_chunks], label="S10 structure tensor")
+        halo = _structure_halo(params.structure_sigma, params.structure_rho)
+        arrays = [stored["labels"]] + ([da.from_zarr(grey_path)] if grey_path else [])
+        func = _structure_chunk if grey_path else _structure_labels_chunk
+        acc = _map_halo(engine, func, arrays, halo, lab.chunks,
+                        (shape, params.structure_sigma, params.structure_rho),
+                        "S10 structure tensor")
         total = sum(a for a, _ in acc)
         count = sum(c for _, c in acc)
         a_st = total / count if count else np.full((3, 3), np.nan)
