@@ -140,7 +140,8 @@ def field(default=dataclasses.MISSING, *, kind=None, unit="", infinite=False):
     Args:
         default: the value when the key is left out (no default: the key is required).
         kind: overrides the annotation: ``float``, ``int``, ``bool``, ``str``, ``"vec3"``,
-            ``"mat3"``, ``"vector"``, ``"rows3"``, ``"options"``, ``"str_or_mat3"`` or a
+            ``"mat3"``, ``"vector"``, ``"vector_or_empty"``, ``"rows3"``, ``"options"``,
+            ``"str_or_mat3"`` or a
             dataclass (a sub-table).
         unit: the unit of the value (documentation).
         infinite: ±inf is a meaningful value of this key (NaN never is).
@@ -222,6 +223,10 @@ def convert(value, kind, key, *, infinite=False):
     if kind == "vector":
         if not isinstance(value, list) or not value:
             raise Invalid(key, "an array of numbers", describe(value))
+        return _numbers(value, key, infinite)
+    if kind == "vector_or_empty":
+        if not isinstance(value, list):
+            raise Invalid(key, "an array of numbers (possibly empty)", describe(value))
         return _numbers(value, key, infinite)
     if kind == "str_or_mat3":
         if isinstance(value, str):

@@ -103,7 +103,7 @@ def _tables(scene):
 
 
 PLACEHOLDER = {float: 1.0, int: 1, bool: True, str: "x", "vec3": [1.0, 0.0, 0.0],
-               "vector": [1.0], "mat3": [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+               "vector": [1.0], "vector_or_empty": [1.0], "mat3": [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
                "str_or_mat3": [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
                "rows3": [[0.0, 0.0, 0.0]], "options": {"x_tol": 1.0}}
 """A TOML value of each kind, for a field whose default is None (its numbers get mutated)."""
@@ -363,6 +363,9 @@ def _wrong_shape(kind):
     if kind == "vector":
         return st.one_of(st.just([]), st.integers(1, 4).flatmap(lambda n: _with_bad_entry(n, 0)),
                          _matrices([(1, 1), (2, 3)]), st.dictionaries(TEXT, NUMBERS, max_size=2))
+    if kind == "vector_or_empty":  # [] is a value of this kind
+        return st.one_of(st.integers(1, 4).flatmap(lambda n: _with_bad_entry(n, 0)),
+                         _matrices([(1, 1), (2, 3)]), st.dictionaries(TEXT, NUMBERS, max_size=2))
     if kind in ("mat3", "str_or_mat3"):
         return st.one_of(st.lists(NUMBERS, min_size=1, max_size=9),
                          _matrices([(0, 0), (2, 3), (3, 2), (3, 4), (4, 3), (1, 9)]),
@@ -388,7 +391,7 @@ def _numeric_leaves(value, kind):
 
     if kind in (float, int):
         return [()] if number(value) else []
-    if kind in ("vec3", "vector") and isinstance(value, list):
+    if kind in ("vec3", "vector", "vector_or_empty") and isinstance(value, list):
         return [(i,) for i, v in enumerate(value) if number(v)]
     if kind in ("mat3", "str_or_mat3", "rows3") and isinstance(value, list):
         return [(i, j) for i, row in enumerate(value) if isinstance(row, list)

@@ -215,7 +215,7 @@ class MicroctMapsTable:
     """
 
     block: int = field(0, unit="voxel")
-    sizes: tuple = field((), kind="vector", unit="voxel")
+    sizes: tuple = field((), kind="vector_or_empty", unit="voxel")
     tolerance: float = field(0.1, unit="-")
     roi_size: int = field(0, unit="voxel")
 
