@@ -124,16 +124,36 @@ def _read(path, lo, hi):
     return np.asarray(zarr.open(str(path), mode="r")[_slices(lo, hi)])
 
 
-def _batches(lo, bounds, *, limit=4096):
-    """Group objects by the chunk holding their box's low corner (at most ``limit`` each)."""
+def _batches(lo, bounds, hi=None, *, limit=4096):
+    """Group objects by the chunk holding their box's low corner (at most ``limit`` each).
+
+    With the boxes' high corners ``hi``, a group is split further so that the union of its
+    boxes, which its task reads at once, stays within twice the chunk's volume (or one box):
+    long objects starting in one chunk would otherwise make the task read far beyond it.
+    """
     if not len(lo):
         return []
-    key = _chunk_index(np.asarray(lo), bounds)
+    lo = np.asarray(lo)
+    key = _chunk_index(lo, bounds)
     order = np.argsort(key, kind="stable")
     groups = np.split(order, np.flatnonzero(np.diff(key[order])) + 1)
     out = []
+    chunk_voxels = np.prod([np.max(np.diff(b)) for b in bounds])
     for g in groups:
-        out.extend(g[i:i + limit] for i in range(0, len(g), limit))
+        if hi is None:
+            out.extend(g[i:i + limit] for i in range(0, len(g), limit))
+            continue
+        hi_ = np.asarray(hi)
+        current, blo, bhi = [], None, None
+        for i in g:
+            nlo = lo[i] if blo is None else np.minimum(blo, lo[i])
+            nhi = hi_[i] if bhi is None else np.maximum(bhi, hi_[i])
+            if current and (np.prod(nhi - nlo) > 2 * chunk_voxels or len(current) >= limit):
+                out.append(np.array(current))
+                current, nlo, nhi = [], lo[i], hi_[i]
+            current.append(i)
+            blo, bhi = nlo, nhi
+        out.append(np.array(current))
     return out
 
 
@@ -302,40 +322,34 @@ def _halo(chunk, depth, shape):
     return lo, hi, inner
 
 
-def _map_halo(engine, func, arrays, depth, chunks, args, label):
+def _map_halo(engine, func, paths, depth, chunks, args, label):
     """``func(*blocks, chunk, *args)`` for every chunk, each block its chunk plus ``depth``.
 
-    The blocks come from :func:`dask.array.overlap.overlap` with ``boundary = "none"``: each
-    stored chunk is read once and its border slabs are shared with its neighbours (not re-read
-    and re-decompressed by every neighbour); at the volume's faces a block stops at the face,
-    as a crop of the whole volume does.
+    Each task reads its own box (the chunk and its halo, clipped at the volume's faces, as a
+    crop of the whole volume is) from the zarr stores at ``paths``: a task holds its box and
+    never a neighbour's whole chunk, so memory does not grow with the volume. The stores'
+    chunks are smaller than the pipeline's (:func:`storage_chunk`), so a halo costs the
+    decoding of a thin shell of small chunks, not of 26 whole neighbours.
     """
-    import dask
-    import dask.array as da
-
-    merged = tuple(_merge_thin(c, depth) for c in chunks)
-    if merged != tuple(tuple(c) for c in chunks):
-        arrays = [a.rechunk(merged) for a in arrays]
-    if depth:
-        arrays = [da.overlap.overlap(a, depth={0: depth, 1: depth, 2: depth}, boundary="none")
-                  for a in arrays]
-    call = dask.delayed(func, pure=True)
-    tasks = [call(*[a.blocks[idx] for a in arrays], chunk, *args)
-             for idx, chunk in zip(np.ndindex(*arrays[0].numblocks), _chunk_slices(merged),
-                                   strict=True)]
-    return list(engine.compute(*tasks, label=label))
+    shape = tuple(int(sum(c)) for c in chunks)
+    return engine.map(_Halo(func, tuple(str(p) for p in paths), int(depth), shape, args),
+                      _chunk_slices(chunks), label=label)
 
 
-def _merge_thin(sizes, depth):
-    """Chunk sizes along one axis with every chunk at least ``depth`` (a thin last one merged
-    into its neighbour), as :func:`dask.array.overlap.overlap` needs."""
-    sizes = [int(c) for c in sizes]
-    while len(sizes) > 1 and min(sizes) < depth:
-        k = int(np.argmin(sizes))
-        j = k - 1 if k == len(sizes) - 1 or (k > 0 and sizes[k - 1] <= sizes[k + 1]) else k + 1
-        sizes[min(j, k)] = sizes[j] + sizes[k]
-        del sizes[max(j, k)]
-    return tuple(sizes)
+@dataclasses.dataclass(frozen=True)
+class _Halo:
+    """Picklable ``chunk -> func(*boxes, chunk, *args)`` for :func:`_map_halo`."""
+
+    func: object
+    paths: tuple
+    depth: int
+    shape: tuple
+    args: tuple
+
+    def __call__(self, chunk):
+        lo, hi, _ = _halo(chunk, self.depth, self.shape)
+        boxes = [None if p == "None" else _read(p, lo, hi) for p in self.paths]
+        return self.func(*boxes, chunk, *self.args)
 
 
 def _contacts_chunk(vlab, fid, tips, chunk, tip_rows_path, bounds, shape, gap, n_void):
@@ -453,11 +467,37 @@ def _structure_labels_chunk(lab, chunk, shape, sigma, rho):
 
 # ----------------------------------------------------------------------------- the pipeline
 
+def storage_chunk(side, *, most=32):
+    """The zarr chunk side of an intermediate store: the largest divisor of the pipeline's
+    chunk side ``side`` that is at most ``most`` (so that no two pipeline chunks write one
+    zarr chunk, and a crop or a halo decodes little beyond itself)."""
+    side = int(side)
+    for k in range(-(-side // most), side + 1):
+        if side % k == 0:
+            return side // k
+    return 1
+
+
+def _storage(chunks):
+    return tuple(storage_chunk(c) for c in chunks)
+
+
+def _store(engine, darr, path, label):
+    """:meth:`Engine.store` into zarr chunks of :func:`storage_chunk` (lazily re-read)."""
+    import dask.array as da
+    import zarr
+
+    z = zarr.open(str(path), mode="w-", shape=darr.shape, dtype=darr.dtype,
+                  chunks=_storage(c[0] for c in darr.chunks))
+    engine.compute(da.store(darr, z, lock=False, compute=False), label=label)
+    return da.from_zarr(str(path), chunks=darr.chunks)
+
+
 def _write_chunks(engine, path, shape, chunks, dtype, tasks, func, label):
     """Create a zarr array and fill it chunk by chunk from ``func(task) -> (slices, block)``."""
     import zarr
 
-    zarr.open(str(path), mode="w-", shape=tuple(shape), chunks=chunks, dtype=dtype)
+    zarr.open(str(path), mode="w-", shape=tuple(shape), chunks=_storage(chunks), dtype=dtype)
     engine.map(_Writer(str(path), func), tasks, label=label)
     return str(path)
 
@@ -547,7 +587,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
                           "tips")}
     shape = tuple(int(s) for s in labels.shape)
     chunks = tuple(int(c[0]) for c in labels.chunks)
-    lab = engine.store(labels.astype(np.uint8), store["labels"], label="S3 labels")
+    lab = _store(engine, labels.astype(np.uint8), store["labels"], "S3 labels")
     lo_hi = engine.compute(lab.min(), lab.max())
     if lo_hi[0] < 0 or lo_hi[1] > 2:
         raise ValueError("labels: expected integer labels 0 (matrix), 1 (fibre), 2 (void)")
@@ -555,7 +595,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     if grey is not None:
         if not isinstance(grey, da.Array):
             grey = da.from_array(np.asarray(grey), chunks=lab.chunks)
-        engine.store(grey.rechunk(lab.chunks), store["grey"], label="grey")
+        _store(engine, grey.rechunk(lab.chunks), store["grey"], "grey")
         grey_path = store["grey"]
     bounds = [np.concatenate([[0], np.cumsum(c)]) for c in lab.chunks]
     tasks_chunks = _chunk_slices(lab.chunks)
@@ -564,8 +604,8 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     # S4: fibre components across chunks, their sizes and boxes
     comp, n = blockwise.label(lab == 1, connectivity=params.connectivity,
                               compute=engine.compute)
-    comp = engine.store(comp.astype(np.int32), store["fibre_component"],
-                        label="S4 fibre components")
+    comp = _store(engine, comp.astype(np.int32), store["fibre_component"],
+                  "S4 fibre components")
     sizes, slices = blockwise.objects(comp, n, compute=engine.compute)
     comps = [c for c in range(1, n + 1)
              if slices[c - 1] is not None and sizes[c] >= params.min_fibre_voxels]
@@ -574,7 +614,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
 
     # S5 a–d per component, in component order
     items = [(c, (box_lo[i], box_hi[i])) for i, c in enumerate(comps)]
-    batches = _batches(box_lo, bounds)
+    batches = _batches(box_lo, bounds, box_hi)
     results = engine.map(_fragments_task, [
         (store["fibre_component"], grey_path if params.fibre_intensity == "grey" else None,
          [items[i] for i in b], params, d_f) for b in batches], label="S5 fibre fragments")
@@ -656,14 +696,14 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     # S6: each fibre's volume, fragment aspect ratio and box (boxes from per-chunk extremes)
     nf = len(fibres)
     if nf:
-        fid = da.from_zarr(store["fibre_id"])
+        fid = da.from_zarr(store["fibre_id"], chunks=lab.chunks)
         fsizes, fslices = blockwise.objects(fid, nf, compute=engine.compute)
         have = [k for k in range(nf) if fslices[k] is not None]
         flo = np.array([[s.start for s in fslices[k]] for k in have], int).reshape(-1, 3)
         fhi = np.array([[s.stop for s in fslices[k]] for k in have], int).reshape(-1, 3)
         fin = engine.map(_finish_task, [
             (store["fibre_id"], [(have[j], (flo[j], fhi[j])) for j in b])
-            for b in _batches(flo, bounds)], label="S6 fibre volumes")
+            for b in _batches(flo, bounds, fhi)], label="S6 fibre volumes")
         for batch in fin:
             for k, voxels, ar, bbox in batch:
                 fibres[k].voxels = voxels
@@ -717,13 +757,12 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         remap[keep] = np.arange(1, keep.sum() + 1)
         vlab = vlab.map_blocks(lambda b, r=remap: r[b], dtype=np.int32)
         nv = int(keep.sum())
-    vlab = engine.store(vlab.astype(np.int32), store["void_label"], label="S8 void components")
+    vlab = _store(engine, vlab.astype(np.int32), store["void_label"], "S8 void components")
     vsizes, vslices = blockwise.objects(vlab, nv, compute=engine.compute)
-    stored = {k: da.from_zarr(store[k]) for k in ("labels", "fibre_id", "tips")}
     contacts = _map_halo(engine, _contacts_chunk,
-                         [vlab, stored["fibre_id"], stored["tips"]], params.contact_gap,
-                         lab.chunks, (tip_path, bounds, shape, params.contact_gap, nv),
-                         "S8 contacts")
+                         [store["void_label"], store["fibre_id"], store["tips"]],
+                         params.contact_gap, lab.chunks,
+                         (tip_path, bounds, shape, params.contact_gap, nv), "S8 contacts")
     touches_fibre = np.zeros(nv, bool)
     touches_tip = np.zeros(nv, bool)
     tip_touched = np.zeros(len(rows), bool)
@@ -735,8 +774,8 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     category = np.where(touches_tip, 1, np.where(touches_fibre, 2, 0))
 
     # S9: the void table (faces, border contact, centroids, phase counts), chunk by chunk
-    parts = _map_halo(engine, _faces_chunk, [vlab, stored["labels"]], 1, lab.chunks,
-                      (shape, nv), "S9 void faces")
+    parts = _map_halo(engine, _faces_chunk, [store["void_label"], store["labels"]], 1,
+                      lab.chunks, (shape, nv), "S9 void faces")
     faces = sum(p[0] for p in parts)[1:]
     border = np.logical_or.reduce([p[1] for p in parts])[1:]
     sums = sum(p[2] for p in parts)[1:]
@@ -752,7 +791,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         vhi = np.array([[s.stop for s in vslices[j]] for j in have], int).reshape(-1, 3)
         res = engine.map(_mc_task, [
             (store["void_label"], [(have[i], (vlo[i], vhi[i])) for i in b], h)
-            for b in _batches(vlo, bounds)], label="S9 void surfaces")
+            for b in _batches(vlo, bounds, vhi)], label="S9 void surfaces")
         for batch in res:
             for j, a in batch:
                 mc[j] = a
@@ -791,9 +830,9 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     n_fibre = int(phase_voxels[1])
     if params.structure_rho > 0 and n_fibre:
         halo = _structure_halo(params.structure_sigma, params.structure_rho)
-        arrays = [stored["labels"]] + ([da.from_zarr(grey_path)] if grey_path else [])
+        paths = [store["labels"]] + ([grey_path] if grey_path else [])
         func = _structure_chunk if grey_path else _structure_labels_chunk
-        acc = _map_halo(engine, func, arrays, halo, lab.chunks,
+        acc = _map_halo(engine, func, paths, halo, lab.chunks,
                         (shape, params.structure_sigma, params.structure_rho),
                         "S10 structure tensor")
         total = sum(a for a, _ in acc)

@@ -157,7 +157,8 @@ def _compute(case, work):
         stages.stop()
         m = ch.metrics
         res = {k: m[k] for k in scene.ROI_KEYS}
-        lab_z = da.from_zarr(ch.stores["labels"])
+        lab_z = da.from_zarr(ch.stores["labels"],
+                             chunks=(grey if grey is not None else labels).chunks)
         maps_res, block_maps, rs, corners, heavy = None, None, None, {}, []
         per_roi, rve = {}, {}
         if mt.block:
