@@ -1155,8 +1155,11 @@ def _compute(collections, *, client, progress):
             distributed.progress(futures)
         distributed.wait(futures)
         return tuple(client.gather(client.compute(persisted)))
-    finally:
+    except BaseException:
+        # on failure, stop what still runs; on success the futures are released with the
+        # collections (cancelling them would cancel the same keys of a later, identical graph)
         client.cancel(futures)
+        raise
 
 
 def _tables_ref(tables, client):

@@ -428,6 +428,8 @@ def _write_block(block, store, block_info=None):
     import zarr
 
     box = tuple(slice(a, b) for a, b in block_info[0]["array-location"])
+    if not _has_metadata(store):  # discarded: some zarr versions create the folder on open
+        raise ValueError(f"store: expected the partial store {store}, found it discarded")
     target = zarr.open_array(store, mode="r+")
     target[box] = block
     if not _has_metadata(store):
