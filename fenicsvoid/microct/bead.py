@@ -1163,10 +1163,14 @@ def _compute(collections, *, client, progress):
 
 
 def _tables_ref(tables, client):
+    """The tables as one key of the graph (sent once to each worker that needs them).
+
+    Not ``client.scatter``: a scattered future passed into ``map_blocks`` fails to serialise on
+    distributed 2024 ("Error transitioning ... from waiting to processing").
+    """
     import dask
 
-    if client is not None:
-        return client.scatter(tables, broadcast=True, hash=False)
+    del client
     return dask.delayed(tables, name=f"bead-tables-{uuid.uuid4().hex}", traverse=False)
 
 
