@@ -131,25 +131,7 @@ def _tables(labels, h, axes, params, fibres, tips, voids):
     comp.pop("centroid")
     comp.update({"category": voids.category, "touches_fibre": voids.touches_fibre,
                  "touches_tip": voids.touches_tip})
-    nf = len(fibres.fibres)
-    has_tip_void = np.zeros(nf, bool)
-    if tips.fibre.size:
-        np.logical_or.at(has_tip_void, tips.fibre, voids.tip_touched)
-    fl = [f for f in fibres.fibres]
-    fibre_tab = {
-        "length": np.array([f.length for f in fl]) * h,
-        "diameter": np.array([f.diameter for f in fl]) * h,
-        "aspect_ratio": np.array([f.aspect_ratio for f in fl]),
-        "volume": np.array([f.voxels for f in fl], float) * h ** 3,
-        "fragment_aspect_ratio": np.array([f.fragment_aspect_ratio for f in fl]),
-        "fragments": np.array([f.fragments for f in fl], int),
-        "has_tip_void": has_tip_void,
-        "direction": index_to_physical(np.array([f.direction for f in fl]).reshape(-1, 3), axes),
-    }
-    seg_p = [p for f in fl if f.voxels > 0 for p, _ in f.segments]
-    seg_l = [length for f in fl if f.voxels > 0 for _, length in f.segments]
-    segments = {"direction": index_to_physical(np.array(seg_p).reshape(-1, 3), axes),
-                "length": np.array(seg_l, float) * h}
+    fibre_tab, segments = fibre_tables(fibres.fibres, tips.fibre, voids.tip_touched, h, axes)
     counts = np.bincount(labels.ravel(), minlength=3)[:3]
     return {"phase_voxels": counts, "voxel_volume": h ** 3, "voids": comp, "fibres": fibre_tab,
             "segments": segments,
@@ -157,6 +139,40 @@ def _tables(labels, h, axes, params, fibres, tips, voids):
                      "touched": int(voids.tip_touched.sum()), "whole": int(tips.whole.sum())},
             "clusters": int(fibres.clusters), "stitches": int(fibres.stitches),
             "merges": int(fibres.merges)}
+
+
+def fibre_tables(fibres, tip_fibre, tip_touched, h, axes):
+    """The per-fibre and per-segment tables (SI, physical frame) of a fibre list.
+
+    Args:
+        fibres: list of :class:`~fenicsvoid.microct.features.Fibre`.
+        tip_fibre: fibre index of each tip; tip_touched: whether a void touches it.
+        h: voxel size, m.
+        axes: array-axes mapping.
+
+    Returns:
+        ``(fibres table, segments table)``.
+    """
+    nf = len(fibres)
+    has_tip_void = np.zeros(nf, bool)
+    if np.size(tip_fibre):
+        np.logical_or.at(has_tip_void, tip_fibre, tip_touched)
+    fibre_tab = {
+        "length": np.array([f.length for f in fibres]) * h,
+        "diameter": np.array([f.diameter for f in fibres]) * h,
+        "aspect_ratio": np.array([f.aspect_ratio for f in fibres]),
+        "volume": np.array([f.voxels for f in fibres], float) * h ** 3,
+        "fragment_aspect_ratio": np.array([f.fragment_aspect_ratio for f in fibres]),
+        "fragments": np.array([f.fragments for f in fibres], int),
+        "has_tip_void": has_tip_void,
+        "direction": index_to_physical(np.array([f.direction for f in fibres]).reshape(-1, 3),
+                                       axes),
+    }
+    seg_p = [p for f in fibres if f.voxels > 0 for p, _ in f.segments]
+    seg_l = [length for f in fibres if f.voxels > 0 for _, length in f.segments]
+    segments = {"direction": index_to_physical(np.array(seg_p).reshape(-1, 3), axes),
+                "length": np.array(seg_l, float) * h}
+    return fibre_tab, segments
 
 
 def pool(tables_list):

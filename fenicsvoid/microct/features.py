@@ -537,6 +537,25 @@ def detect_fibres(labels, *, spacing, params=None, grey=None):
         fragments.extend(Fragment(s + offset, c) for s in segs)
     fragments, merges = _merge_overlaps(fragments, params, d_f)
     parent, joins, find = _stitch(fragments, params, d_f)
+    chains = fibre_chains(fragments, joins, find)
+    cap = params.extension_cap * d_f
+
+    def extend(i, e):
+        frag = fragments[i]
+        return _extend(frag.ends[e], frag.outward(e), fibre_mask, cap)
+
+    fibres = chain_fibres(fragments, chains, extend, params, d_f)
+    fibre_id = assign_fibre_voxels(comp, fibres, slices)
+    finish_fibres(fibre_id, fibres)
+    return FibreSet(fibre_id, fibres, clusters=clusters, stitches=len(joins), merges=merges)
+
+
+def fibre_chains(fragments, joins, find):
+    """The stitched chains of fragments (S5 e): ``(groups, used_ends, fills)``.
+
+    ``groups`` maps a chain's root to its fragment indices, ``used_ends`` holds the joined
+    ends (2·fragment + end), ``fills`` the voxels of the straight gap between joined ends.
+    """
     groups = {}
     for i in range(len(fragments)):
         groups.setdefault(find(i), []).append(i)
@@ -546,8 +565,32 @@ def detect_fibres(labels, *, spacing, params=None, grey=None):
         ea = fragments[a // 2].ends[a % 2]
         eb = fragments[b // 2].ends[b % 2]
         fills.setdefault(find(a // 2), []).append(_line_voxels(ea, eb))
+    return groups, used_ends, fills
+
+
+def free_ends(chains):
+    """``(fragment, end)`` of every free end of the chains, in the order of :func:`chain_fibres`."""
+    groups, used_ends, _ = chains
+    return [(i, e) for members in groups.values() for i in members for e in (0, 1)
+            if 2 * i + e not in used_ends]
+
+
+def chain_fibres(fragments, chains, extend, params, d_f):
+    """One :class:`Fibre` per chain (S5 f–g, S6 axis and length).
+
+    Args:
+        fragments: the fragments.
+        chains: :func:`fibre_chains`.
+        extend: ``(fragment, end) -> (end point, added voxels)``, the S5 g march of a free end
+            (:func:`_extend` on the fibre phase).
+        params: pipeline parameters.
+        d_f: fibre diameter, voxels.
+
+    Returns:
+        list of :class:`Fibre` (volumes not yet filled: :func:`finish_fibres`).
+    """
+    groups, used_ends, fills = chains
     fibres = []
-    cap = params.extension_cap * d_f
     for root, members in groups.items():
         pts = [fragments[i].coords for i in members] + fills.get(root, [])
         ends = []
@@ -555,8 +598,7 @@ def detect_fibres(labels, *, spacing, params=None, grey=None):
             for e in (0, 1):
                 if 2 * i + e in used_ends:
                     continue
-                frag = fragments[i]
-                end, added = _extend(frag.ends[e], frag.outward(e), fibre_mask, cap)
+                end, added = extend(i, e)
                 ends.append(end)
                 if added:
                     pts.append(np.array(added))
@@ -568,9 +610,7 @@ def detect_fibres(labels, *, spacing, params=None, grey=None):
                             direction=p, length=float(t.max() - t.min() + 1.0),
                             segments=_segments(skeleton, params, d_f),
                             fragments=len(members)))
-    fibre_id = assign_fibre_voxels(comp, fibres, slices)
-    finish_fibres(fibre_id, fibres)
-    return FibreSet(fibre_id, fibres, clusters=clusters, stitches=len(joins), merges=merges)
+    return fibres
 
 
 def _segments(skeleton, params, d_f):

@@ -629,48 +629,20 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     # S5 e on the client: merge overlaps, stitch (across components, hence chunks)
     fragments, merges = features._merge_overlaps(fragments, params, d_f)
     parent, joins, find = features._stitch(fragments, params, d_f)
-    groups = {}
-    for i in range(len(fragments)):
-        groups.setdefault(find(i), []).append(i)
-    used_ends = {a for pair in joins for a in pair}
-    fills = {}
-    for a, b in joins:
-        ea = fragments[a // 2].ends[a % 2]
-        eb = fragments[b // 2].ends[b % 2]
-        fills.setdefault(find(a // 2), []).append(features._line_voxels(ea, eb))
+    chains = features.fibre_chains(fragments, joins, find)
 
     # S5 g: extension of every free end, batched by the chunk of the end point
     cap = params.extension_cap * d_f
-    free = [(root, i, e) for root, members in groups.items() for i in members for e in (0, 1)
-            if 2 * i + e not in used_ends]
-    ends_pts = np.array([fragments[i].ends[e] for _, i, e in free]).reshape(-1, 3)
-    ext_items = [((root, i, e), fragments[i].ends[e], fragments[i].outward(e))
-                 for root, i, e in free]
+    free = features.free_ends(chains)
+    ends_pts = np.array([fragments[i].ends[e] for i, e in free]).reshape(-1, 3)
+    ext_items = [((i, e), fragments[i].ends[e], fragments[i].outward(e)) for i, e in free]
     corner = np.clip(np.floor(ends_pts).astype(int), 0, np.array(shape) - 1)
     ext = engine.map(_extend_task, [
         (store["labels"], [ext_items[j] for j in b], cap, shape)
         for b in _batches(corner, bounds)], label="S5 end extension")
     extended = {key: (end, added) for batch in ext for key, end, added in batch}
-    fibres = []
-    for root, members in groups.items():
-        pts = [fragments[i].coords for i in members] + fills.get(root, [])
-        ends = []
-        for i in members:
-            for e in (0, 1):
-                if 2 * i + e in used_ends:
-                    continue
-                end, added = extended[(root, i, e)]
-                ends.append(end)
-                if added:
-                    pts.append(np.array(added))
-        skeleton = np.unique(np.vstack(pts).astype(float), axis=0)
-        skeleton = np.vstack([skeleton] + [e[None] for e in ends])
-        c, p, _ = features.principal_axis(skeleton)
-        t = (skeleton - c) @ p
-        fibres.append(features.Fibre(skeleton=skeleton, ends=np.array(ends).reshape(-1, 3),
-                                     direction=p, length=float(t.max() - t.min() + 1.0),
-                                     segments=features._segments(skeleton, params, d_f),
-                                     fragments=len(members)))
+    fibres = features.chain_fibres(fragments, chains, lambda i, e: extended[(i, e)], params,
+                                   d_f)
 
     # S5 h: fibre_id chunk by chunk
     skel_q, skel_k = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)]
@@ -804,24 +776,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
                   "touches_tip": touches_tip}
 
     # S10 tables, as analysis._tables
-    has_tip_void = np.zeros(nf, bool)
-    if tip_fibre.size:
-        np.logical_or.at(has_tip_void, tip_fibre, tip_touched)
-    fibre_tab = {
-        "length": np.array([f.length for f in fibres]) * h,
-        "diameter": np.array([f.diameter for f in fibres]) * h,
-        "aspect_ratio": np.array([f.aspect_ratio for f in fibres]),
-        "volume": np.array([f.voxels for f in fibres], float) * h ** 3,
-        "fragment_aspect_ratio": np.array([f.fragment_aspect_ratio for f in fibres]),
-        "fragments": np.array([f.fragments for f in fibres], int),
-        "has_tip_void": has_tip_void,
-        "direction": index_to_physical(np.array([f.direction for f in fibres]).reshape(-1, 3),
-                                       axes),
-    }
-    seg_p = [p for f in fibres if f.voxels > 0 for p, _ in f.segments]
-    seg_l = [length for f in fibres if f.voxels > 0 for _, length in f.segments]
-    segments = {"direction": index_to_physical(np.array(seg_p).reshape(-1, 3), axes),
-                "length": np.array(seg_l, float) * h}
+    fibre_tab, segments = analysis.fibre_tables(fibres, tip_fibre, tip_touched, h, axes)
     tables = {"phase_voxels": phase_voxels, "voxel_volume": h ** 3, "voids": comp_table,
               "fibres": fibre_tab, "segments": segments,
               "tips": {"count": int(tip_fibre.size), "valid": int(tip_valid.sum()),
