@@ -33,6 +33,12 @@ Choices:
   "Exception ignored", the signal is sent again, to act where it can propagate.
   Python runs the handler between bytecodes: a signal that arrives inside a long compiled call
   (a factorisation, a gmsh mesh) acts when that call returns.
+* Compiled extension modules are initialised with signals held (:class:`_HeldExtensionFinder`,
+  active with the handlers): the initialisation of a nanobind module (dolfinx 0.9's ``cpp``)
+  calls Python (``enum``) from C++ code that may not throw, so an :class:`Interrupted` raised
+  there ends the process in ``std::terminate`` (SIGABRT, no clean-up: seen in about one
+  SIGINT in twenty-five during ``import dolfinx`` on Debian 13). Held, the signal acts as soon
+  as the module's initialisation returns, in Python.
 * gmsh 4.8 sets SIGINT to its default action when imported and restores the handler it found
   then at every ``gmsh.finalize()``: ``fenicsvoid run`` imports it without that reset
   (:func:`import_gmsh`). gmsh 4.13 (Debian 13) sets SIGINT to its default action from
@@ -55,6 +61,7 @@ Choices:
 """
 
 import contextlib
+import importlib.machinery
 import json
 import os
 import re
@@ -148,12 +155,47 @@ def import_gmsh():
         signal.signal = real
 
 
+class _HeldExtensionLoader(importlib.machinery.ExtensionFileLoader):
+    """An extension module's loader that holds SIGINT/SIGTERM while its C code runs."""
+
+    def create_module(self, spec):
+        with uninterrupted():
+            return super().create_module(spec)
+
+    def exec_module(self, module):
+        with uninterrupted():
+            super().exec_module(module)
+
+
+class _HeldExtensionFinder:
+    """A meta-path finder, placed before the path finder, that gives extension modules the
+    loader :class:`_HeldExtensionLoader` (every other module: the path finder's own spec)."""
+
+    @staticmethod
+    def find_spec(fullname, path=None, target=None):
+        spec = importlib.machinery.PathFinder.find_spec(fullname, path, target)
+        if spec is not None and type(spec.loader) is importlib.machinery.ExtensionFileLoader:
+            spec.loader = _HeldExtensionLoader(spec.loader.name, spec.loader.path)
+        return spec
+
+
+def _install_finder():
+    """Put :class:`_HeldExtensionFinder` before the path finder; returns whether it did."""
+    if _HeldExtensionFinder in sys.meta_path:
+        return False
+    where = next((i for i, f in enumerate(sys.meta_path)
+                  if f is importlib.machinery.PathFinder), len(sys.meta_path))
+    sys.meta_path.insert(where, _HeldExtensionFinder)
+    return True
+
+
 @contextlib.contextmanager
 def handle_signals():
     """Turn SIGINT and SIGTERM into :class:`Interrupted` inside the block.
 
-    The previous handlers are restored at the end. Outside the main thread (where Python
-    cannot install handlers) the block runs unchanged.
+    Compiled extension modules imported inside the block are initialised with the signals held
+    (module docstring). The previous handlers are restored at the end. Outside the main thread
+    (where Python cannot install handlers) the block runs unchanged.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -174,6 +216,7 @@ def handle_signals():
     for s in _SIGNALS:
         signal.signal(s, _on_signal)
     sys.unraisablehook = unraisable
+    finder = _install_finder()
     _state.update(installed=_state["installed"] + 1, received=None, pending=None)
     try:
         yield
@@ -181,6 +224,9 @@ def handle_signals():
         for s, handler in previous.items():  # None: a handler not set from Python
             signal.signal(s, signal.SIG_DFL if handler is None else handler)
         sys.unraisablehook = previous_hook
+        if finder:
+            with contextlib.suppress(ValueError):
+                sys.meta_path.remove(_HeldExtensionFinder)
         _state["installed"] -= 1
 
 

@@ -12,6 +12,8 @@ gets its own ``TMPDIR``, so whatever it puts in "the system temporary folder" is
 """
 
 import gc
+import importlib.machinery
+import importlib.util
 import json
 import os
 import re
@@ -463,3 +465,39 @@ def test_sigterm_to_mpirun_leaves_nothing_behind(tmp_path):
     # mpirun's own status is 1; the line comes from rank 0 unless rank 0 was killed waiting
     # for the other rank in a collective (that rank removed the folder: scratch.py)
     assert returncode != 0 and not any("Traceback" in e for e in err), err
+
+
+def _unimported_extension():
+    """A standard-library extension module this process has not imported (it is imported here)."""
+    for name in ("xxlimited", "xxlimited_35", "_xxtestfuzz", "_lsprof", "_curses_panel", "_dbm",
+                 "_testbuffer", "_zoneinfo", "_bz2", "_lzma"):
+        spec = None if name in sys.modules else importlib.util.find_spec(name)
+        if spec is not None and isinstance(spec.loader, importlib.machinery.ExtensionFileLoader):
+            return name
+    raise AssertionError("no unimported standard extension module found")
+
+
+def test_a_signal_while_an_extension_module_initialises_acts_once_it_returns(monkeypatch):
+    # a nanobind module's initialisation calls Python from C++ that may not throw: an exception
+    # raised there ends the process in std::terminate, with no clean-up (scratch.py); held, the
+    # signal acts once the initialisation has returned
+    name = _unimported_extension()
+    real, seen = importlib.machinery.ExtensionFileLoader.create_module, []
+
+    def create_module(self, spec):
+        signal.raise_signal(signal.SIGINT)  # runs the Python handler before returning
+        seen.append("after the signal")
+        module = real(self, spec)
+        seen.append("initialised")
+        return module
+
+    monkeypatch.setattr(importlib.machinery.ExtensionFileLoader, "create_module", create_module)
+    with scratch.handle_signals():
+        with pytest.raises(scratch.Interrupted) as caught:
+            importlib.import_module(name)
+        assert scratch.signal_received() == signal.SIGINT
+    assert caught.value.signum == signal.SIGINT and seen == ["after the signal", "initialised"]
+    assert name not in sys.modules  # the import failed cleanly, in Python
+    assert scratch._HeldExtensionFinder not in sys.meta_path  # only while the handlers are in
+    monkeypatch.undo()
+    importlib.import_module(name)  # and nothing of it is left half-done
