@@ -20,7 +20,8 @@ Choices the spec leaves open (spec 03 §6 A4, A5, A13):
   blur makes one; a synthetic blurred render has none, and such a pair stays one fibre
   with ``"grey"`` (two with the distance transform), which is why it is not the default.
 * **Frangi** (``skimage.filters.frangi(black_ridges=False)``, scales ``frangi_sigmas``) on the
-  component's bounding box with a margin of 3·max σ; the response inside the component is
+  component's bounding box with a margin of 3·max σ, evaluated inside the component only
+  (:func:`fenicsvoid.microct.vesselness.frangi_at`, the same values); the response there is
   thresholded by Otsu; the vessels are skeletonised (S5 c, 3-D Lee thinning,
   :func:`fenicsvoid.compat.skeletonize_3d`).
 * **Segments** (S5 d): skeleton voxels with more than two 26-neighbours are branch voxels; they
@@ -350,7 +351,9 @@ def straight_segments(points, *, tol=1.0, min_points=3, midpoints=False):
 
 def _frangi_fragments(mask, grey, params, d_f):
     """S5 a–d on one cluster crop: intensity, Frangi, Otsu, skeleton, segments."""
-    from skimage.filters import frangi, threshold_otsu
+    from skimage.filters import threshold_otsu
+
+    from fenicsvoid.microct.vesselness import frangi_at
 
     margin = int(math.ceil(3 * max(params.frangi_sigmas)))
     pad = np.pad(mask, margin)
@@ -360,11 +363,10 @@ def _frangi_fragments(mask, grey, params, d_f):
         intensity = np.where(pad, (g - lo) / (hi - lo) if hi > lo else 1.0, 0.0)
     else:
         intensity = ndimage.distance_transform_edt(pad)
-    resp = frangi(intensity, sigmas=params.frangi_sigmas, black_ridges=False)
-    inside = resp[pad]
+    inside = frangi_at(intensity, pad, params.frangi_sigmas)
     vessels = pad.copy()
     if inside.size and np.ptp(inside) > 0:
-        vessels &= resp > threshold_otsu(inside)
+        vessels[pad] = inside > threshold_otsu(inside)
     skel = compat.skeletonize_3d(vessels)
     segs = split_at_branches(skel, min_branch=params.min_branch)
     return [s - margin for s in segs]
