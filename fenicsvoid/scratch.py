@@ -168,8 +168,11 @@ class _HeldExtensionLoader(importlib.machinery.ExtensionFileLoader):
 
 
 class _HeldExtensionFinder:
-    """A meta-path finder, placed before the path finder, that gives extension modules the
-    loader :class:`_HeldExtensionLoader` (every other module: the path finder's own spec)."""
+    """A meta-path finder placed before the path finder.
+
+    It gives extension modules the loader :class:`_HeldExtensionLoader`, every other module
+    the path finder's own spec.
+    """
 
     @staticmethod
     def find_spec(fullname, path=None, target=None):

@@ -103,7 +103,8 @@ def _tables(scene):
 
 
 PLACEHOLDER = {float: 1.0, int: 1, bool: True, str: "x", "vec3": [1.0, 0.0, 0.0],
-               "vector": [1.0], "vector_or_empty": [1.0], "mat3": [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+               "vector": [1.0], "vector_or_empty": [1.0],
+               "mat3": [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
                "str_or_mat3": [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
                "rows3": [[0.0, 0.0, 0.0]], "options": {"x_tol": 1.0}}
 """A TOML value of each kind, for a field whose default is None (its numbers get mutated)."""

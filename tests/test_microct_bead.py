@@ -5,11 +5,11 @@ numpy-only tests run on every rank with fixed seeds; each rank writes its stores
 subfolder of rank 0's temporary folder. The test on a dask cluster runs on rank 0 only.
 """
 
-from mpi4py import MPI
-
 import dataclasses
 import math
 from pathlib import Path
+
+from mpi4py import MPI
 
 import numpy as np
 import pytest

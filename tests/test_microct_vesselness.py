@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""Frangi's vesselness at masked voxels (vesselness.py) against scikit-image's whole-image filter."""
+"""Frangi's vesselness at masked voxels (vesselness.py) against scikit-image's whole filter."""
 
 import numpy as np
 import pytest

@@ -88,7 +88,7 @@ class FibreSolverTable:
     n = 0.2) 107 s against 11–27 s for one cold torque-free solve, i.e. a fraction of any
     shear-thinning orbit (tens of such solves). In 3D the rungs are tip-refined 3D meshes
     (several times the run's DOFs each): set ``true`` to pay for it.
-        """
+    """
 
     dimension: int = 0
     domain_factor: float = field(0.0, unit="a")

@@ -146,7 +146,8 @@ def fibre_tables(fibres, tip_fibre, tip_touched, h, axes):
 
     Args:
         fibres: list of :class:`~fenicsvoid.microct.features.Fibre`.
-        tip_fibre: fibre index of each tip; tip_touched: whether a void touches it.
+        tip_fibre: fibre index of each tip.
+        tip_touched: whether a void touches each tip.
         h: voxel size, m.
         axes: array-axes mapping.
 

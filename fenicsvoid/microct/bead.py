@@ -655,7 +655,7 @@ class BeadTables:
 
 
 def _fibre_candidates(params, rng, n, draw_lo, draw_hi, keep_lo, keep_hi):
-    """n candidate fibres in the draw box, those whose axis meets the keep box."""
+    """Draw ``n`` candidate fibres in the draw box; keep those whose axis meets the keep box."""
     c = rng.uniform(draw_lo, draw_hi, (n, 3))
     L = _draw_aspect_ratios(params, n, rng) * params.fibre_diameter
     p = _draw_directions(params, c, rng)

@@ -50,9 +50,10 @@ class MicroctVolumeTable:
     folder of TIFF slices, an HDF5 file (``.h5``/``.hdf5``; ``dataset`` names the dataset when
     it holds several 3-D ones), a zarr store (a ``*.zarr`` folder, e.g. from ``fenicsvoid
     convert``; ``dataset`` names the array of a group), or raw binary with ``shape`` and
-    ``dtype``; empty means "use ``[synthetic]``". ``content = "labels"`` reads a volume already segmented (0 matrix,
-    1 fibre, 2 void). ``roi_size = 0`` analyses the whole volume as one ROI; otherwise one cube
-    of that side per ``roi_corners`` entry (array indices), named I, II, III, ...
+    ``dtype``; empty means "use ``[synthetic]``". ``content = "labels"`` reads a volume already
+    segmented (0 matrix, 1 fibre, 2 void). ``roi_size = 0`` analyses the whole volume as one
+    ROI; otherwise one cube of that side per ``roi_corners`` entry (array indices), named I,
+    II, III, ...
     """
 
     path: str = ""
@@ -162,7 +163,7 @@ the threshold of ``engine = "auto"``."""
 
 @dataclasses.dataclass(frozen=True)
 class MicroctComputeTable:
-    """``[compute]`` of the microct scene: where the pipeline runs (:mod:`fenicsvoid.microct.compute`).
+    """``[compute]`` of the microct scene: where the pipeline runs (:mod:`~.microct.compute`).
 
     ``engine`` is one of :data:`ENGINES`. With dask: ``scheduler`` the address of a running
     dask scheduler (``"tcp://host:port"``: a cluster from dask-jobqueue or dask-mpi runs the

@@ -29,6 +29,7 @@ Choices:
 import contextlib
 import dataclasses
 import os
+import sys
 
 import numpy as np
 
@@ -126,7 +127,7 @@ class Engine:
             if self.progress:
                 from dask.diagnostics import ProgressBar
 
-                ctx = ProgressBar(minimum=1.0)
+                ctx = ProgressBar(minimum=1.0, dt=_interval())
                 _say(label)
             with ctx:
                 return dask.compute(*collections, scheduler="synchronous")
@@ -135,7 +136,7 @@ class Engine:
             import distributed
 
             _say(label)
-            distributed.progress(futures)
+            distributed.progress(futures, interval=f"{_interval()}s")
         return tuple(self.client.gather(futures))
 
     def store(self, darr, path, *, label=""):
@@ -161,8 +162,16 @@ class Engine:
             import distributed
 
             _say(label)
-            distributed.progress(futures)
+            distributed.progress(futures, interval=f"{_interval()}s")
         return self.client.gather(futures)
+
+
+def _interval():
+    """Seconds between progress-bar updates: 0.1 on a terminal, 10 into a file or a pipe.
+
+    A log then holds a line of bars per 10 s, not ten per second.
+    """
+    return 0.1 if sys.stdout.isatty() else 10.0
 
 
 def _say(label):

@@ -709,53 +709,78 @@ def tip_regions(labels, fibre_set, *, params=None):
         :class:`Tips`.
     """
     params = params or PipelineParameters()
-    shape = np.array(labels.shape)
+    shape = labels.shape
     fid = fibre_set.fibre_id
-    r = params.tip_radius
-    ri = int(math.ceil(r))
     fib, pts, whole, valid, voxels = [], [], [], [], []
-    mask = np.zeros(labels.shape, bool)
+    mask = np.zeros(shape, bool)
     for k, f in enumerate(fibre_set.fibres):
         if f.voxels == 0:
             continue
         if f.fragment_aspect_ratio < params.aspect_ratio_min:
-            idx = np.flatnonzero(fid == k + 1) if f.bbox is None else _bbox_voxels(fid, f, k)
-            lo, hi = f.bbox[:, 0], f.bbox[:, 1]
-            ok = bool(np.all(lo >= params.border) and np.all(hi <= shape - 1 - params.border))
-            fib.append(k), pts.append(np.full(3, np.nan)), whole.append(True)
+            tips = [(np.full(3, np.nan), True, *whole_tip(k, f.bbox, fid, params, shape))]
+        else:
+            tips = [(e, False, *end_tip(k, e, fid, labels, params, shape)) for e in f.ends]
+        for point, is_whole, ok, idx in tips:
+            fib.append(k), pts.append(point), whole.append(is_whole)
             valid.append(ok), voxels.append(idx)
-            if ok:
-                mask.ravel()[idx] = True
-            continue
-        for e in f.ends:
-            q = np.rint(e).astype(int)
-            ok = bool(np.all(q >= params.border) and np.all(q <= shape - 1 - params.border))
-            lo = np.maximum(q - ri, 0)
-            hi = np.minimum(q + ri + 1, shape)
-            sl = tuple(slice(a, b) for a, b in zip(lo, hi, strict=True))
-            grid = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(lo, hi, strict=True)],
-                                        indexing="ij"), axis=-1)
-            ball = np.sum((grid - e) ** 2, axis=-1) <= r * r
-            if params.tip_region == "fibre":
-                sel = ball & (fid[sl] == k + 1)
-            elif params.tip_region == "phase":
-                sel = ball & (labels[sl] == 1)
-            else:
-                sel = ball
-            idx = np.ravel_multi_index(tuple(grid[sel].T), labels.shape)
-            fib.append(k), pts.append(e), whole.append(False), valid.append(ok)
-            voxels.append(idx)
             if ok:
                 mask.ravel()[idx] = True
     return Tips(np.array(fib, int), np.array(pts, float).reshape(-1, 3), np.array(whole, bool),
                 np.array(valid, bool), voxels, mask)
 
 
-def _bbox_voxels(fid, fibre, k):
-    lo, hi = fibre.bbox[:, 0], fibre.bbox[:, 1] + 1
-    sl = tuple(slice(a, b) for a, b in zip(lo, hi, strict=True))
+def _inside_border(lo, hi, params, shape):
+    """The border rule of S7: indices lo…hi at least ``border`` from every face."""
+    return bool(np.all(np.asarray(lo) >= params.border)
+                and np.all(np.asarray(hi) <= np.asarray(shape) - 1 - params.border))
+
+
+def whole_tip(k, bbox, fid, params, shape, origin=(0, 0, 0)):
+    """S7 for a fibre that is one tip as a whole: ``(valid, flat indices of its voxels)``.
+
+    Args:
+        k: fibre index (0-based; ``fid`` holds k + 1).
+        bbox: (3, 2) inclusive index box of the fibre's voxels.
+        fid: ``fibre_id`` of the volume, or of a region of it starting at ``origin`` that holds
+            the box.
+        params: pipeline parameters.
+        shape: the whole volume's shape.
+        origin: index of ``fid[0, 0, 0]`` in the volume.
+    """
+    lo, hi = bbox[:, 0], bbox[:, 1] + 1
+    origin = np.asarray(origin)
+    sl = tuple(slice(int(a), int(b)) for a, b in zip(lo - origin, hi - origin, strict=True))
     local = np.argwhere(fid[sl] == k + 1) + lo
-    return np.ravel_multi_index(tuple(local.T), fid.shape)
+    return (_inside_border(bbox[:, 0], bbox[:, 1], params, shape),
+            np.ravel_multi_index(tuple(local.T), tuple(shape)))
+
+
+def end_tip(k, end, fid, labels, params, shape, origin=(0, 0, 0)):
+    """S7 tip region of fibre ``k``'s end point ``end``: ``(valid, flat indices)``.
+
+    The voxels within ``tip_radius`` of the end of the fibre (``tip_region = "fibre"``), of the
+    fibre phase (``"phase"``) or all of them (``"ball"``). ``fid`` and ``labels`` are the
+    volume's, or a region of it starting at ``origin`` that holds the ball (``labels`` is read
+    for ``"phase"`` only); ``shape`` is the whole volume's.
+    """
+    shape, origin = np.asarray(shape), np.asarray(origin)
+    r = params.tip_radius
+    ri = int(math.ceil(r))
+    q = np.rint(end).astype(int)
+    lo = np.maximum(q - ri, 0)
+    hi = np.minimum(q + ri + 1, shape)
+    sl = tuple(slice(int(a), int(b)) for a, b in zip(lo - origin, hi - origin, strict=True))
+    grid = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(lo, hi, strict=True)],
+                                indexing="ij"), axis=-1)
+    ball = np.sum((grid - end) ** 2, axis=-1) <= r * r
+    if params.tip_region == "fibre":
+        sel = ball & (fid[sl] == k + 1)
+    elif params.tip_region == "phase":
+        sel = ball & (labels[sl] == 1)
+    else:
+        sel = ball
+    return (_inside_border(q, q, params, shape),
+            np.ravel_multi_index(tuple(grid[sel].T), tuple(shape)))
 
 
 def dilate(mask, gap):

@@ -590,7 +590,7 @@ def _hdf5_header(path, dataset):
 
 
 def _zarr_arrays(group, prefix=""):
-    """name → array of every array in a zarr group and its subgroups (zarr 2 and 3)."""
+    """Name → array of every array in a zarr group and its subgroups (zarr 2 and 3)."""
     out = {prefix + name: array for name, array in group.arrays()}
     for name, sub in group.groups():
         out.update(_zarr_arrays(sub, f"{prefix}{name}/"))

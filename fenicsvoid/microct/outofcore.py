@@ -235,30 +235,12 @@ def _tips_task(args):
     out = []
     for k, whole, ends, bbox in items:
         if whole:
-            blo, bhi = bbox[:, 0], bbox[:, 1] + 1
-            local = np.argwhere(fid[_slices(blo - lo, bhi - lo)] == k + 1) + blo
-            ok = bool(np.all(blo >= params.border)
-                      and np.all(bbox[:, 1] <= shape - 1 - params.border))
-            out.append((k, np.full(3, np.nan), True, ok,
-                        np.ravel_multi_index(tuple(local.T), tuple(shape))))
+            out.append((k, np.full(3, np.nan), True,
+                        *features.whole_tip(k, bbox, fid, params, shape, lo)))
             continue
         for e in ends:
-            q = np.rint(e).astype(int)
-            ok = bool(np.all(q >= params.border) and np.all(q <= shape - 1 - params.border))
-            blo = np.maximum(q - ri, 0)
-            bhi = np.minimum(q + ri + 1, shape)
-            sl = _slices(blo - lo, bhi - lo)
-            grid = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(blo, bhi, strict=True)],
-                                        indexing="ij"), axis=-1)
-            ball = np.sum((grid - e) ** 2, axis=-1) <= r * r
-            if params.tip_region == "fibre":
-                sel = ball & (fid[sl] == k + 1)
-            elif params.tip_region == "phase":
-                sel = ball & (lab[sl] == 1)
-            else:
-                sel = ball
-            out.append((k, np.asarray(e, float), False, ok,
-                        np.ravel_multi_index(tuple(grid[sel].T), tuple(shape))))
+            out.append((k, np.asarray(e, float), False,
+                        *features.end_tip(k, e, fid, lab, params, shape, lo)))
     return out
 
 
@@ -436,8 +418,11 @@ def _faces_chunk(vl_halo, labels_halo, chunk, shape, n_void):
 
 
 def _structure_halo(sigma, rho):
-    """Halo of the structure tensor: both Gaussians' reach (scipy truncates at 4σ) and the
-    gradient's voxel, as the in-memory slabs (:func:`metrics.structure_tensor_orientation`)."""
+    """Halo of the structure tensor: both Gaussians' reach and the gradient's voxel.
+
+    scipy truncates a Gaussian at 4σ; as the in-memory slabs
+    (:func:`metrics.structure_tensor_orientation`).
+    """
     return int(math.ceil(4.0 * (sigma + rho))) + 2
 
 
@@ -468,9 +453,12 @@ def _structure_labels_chunk(lab, chunk, shape, sigma, rho):
 # ----------------------------------------------------------------------------- the pipeline
 
 def storage_chunk(side, *, most=32):
-    """The zarr chunk side of an intermediate store: the largest divisor of the pipeline's
-    chunk side ``side`` that is at most ``most`` (so that no two pipeline chunks write one
-    zarr chunk, and a crop or a halo decodes little beyond itself)."""
+    """The zarr chunk side of an intermediate store.
+
+    The largest divisor of the pipeline's chunk side ``side`` that is at most ``most``, so
+    that no two pipeline chunks write one zarr chunk, and a crop or a halo decodes little
+    beyond itself.
+    """
     side = int(side)
     for k in range(-(-side // most), side + 1):
         if side % k == 0:

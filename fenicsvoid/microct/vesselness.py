@@ -56,7 +56,8 @@ def _gaussian_derivatives():
 def _eigenvalues(elements, mask):
     """Eigenvalues (3, n) at the masked voxels, each column sorted by magnitude."""
     h = np.empty((int(mask.sum()), 3, 3), elements[0].dtype)
-    for (row, col), e in zip(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), elements):
+    for (row, col), e in zip(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), elements,
+                             strict=True):
         h[:, row, col] = h[:, col, row] = e[mask]
     eig = np.linalg.eigvalsh(h)[..., ::-1].T  # decreasing, as scikit-image
     return np.take_along_axis(eig, np.abs(eig).argsort(axis=0), axis=0)
