@@ -130,8 +130,13 @@ def signal_received():
 
 
 def check_interrupted():
-    """Raise :class:`Interrupted` if a signal came, even if a library swallowed it."""
-    if _state["received"] is not None:
+    """Raise :class:`Interrupted` if a signal came, even if a library swallowed it.
+
+    Only inside :func:`handle_signals`: a signal of an earlier block (an interrupted
+    ``fenicsvoid`` command in the same interpreter) does not stop a later run called from
+    Python, which has no handlers of ours.
+    """
+    if _state["installed"] and _state["received"] is not None:
         raise Interrupted(_state["received"])
 
 

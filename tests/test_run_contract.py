@@ -501,3 +501,20 @@ def test_a_signal_while_an_extension_module_initialises_acts_once_it_returns(mon
     assert scratch._HeldExtensionFinder not in sys.meta_path  # only while the handlers are in
     monkeypatch.undo()
     importlib.import_module(name)  # and nothing of it is left half-done
+
+
+def test_a_signal_of_an_earlier_command_does_not_stop_a_later_run(work, capsys, monkeypatch):
+    # an interrupted command leaves its signal on record (main reads it after the block); a
+    # run called from Python afterwards, without our handlers, is not refused for it (it was:
+    # every later run_case in the interpreter failed on rank 0 while writing its results)
+    def interrupted(args):
+        signal.raise_signal(signal.SIGINT)
+
+    with monkeypatch.context() as patch:
+        patch.setattr(cli, "_dispatch", interrupted)
+        assert cli.main(["run", CASE_ARG]) == 130
+    assert scratch.signal_received() == signal.SIGINT
+    doc = cli.run_case(cli.load_case(CASE_ARG), Path("later"), COMM)
+    assert doc["scene"] == "orientation"
+    if COMM.rank == 0:
+        assert _results("later") == sorted([output.MARKER, "history.csv", "summary.json"])
