@@ -22,14 +22,17 @@ Choices:
 * The client is dask's default while the engine is open (a dask computation anywhere in
   the pipeline runs on it); closing the engine restores the previous scheduler.
 * Progress: with a client, :func:`distributed.progress` (a text bar on the console, one tick
-  per task); without, :class:`dask.diagnostics.ProgressBar`. ``progress = false`` silences
-  both.
+  per task); without, :class:`dask.diagnostics.ProgressBar`. When the console is not a
+  terminal (a log file, a pipe), a line every 10 s instead of a bar redrawn ten times a
+  second; the bars' own update interval stays short (dask's waits for its next tick to
+  finish, so a long interval delays every step). ``progress = false`` silences both.
 """
 
 import contextlib
 import dataclasses
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -127,16 +130,14 @@ class Engine:
             if self.progress:
                 from dask.diagnostics import ProgressBar
 
-                ctx = ProgressBar(minimum=1.0, dt=_interval())
+                ctx = ProgressBar(minimum=1.0, dt=0.1, out=_console())
                 _say(label)
             with ctx:
                 return dask.compute(*collections, scheduler="synchronous")
         futures = self.client.compute(list(collections))
         if self.progress:
-            import distributed
-
             _say(label)
-            distributed.progress(futures, interval=f"{_interval()}s")
+            _follow(futures, label)
         return tuple(self.client.gather(futures))
 
     def store(self, darr, path, *, label=""):
@@ -159,19 +160,58 @@ class Engine:
             return list(self.compute(*tasks, label=label))
         futures = self.client.map(func, items, pure=False)
         if self.progress:
-            import distributed
-
             _say(label)
-            distributed.progress(futures, interval=f"{_interval()}s")
+            _follow(futures, label)
         return self.client.gather(futures)
 
 
-def _interval():
-    """Seconds between progress-bar updates: 0.1 on a terminal, 10 into a file or a pipe.
+_LOG_EVERY = 10.0
+"""Seconds between progress lines when the console is not a terminal (a file, a pipe)."""
 
-    A log then holds a line of bars per 10 s, not ten per second.
+
+class _Throttled:
+    """The console for :class:`dask.diagnostics.ProgressBar` when it is not a terminal.
+
+    The bar redraws itself ten times a second with carriage returns; into a log that is a
+    screenful of bars per second. Here it becomes one line every :data:`_LOG_EVERY` seconds
+    and the last one (100 %).
     """
-    return 0.1 if sys.stdout.isatty() else 10.0
+
+    def __init__(self, stream):
+        self.stream, self._last, self._done = stream, time.monotonic(), False
+
+    def write(self, text):
+        line = text.strip("\r\n ")
+        final = "100%" in line
+        if line and not self._done and (final or time.monotonic() - self._last >= _LOG_EVERY):
+            self._last, self._done = time.monotonic(), final
+            self.stream.write(line + "\n")
+            self.stream.flush()
+        return len(text)
+
+    def flush(self):
+        self.stream.flush()
+
+
+def _console():
+    return sys.stdout if sys.stdout.isatty() else _Throttled(sys.stdout)
+
+
+def _follow(futures, label):
+    """Wait for futures with progress: dask's bar on a terminal, a line per 10 s otherwise."""
+    import distributed
+
+    if sys.stdout.isatty():
+        distributed.progress(futures)
+        return
+    n, done, start = len(futures), 0, time.monotonic()
+    last = start
+    for _ in distributed.as_completed(futures):
+        done += 1
+        now = time.monotonic()
+        if now - last >= _LOG_EVERY and done < n:
+            last = now
+            print(f"fenicsvoid: {label}: {done}/{n} tasks, {now - start:.0f} s", flush=True)
 
 
 def _say(label):
