@@ -40,6 +40,7 @@ Usage: ``.venv/bin/python scripts/bench_microct.py [--sizes 128 250 500] [--out 
 
 import argparse
 import json
+import re
 import resource
 import time
 from pathlib import Path
@@ -257,6 +258,9 @@ def _machine_busy():
                                              "steal"))
 
 
+_PROGRESS_LINE = re.compile(r": \d+/\d+ tasks, \d+ s$")
+
+
 def _substeps(labels, wall):
     """Seconds between console lines (``--substeps``), each named after the line it starts at.
 
@@ -270,6 +274,8 @@ def _substeps(labels, wall):
             marks.append((t, "engine start"))
         elif name.startswith("done in"):
             marks.append((t, "exit"))
+        elif _PROGRESS_LINE.search(name):  # "LABEL: k/n tasks, t s" (a log's progress)
+            continue
         elif not name.startswith("microct on "):
             marks.append((t, name.removeprefix("microct ")))
     steps = {}
