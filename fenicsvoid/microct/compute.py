@@ -140,13 +140,26 @@ class Engine:
             _follow(futures, label)
         return tuple(self.client.gather(futures))
 
-    def store(self, darr, path, *, label=""):
-        """Write a dask array into a new zarr array at ``path`` and return it, lazily re-read."""
-        import dask.array as da
+    def store(self, darr, path, *, label="", zarr_chunks=None):
+        """Write a dask array into a new zarr array at ``path`` and return it, lazily re-read.
 
-        task = da.to_zarr(darr, str(path), compute=False, overwrite=False)
-        self.compute(task, label=label)
-        return da.from_zarr(str(path))
+        Args:
+            darr: the dask array.
+            path: the zarr array to create (refused if it exists).
+            label: the progress label.
+            zarr_chunks: the zarr array's chunks, each dividing the dask chunks (no two blocks
+                write one zarr chunk); default the dask chunks.
+
+        Returns:
+            The stored array, as a dask array of ``darr``'s chunks.
+        """
+        import dask.array as da
+        import zarr
+
+        chunks = zarr_chunks or tuple(int(c[0]) for c in darr.chunks)
+        z = zarr.open(str(path), mode="w-", shape=darr.shape, dtype=darr.dtype, chunks=chunks)
+        self.compute(da.store(darr, z, lock=False, compute=False), label=label)
+        return da.from_zarr(str(path), chunks=darr.chunks)
 
     def map(self, func, items, *, label=""):
         """``[func(item) for item in items]`` on the workers (in order)."""

@@ -755,6 +755,12 @@ def whole_tip(k, bbox, fid, params, shape, origin=(0, 0, 0)):
             np.ravel_multi_index(tuple(local.T), tuple(shape)))
 
 
+def tip_box(end, radius, shape):
+    """The index box ``(lo, hi)`` (hi exclusive) that holds the tip ball of an end point."""
+    q, ri = np.rint(end).astype(int), int(math.ceil(radius))
+    return np.maximum(q - ri, 0), np.minimum(q + ri + 1, np.asarray(shape))
+
+
 def end_tip(k, end, fid, labels, params, shape, origin=(0, 0, 0)):
     """S7 tip region of fibre ``k``'s end point ``end``: ``(valid, flat indices)``.
 
@@ -765,10 +771,8 @@ def end_tip(k, end, fid, labels, params, shape, origin=(0, 0, 0)):
     """
     shape, origin = np.asarray(shape), np.asarray(origin)
     r = params.tip_radius
-    ri = int(math.ceil(r))
     q = np.rint(end).astype(int)
-    lo = np.maximum(q - ri, 0)
-    hi = np.minimum(q + ri + 1, shape)
+    lo, hi = tip_box(end, r, shape)
     sl = tuple(slice(int(a), int(b)) for a, b in zip(lo - origin, hi - origin, strict=True))
     grid = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(lo, hi, strict=True)],
                                 indexing="ij"), axis=-1)

@@ -220,15 +220,13 @@ def _tips_task(args):
     """S7 tip regions of a batch of fibres (as :func:`features.tip_regions`, per fibre)."""
     fid_path, labels_path, items, params, shape = args
     shape = np.asarray(shape)
-    r = params.tip_radius
-    ri = int(math.ceil(r))
     los, his = [], []
     for _, whole, ends, bbox in items:
         if whole:
             los.append(bbox[:, 0]), his.append(bbox[:, 1] + 1)
         for e in ends:
-            q = np.rint(e).astype(int)
-            los.append(np.maximum(q - ri, 0)), his.append(np.minimum(q + ri + 1, shape))
+            blo, bhi = features.tip_box(e, params.tip_radius, shape)
+            los.append(blo), his.append(bhi)
     lo, hi = _union((np.array(los), np.array(his)))
     fid = _read(fid_path, lo, hi)
     lab = _read(labels_path, lo, hi) if params.tip_region == "phase" else None
@@ -314,7 +312,7 @@ def _map_halo(engine, func, paths, depth, chunks, args, label):
     decoding of a thin shell of small chunks, not of 26 whole neighbours.
     """
     shape = tuple(int(sum(c)) for c in chunks)
-    return engine.map(_Halo(func, tuple(str(p) for p in paths), int(depth), shape, args),
+    return engine.map(_Halo(func, tuple(map(str, paths)), int(depth), shape, args),
                       _chunk_slices(chunks), label=label)
 
 
@@ -330,7 +328,7 @@ class _Halo:
 
     def __call__(self, chunk):
         lo, hi, _ = _halo(chunk, self.depth, self.shape)
-        boxes = [None if p == "None" else _read(p, lo, hi) for p in self.paths]
+        boxes = [_read(p, lo, hi) for p in self.paths]
         return self.func(*boxes, chunk, *self.args)
 
 
@@ -472,13 +470,8 @@ def _storage(chunks):
 
 def _store(engine, darr, path, label):
     """:meth:`Engine.store` into zarr chunks of :func:`storage_chunk` (lazily re-read)."""
-    import dask.array as da
-    import zarr
-
-    z = zarr.open(str(path), mode="w-", shape=darr.shape, dtype=darr.dtype,
-                  chunks=_storage(c[0] for c in darr.chunks))
-    engine.compute(da.store(darr, z, lock=False, compute=False), label=label)
-    return da.from_zarr(str(path), chunks=darr.chunks)
+    return engine.store(darr, path, label=label,
+                        zarr_chunks=_storage(c[0] for c in darr.chunks))
 
 
 def _write_chunks(engine, path, shape, chunks, dtype, tasks, func, label):

@@ -26,6 +26,7 @@ The maximum over the scales is returned. The values equal scikit-image's at the 
 norm of the Hessian over the image, which equals max √Σλ² up to rounding.
 """
 
+import functools
 import inspect
 
 import numpy as np
@@ -46,6 +47,7 @@ def _hessian(image, sigma, gaussian_derivatives):
     return hessian_matrix(image, sigma=sigma, order="rc", mode="reflect", cval=0)
 
 
+@functools.lru_cache(maxsize=1)
 def _gaussian_derivatives():
     """Whether the installed scikit-image's Frangi uses Gaussian derivatives (≥ 0.20)."""
     from skimage.feature import hessian_matrix
@@ -53,12 +55,16 @@ def _gaussian_derivatives():
     return "use_gaussian_derivatives" in inspect.signature(hessian_matrix).parameters
 
 
-def _eigenvalues(elements, mask):
-    """Eigenvalues (3, n) at the masked voxels, each column sorted by magnitude."""
+def _eigenvalues(elements, mask, scale=1.0):
+    """Eigenvalues (3, n) of ``scale``·H at the masked voxels, each column sorted by magnitude.
+
+    The scale multiplies the masked entries only (the same products as scaling the whole
+    arrays first, as scikit-image 0.19 does).
+    """
     h = np.empty((int(mask.sum()), 3, 3), elements[0].dtype)
     for (row, col), e in zip(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)), elements,
                              strict=True):
-        h[:, row, col] = h[:, col, row] = e[mask]
+        h[:, row, col] = h[:, col, row] = e[mask] if scale == 1.0 else scale * e[mask]
     eig = np.linalg.eigvalsh(h)[..., ::-1].T  # decreasing, as scikit-image
     return np.take_along_axis(eig, np.abs(eig).argsort(axis=0), axis=0)
 
@@ -96,9 +102,10 @@ def frangi_at(image, mask, sigmas):
     if best.size == 0:
         return best
     gamma = None if modern else _GAMMA_LEGACY
+    dark = -image if modern else None  # ≥ 0.20 filters the negated image (bright ridges)
     for sigma in sigmas:
         if modern:
-            elements = _hessian(-image, sigma, True)
+            elements = _hessian(dark, sigma, True)
             if gamma is None:  # max √Σλ² = max Frobenius norm, over the whole image
                 frob = sum(e * e * (1 if k in (0, 3, 5) else 2) for k, e in enumerate(elements))
                 gamma = float(np.sqrt(frob.max())) / 2 or 1.0
@@ -112,8 +119,7 @@ def frangi_at(image, mask, sigmas):
             vals *= np.exp(-(r_b ** 2) / (2 * _BETA ** 2), dtype=image.dtype)
             vals *= 1.0 - np.exp(-(s ** 2) / (2 * gamma ** 2), dtype=image.dtype)
         else:
-            elements = [sigma ** 2 * e for e in _hessian(image, sigma, False)]
-            lam = _eigenvalues(elements, mask)
+            lam = _eigenvalues(_hessian(image, sigma, False), mask, sigma ** 2)
             l1, l2, l3 = lam
             r_a = np.divide(l2, np.where(l3 == 0, _TINY, l3)) ** 2
             blob = np.abs(l2 * l3) ** 0.5
