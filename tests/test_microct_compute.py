@@ -4,6 +4,7 @@
 import io
 
 import dask.array as da
+import pytest
 
 from fenicsvoid.microct import compute
 
@@ -35,3 +36,34 @@ def test_progress_of_the_synchronous_engine_into_a_log_ends_with_its_last_line(c
     # the label, then at most the final bar (dask shows none for a computation under 1 s)
     assert out[0] == "fenicsvoid: sum" and len(out) <= 2
     assert len(out) == 1 or "100%" in out[1]
+
+
+def test_workers_keep_the_allocator_reusing_memory():
+    """distributed's 64 kB trim threshold is raised, and an mmap threshold added (compute.py)."""
+    default = {"MALLOC_TRIM_THRESHOLD_": 65536, "OMP_NUM_THREADS": 1}
+    ours = {"MALLOC_TRIM_THRESHOLD_": 2 * 32 * 2 ** 20, "MALLOC_MMAP_THRESHOLD_": 32 * 2 ** 20,
+            "OMP_NUM_THREADS": 1}
+    assert compute.worker_environ(default, {}) == ours
+    # distributed's default left in the environment by an earlier nanny is not the user's
+    assert compute.worker_environ(default, {"MALLOC_TRIM_THRESHOLD_": "65536"}) == ours
+    # the user's own settings stay, from the configuration or the environment
+    mine = {"MALLOC_TRIM_THRESHOLD_": 10 ** 9, "MALLOC_MMAP_THRESHOLD_": 4096}
+    assert compute.worker_environ(mine, {}) == mine
+    env = compute.worker_environ(default, {"MALLOC_TRIM_THRESHOLD_": "123456789",
+                                           "MALLOC_MMAP_THRESHOLD_": "4096"})
+    assert (env["MALLOC_TRIM_THRESHOLD_"], env["MALLOC_MMAP_THRESHOLD_"]) == ("123456789",
+                                                                              "4096")
+    assert compute.worker_environ(None, {})["MALLOC_MMAP_THRESHOLD_"] == 32 * 2 ** 20
+
+
+@pytest.mark.skip_in_parallel
+def test_local_workers_start_with_the_allocator_settings():
+    import os
+
+    before = {k: os.environ.get(k) for k in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")}
+    for _ in range(2):  # the second cluster starts after the first's nannies changed os.environ
+        with compute.Engine(workers=2) as engine:
+            seen = engine.client.run(lambda: (os.environ.get("MALLOC_MMAP_THRESHOLD_"),
+                                              os.environ.get("MALLOC_TRIM_THRESHOLD_")))
+        assert sorted(seen.values()) == [(str(32 * 2 ** 20), str(64 * 2 ** 20))] * 2
+        assert {k: os.environ.get(k) for k in before} == before

@@ -17,6 +17,14 @@ Choices:
   steps are Python loops holding the GIL) and ``memory_limit`` bytes per worker (0 = 80 % of
   the physical memory shared among the workers). Their spill folder is inside the run's
   scratch, so nothing is left behind on any exit.
+* The local workers' allocator: distributed's nannies start workers with glibc's
+  ``MALLOC_TRIM_THRESHOLD_`` = 64 kB, and setting any allocator parameter turns off glibc's
+  sliding mmap threshold, so every allocation above 128 kB becomes a fresh mmap the kernel
+  zero-fills on first touch. The per-object steps allocate thousands of crops of a few MB:
+  at 512³ the two workers spent 113 s in the kernel against 25 s in one process, and each
+  task ran 1.5–2× slower than there. :func:`worker_environ` sets the mmap threshold to
+  32 MiB (glibc's own ceiling for the sliding threshold) and the trim threshold to 64 MiB
+  (twice that, as glibc keeps them) unless the user's dask configuration sets them.
 * ``workers = 1`` with ``threads_per_worker = 1``, or :class:`Engine` without a table, runs
   on dask's synchronous scheduler in this process (no cluster; the tests' reference).
 * The client is dask's default while the engine is open (a dask computation anywhere in
@@ -36,7 +44,7 @@ import time
 
 import numpy as np
 
-__all__ = ["Engine", "default_workers"]
+__all__ = ["Engine", "default_workers", "worker_environ"]
 
 
 def default_workers():
@@ -45,6 +53,61 @@ def default_workers():
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+_MMAP_THRESHOLD = 32 * 2 ** 20
+_TRIM_THRESHOLD = 2 * _MMAP_THRESHOLD
+_DISTRIBUTED_TRIM_DEFAULT = 65536
+
+
+def worker_environ(configured, environ=None):
+    """The environment a local worker starts with: ``configured`` with the allocator settings.
+
+    Args:
+        configured: dask's ``distributed.nanny.pre-spawn-environ`` (a mapping).
+        environ: this process's environment (default ``os.environ``), which distributed lets
+            override the configuration; its allocator variables count as the user's own
+            unless they hold distributed's default (which a nanny started earlier in this
+            process leaves behind).
+
+    Returns:
+        A new dict: ``MALLOC_MMAP_THRESHOLD_`` added if set nowhere, ``MALLOC_TRIM_THRESHOLD_``
+        set if absent or at distributed's default (module docstring); the rest kept.
+    """
+    environ = os.environ if environ is None else environ
+    env = {k: environ.get(k, v) for k, v in dict(configured or {}).items()}
+    env.setdefault("MALLOC_MMAP_THRESHOLD_",
+                   environ.get("MALLOC_MMAP_THRESHOLD_", _MMAP_THRESHOLD))
+    trim = environ.get("MALLOC_TRIM_THRESHOLD_", env.get("MALLOC_TRIM_THRESHOLD_"))
+    if trim is None or int(trim) == _DISTRIBUTED_TRIM_DEFAULT:
+        trim = _TRIM_THRESHOLD
+    env["MALLOC_TRIM_THRESHOLD_"] = trim
+    return env
+
+
+@contextlib.contextmanager
+def _worker_environ():
+    """Start local workers with :func:`worker_environ`.
+
+    Set in dask's configuration and, as distributed lets this process's environment override
+    it, in ``os.environ`` while they start (then restored); the nannies keep their copy for
+    restarts.
+    """
+    import dask
+
+    key = "distributed.nanny.pre-spawn-environ"
+    env = worker_environ(dask.config.get(key, {}))
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update({k: str(v) for k, v in env.items()})
+    try:
+        with dask.config.set({key: env}):
+            yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _physical_memory():
@@ -88,10 +151,11 @@ class Engine:
 
             n = self.n_workers
             limit = self.memory_limit or int(0.8 * _physical_memory() / n)
-            self._cluster = distributed.LocalCluster(
-                n_workers=n, threads_per_worker=int(self.threads_per_worker),
-                processes=True, memory_limit=int(limit), dashboard_address=":0",
-                local_directory=self.local_directory, silence_logs=40)
+            with _worker_environ():
+                self._cluster = distributed.LocalCluster(
+                    n_workers=n, threads_per_worker=int(self.threads_per_worker),
+                    processes=True, memory_limit=int(limit), dashboard_address=":0",
+                    local_directory=self.local_directory, silence_logs=40)
             self.client = distributed.Client(self._cluster)
         return self
 

@@ -622,8 +622,51 @@ def _segments(skeleton, params, d_f):
     return straight_segments(skeleton, tol=params.straight_tol)
 
 
+def fibres_of_components(component, fibre, n_components):
+    """Which components hold the skeleton voxels of one fibre only, and which of several.
+
+    Args:
+        component: (n,) component label (> 0) of each skeleton voxel.
+        fibre: (n,) fibre index (1-based) of each voxel (the largest where several coincide).
+        n_components: the largest component label.
+
+    Returns:
+        ``(single, multi)``: an int32 lookup ``single[c]`` = the one fibre of component ``c``
+        (0 where it has none or several; ``single[0]`` = 0), and the sorted labels of the
+        components with several.
+    """
+    component = np.asarray(component, np.int64)
+    fibre = np.asarray(fibre, np.int64)
+    lo = np.full(n_components + 1, np.iinfo(np.int64).max)
+    hi = np.zeros(n_components + 1, np.int64)
+    np.minimum.at(lo, component, fibre)
+    np.maximum.at(hi, component, fibre)
+    single = np.where((hi > 0) & (lo == hi), hi, 0).astype(np.int32)
+    single[0] = 0
+    return single, np.flatnonzero((hi > 0) & (lo != hi))
+
+
+def nearest_skeleton_fibre(mask, skel):
+    """The fibre index of the nearest skeleton voxel of the component ``mask`` (S5 h).
+
+    Args:
+        mask: bool crop of the component.
+        skel: int crop of the fibre index at skeleton voxels (0 elsewhere).
+
+    Returns:
+        int array of the crop's shape (meaningful inside ``mask``).
+    """
+    s = np.where(mask, skel, 0)
+    _, idx = ndimage.distance_transform_edt(s == 0, return_indices=True)
+    return s[tuple(idx)]
+
+
 def assign_fibre_voxels(comp, fibres, slices):
     """Give every voxel of a component to its nearest skeleton voxel's fibre (S5 h).
+
+    A component whose skeleton voxels belong to one fibre is that fibre whole; a component
+    shared by several fibres is split by the nearest skeleton voxel (Euclidean distance
+    transform of its box).
 
     Args:
         comp: int32 component labels (P, M, N).
@@ -640,16 +683,13 @@ def assign_fibre_voxels(comp, fibres, slices):
         q = q[np.all((q >= 0) & (q < shape), axis=1)]
         q = q[comp[tuple(q.T)] > 0]
         skel[tuple(q.T)] = k
-    fibre_id = np.zeros(comp.shape, np.int32)
-    for c, sl in enumerate(slices, start=1):
-        if sl is None:
-            continue
+    at = np.nonzero(skel)
+    single, multi = fibres_of_components(comp[at], skel[at], len(slices))
+    fibre_id = single[comp]
+    for c in multi:
+        sl = slices[c - 1]
         mask = comp[sl] == c
-        s = np.where(mask, skel[sl], 0)
-        if not s.any():
-            continue
-        _, idx = ndimage.distance_transform_edt(s == 0, return_indices=True)
-        nearest = s[tuple(idx)]
+        nearest = nearest_skeleton_fibre(mask, skel[sl])
         out = fibre_id[sl]
         out[mask] = nearest[mask]
     return fibre_id

@@ -257,8 +257,10 @@ def _mc_task(args):
 def _assign_chunk(args):
     """S5 h on one chunk: each component voxel to its nearest skeleton voxel's fibre.
 
-    The components that meet the chunk are solved on their whole boxes (as in
-    :func:`features.assign_fibre_voxels`); only the chunk's part is returned.
+    As :func:`features.assign_fibre_voxels`: a component whose skeleton voxels all belong to
+    one fibre is that fibre; the others are solved on their whole boxes (the components'
+    skeletons lie inside their boxes, so the union of the boxes that meet the chunk holds
+    them all). Only the chunk's part is returned.
     """
     comp_path, skel_path, box_path, bounds, chunk, shape = args
     boxes = np.load(box_path, mmap_mode="r")
@@ -272,26 +274,37 @@ def _assign_chunk(args):
     lo = np.minimum(box_lo[meet].min(axis=0), clo)
     hi = np.maximum(box_hi[meet].max(axis=0), chi)
     comp = _read(comp_path, lo, hi)
-    skel = np.zeros(comp.shape, np.int32)
     rows = _load_buckets(skel_path, lo, hi, bounds)
     q, k = rows[:, :3] - lo, rows[:, 3].astype(np.int32)
-    keep = comp[tuple(q.T)] > 0
-    q, k = q[keep], k[keep]
-    # features.assign_fibre_voxels writes fibres in order: the last (largest) index wins
-    np.maximum.at(skel, tuple(q.T), k)
-    region = np.zeros(comp.shape, np.int32)
-    for c in meet + 1:
+    c_of = comp[tuple(q.T)]
+    keep = c_of > 0
+    q, k, c_of = q[keep], k[keep], c_of[keep]
+    # one row per voxel, the largest fibre index (as the in-memory skeleton's last write)
+    order = np.lexsort((k, np.ravel_multi_index(tuple(q.T), comp.shape)))
+    lin = np.ravel_multi_index(tuple(q[order].T), comp.shape)
+    last = order[np.r_[lin[1:] != lin[:-1], True]] if len(lin) else order
+    q, k, c_of = q[last], k[last], c_of[last]
+    single, multi = features.fibres_of_components(c_of, k, len(boxes))
+    inner = comp[_slices(clo - lo, chi - lo)]
+    out[...] = single[inner]
+    meet_multi = np.intersect1d(meet + 1, multi)
+    if not meet_multi.size:
+        return chunk, out
+    skel = np.zeros(comp.shape, np.int32)
+    skel[tuple(q.T)] = k
+    for c in meet_multi:
         blo, bhi = np.asarray(box_lo[c - 1]) - lo, np.asarray(box_hi[c - 1]) - lo
         sl = _slices(blo, bhi)
-        mask = comp[sl] == c
-        s = np.where(mask, skel[sl], 0)
-        if not s.any():
+        nearest = features.nearest_skeleton_fibre(comp[sl] == c, skel[sl])
+        # the chunk's part of the box
+        olo, ohi = np.maximum(blo, clo - lo), np.minimum(bhi, chi - lo)
+        if np.any(olo >= ohi):
             continue
-        _, idx = ndimage.distance_transform_edt(s == 0, return_indices=True)
-        nearest = s[tuple(idx)]
-        sub = region[sl]
-        sub[mask] = nearest[mask]
-    return chunk, region[_slices(clo - lo, chi - lo)]
+        part = _slices(olo - blo, ohi - blo)
+        mask = comp[_slices(olo, ohi)] == c
+        sub = out[_slices(olo - (clo - lo), ohi - (clo - lo))]
+        sub[mask] = nearest[part][mask]
+    return chunk, out
 
 
 def _halo(chunk, depth, shape):
