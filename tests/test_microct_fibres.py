@@ -374,3 +374,80 @@ def test_spectral_split_orientation_of_a_bead_matches_the_truth():
     assert np.abs(a - ref).max() < 0.02
     with pytest.raises(ValueError, match="segment_split"):
         PipelineParameters(segment_split="kmeans")
+
+
+@pytest.mark.parametrize("gap", [1, 2, 3])
+def test_dilation_by_the_box_is_the_iterated_cube(gap):
+    from scipy import ndimage
+
+    rng = np.random.default_rng(gap)
+    for shape in ((1, 6, 7), (9, 5, 11), (23, 17, 30)):
+        mask = rng.random(shape) < 0.03
+        mask[0, 0, 0] = mask[-1, -1, -1] = True  # corners: nothing wraps or leaks
+        want = ndimage.binary_dilation(mask, structure=np.ones((3, 3, 3), bool),
+                                       iterations=gap)
+        assert np.array_equal(features.dilate(mask, gap), want)
+
+
+def test_a_shared_component_goes_to_the_nearest_skeleton_voxel():
+    """S5 h: two crossing fibres in one component; one lone fibre whole to itself."""
+    lab = np.zeros((30, 30, 40), np.uint8)
+    lab[10:14, 5:25, 18:22] = 1   # along y
+    lab[10:14, 13:17, 2:38] = 1   # along x, crossing it
+    lab[22:26, 3:27, 5:9] = 1     # apart
+    comp, _ = features.label_components(lab == 1, connectivity=26)
+    from scipy import ndimage
+
+    slices = ndimage.find_objects(comp)
+    y = np.column_stack([np.full(20, 11.5), np.arange(5, 25), np.full(20, 19.5)])
+    x = np.column_stack([np.full(36, 11.5), np.full(36, 14.5), np.arange(2, 38)])
+    lone = np.column_stack([np.full(24, 23.5), np.arange(3, 27), np.full(24, 6.5)])
+    from types import SimpleNamespace
+
+    fibres = [SimpleNamespace(skeleton=s) for s in (y, x, lone)]  # S5 h reads the skeleton
+    fid = features.assign_fibre_voxels(comp, fibres, slices)
+    assert set(np.unique(fid[comp == comp[23, 10, 6]])) == {3}
+    # brute force: the nearest rounded skeleton voxel (the later fibre where both coincide)
+    skel = {}
+    for k, s in enumerate((y, x), start=1):
+        for q in np.rint(s).astype(int):
+            if comp[tuple(q)] > 0:
+                skel[tuple(q)] = k
+    pts = np.array(list(skel))
+    ks = np.array(list(skel.values()))
+    vox = np.argwhere(comp == comp[11, 14, 3])
+    d = ((vox[:, None, :] - pts[None, :, :]) ** 2).sum(-1)
+    best = d.min(axis=1)
+    got = fid[tuple(vox.T)]
+    # the fibre given is one whose skeleton voxel is at the least distance
+    assert all(best[i] == d[i][ks == got[i]].min() for i in range(len(vox)))
+    assert np.count_nonzero(got == 1) > 200 and np.count_nonzero(got == 2) > 400
+
+
+def test_skeleton_segments_are_the_labelled_pieces_between_branch_voxels():
+    """split_at_branches on the skeleton's voxels equals the dense definition (ndimage)."""
+    from scipy import ndimage
+
+    cube = np.ones((3, 3, 3), bool)
+
+    def dense(skel, min_branch):
+        count = ndimage.convolve(skel.astype(np.uint8), cube.astype(np.uint8),
+                                 mode="constant") - 1
+        lab, n = ndimage.label(skel & ~(skel & (count > 2)), structure=cube)
+        return [np.argwhere(lab == i) for i in range(1, n + 1)
+                if np.count_nonzero(lab == i) >= min_branch]
+
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        skel = rng.random(tuple(rng.integers(1, 13, 3))) < rng.uniform(0.01, 0.6)
+        for min_branch in (1, 3):
+            want = dense(skel, min_branch)
+            got = features.split_at_branches(skel, min_branch=min_branch)
+            assert len(got) == len(want)
+            assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+    # a Y: three arms meet at branch voxels; the arms are the segments
+    y = np.zeros((1, 21, 21), bool)
+    y[0, 10, :11] = True
+    y[0, 10 + np.arange(11), 10 + np.arange(11)] = True
+    y[0, 10 - np.arange(11), 10 + np.arange(11)] = True
+    assert len(features.split_at_branches(y)) == 3

@@ -182,3 +182,21 @@ def test_structure_tensor_in_the_physical_frame_and_pooled():
         analysis.PipelineParameters(structure_rho=-1.0)
     with pytest.raises(ValueError, match="mask"):
         metrics.structure_tensor_orientation(np.zeros((4, 4, 4)), np.zeros((4, 4, 5), bool))
+
+
+def test_marching_cubes_area_of_a_voxel_and_of_remembered_shapes():
+    # one voxel at level 0.5: the octahedron with vertices at ±h/2 on the axes, area √3 h²
+    h = 2.0e-6
+    assert metrics.marching_cubes_area(np.ones((1, 1, 1), bool), spacing=h) == pytest.approx(
+        math.sqrt(3) * h * h, rel=1e-12)
+    # random small crops: the same number as computing the mesh, remembered or fresh
+    rng = np.random.default_rng(3)
+    for shape in ((2, 1, 1), (3, 4, 2), (5, 5, 5), (4, 4, 8)):  # the last is not remembered
+        for _ in range(5):
+            m = rng.random(shape) < 0.6
+            first = metrics.marching_cubes_area(m, spacing=h)
+            assert first == metrics._area(m, h) == metrics.marching_cubes_area(m, spacing=h)
+    # the spacing is part of what is remembered
+    m = np.ones((1, 1, 2), bool)
+    assert metrics.marching_cubes_area(m, spacing=2 * h) == pytest.approx(
+        4 * metrics.marching_cubes_area(m, spacing=h), rel=1e-12)

@@ -140,12 +140,25 @@ def axis_points(coords):
     return c[None] + steps[:, None] * p[None]
 
 
-def _neighbour_count(skel):
-    return ndimage.convolve(skel.astype(np.uint8), _CUBE.astype(np.uint8), mode="constant") - 1
+_STEPS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
+                   if (a, b, c) != (0, 0, 0)])
+"""The 26 neighbour offsets."""
+
+
+def _neighbours(lin, steps):
+    """(n, 26) positions in the sorted ``lin`` of each voxel's neighbours, and which exist."""
+    nb = lin[:, None] + steps[None, :]
+    pos = np.minimum(np.searchsorted(lin, nb), len(lin) - 1)
+    return pos, lin[pos] == nb
 
 
 def split_at_branches(skel, *, min_branch=3):
     """Split a skeleton into segments at branch voxels (S5 d).
+
+    A branch voxel has more than two of its 26 neighbours in the skeleton; the segments are
+    the 26-connected pieces of the rest, numbered by their first voxel in C order, each in C
+    order (as ``ndimage.label`` numbers them). Computed on the skeleton's voxels, not on the
+    crop: a cluster's skeleton is a few hundred voxels in a box of millions.
 
     Args:
         skel: boolean skeleton (P, M, N).
@@ -154,20 +167,33 @@ def split_at_branches(skel, *, min_branch=3):
     Returns:
         list of int arrays (n_i, 3) of voxel indices, one per segment.
     """
-    skel = np.asarray(skel, bool)
-    if not skel.any():
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
+    pts = np.argwhere(np.asarray(skel, bool))
+    if not len(pts):
         return []
-    branch = skel & (_neighbour_count(skel) > 2)
-    lab, n = ndimage.label(skel & ~branch, structure=_CUBE)
-    out = []
-    if n:
-        order = np.argsort(lab.ravel(), kind="stable")
-        counts = np.bincount(lab.ravel(), minlength=n + 1)
-        coords = np.column_stack(np.unravel_index(order[counts[0]:], lab.shape))
-        for piece in np.split(coords, np.cumsum(counts[1:])[:-1]):
-            if len(piece) >= min_branch:
-                out.append(piece)
-    return out
+    dims = np.array(pts.max(axis=0)) + 3  # padded by one: a neighbour never wraps
+    lin = np.ravel_multi_index(tuple((pts + 1).T), dims)  # sorted (C order)
+    steps = np.ravel_multi_index(tuple((_STEPS + 1).T), dims) - np.ravel_multi_index(
+        (1, 1, 1), dims)
+    _, hit = _neighbours(lin, steps)
+    rest = np.flatnonzero(hit.sum(axis=1) <= 2)
+    if not rest.size:
+        return []
+    pos, hit = _neighbours(lin[rest], steps)
+    graph = sparse.coo_matrix((np.ones(int(hit.sum()), np.int8),
+                               (np.repeat(np.arange(rest.size), hit.sum(axis=1)), pos[hit])),
+                              shape=(rest.size, rest.size))
+    n, lab = csgraph.connected_components(graph, directed=False)
+    first = np.full(n, rest.size)
+    np.minimum.at(first, lab, np.arange(rest.size))
+    rank = np.empty(n, np.int64)
+    rank[np.argsort(first)] = np.arange(n)
+    lab = rank[lab]
+    order = np.argsort(lab, kind="stable")
+    pieces = np.split(pts[rest][order], np.cumsum(np.bincount(lab, minlength=n))[:-1])
+    return [p for p in pieces if len(p) >= min_branch]
 
 
 @dataclasses.dataclass
@@ -646,27 +672,62 @@ def fibres_of_components(component, fibre, n_components):
     return single, np.flatnonzero((hi > 0) & (lo != hi))
 
 
-def nearest_skeleton_fibre(mask, skel):
-    """The fibre index of the nearest skeleton voxel of the component ``mask`` (S5 h).
+def skeleton_by_component(points, fibre, component):
+    """The skeleton voxels of the shared components, grouped by component (S5 h).
 
     Args:
-        mask: bool crop of the component.
-        skel: int crop of the fibre index at skeleton voxels (0 elsewhere).
+        points: (n, 3) int global voxel coordinates of the skeleton, one row per voxel.
+        fibre: (n,) its fibre index (1-based).
+        component: (n,) its component label (> 0).
 
     Returns:
-        int array of the crop's shape (meaningful inside ``mask``).
+        ``(rows, offsets)``: int64 rows (x, y, z, fibre) of the components holding several
+        fibres, by component and within one in C order of the volume, and ``offsets`` with
+        the rows of component ``c`` at ``rows[offsets[c]:offsets[c + 1]]`` (empty for the
+        others); ``len(offsets)`` = the largest label + 2.
     """
-    s = np.where(mask, skel, 0)
-    _, idx = ndimage.distance_transform_edt(s == 0, return_indices=True)
-    return s[tuple(idx)]
+    points = np.asarray(points, np.int64).reshape(-1, 3)
+    fibre = np.asarray(fibre, np.int64).reshape(-1)
+    component = np.asarray(component, np.int64).reshape(-1)
+    n_comp = int(component.max()) if component.size else 0
+    _, multi = fibres_of_components(component, fibre, n_comp)
+    shared = np.zeros(n_comp + 1, bool)
+    shared[multi] = True
+    keep = shared[component]
+    points, fibre, component = points[keep], fibre[keep], component[keep]
+    order = np.lexsort((points[:, 2], points[:, 1], points[:, 0], component))
+    rows = np.column_stack([points[order], fibre[order]])
+    offsets = np.searchsorted(component[order], np.arange(n_comp + 2))
+    return rows, offsets
+
+
+def nearest_skeleton_fibre(voxels, skeleton):
+    """The fibre of the nearest skeleton voxel of each voxel of a shared component (S5 h).
+
+    A k-d tree of the component's skeleton voxels (in the order of
+    :func:`skeleton_by_component`, so that ties go the same way wherever the component is
+    solved, whole or chunk by chunk), queried at the voxels: the cost goes with the voxels,
+    not with the component's bounding box (a cluster of crossing fibres fills 0.2–1 % of it).
+
+    Args:
+        voxels: (m, 3) int global coordinates.
+        skeleton: (n, 4) rows (x, y, z, fibre) of the component, n ≥ 1.
+
+    Returns:
+        (m,) int32 fibre indices.
+    """
+    skeleton = np.asarray(skeleton)
+    tree = cKDTree(skeleton[:, :3].astype(float))
+    _, j = tree.query(np.asarray(voxels, float).reshape(-1, 3))
+    return skeleton[j, 3].astype(np.int32)
 
 
 def assign_fibre_voxels(comp, fibres, slices):
     """Give every voxel of a component to its nearest skeleton voxel's fibre (S5 h).
 
     A component whose skeleton voxels belong to one fibre is that fibre whole; a component
-    shared by several fibres is split by the nearest skeleton voxel (Euclidean distance
-    transform of its box).
+    shared by several fibres is split by the nearest skeleton voxel
+    (:func:`nearest_skeleton_fibre`).
 
     Args:
         comp: int32 component labels (P, M, N).
@@ -684,14 +745,15 @@ def assign_fibre_voxels(comp, fibres, slices):
         q = q[comp[tuple(q.T)] > 0]
         skel[tuple(q.T)] = k
     at = np.nonzero(skel)
-    single, multi = fibres_of_components(comp[at], skel[at], len(slices))
+    single, _ = fibres_of_components(comp[at], skel[at], len(slices))
     fibre_id = single[comp]
-    for c in multi:
+    rows, offsets = skeleton_by_component(np.column_stack(at), skel[at], comp[at])
+    for c in np.flatnonzero(np.diff(offsets)):
         sl = slices[c - 1]
-        mask = comp[sl] == c
-        nearest = nearest_skeleton_fibre(mask, skel[sl])
+        local = np.argwhere(comp[sl] == c)
+        voxels = local + np.array([x.start for x in sl])
         out = fibre_id[sl]
-        out[mask] = nearest[mask]
+        out[tuple(local.T)] = nearest_skeleton_fibre(voxels, rows[offsets[c]:offsets[c + 1]])
     return fibre_id
 
 
@@ -828,8 +890,18 @@ def end_tip(k, end, fid, labels, params, shape, origin=(0, 0, 0)):
 
 
 def dilate(mask, gap):
-    """Dilation by ``gap`` steps of the 3×3×3 cube (26-neighbourhood)."""
-    return ndimage.binary_dilation(mask, structure=_CUBE, iterations=int(gap))
+    """Dilation by ``gap`` steps of the 3×3×3 cube (26-neighbourhood), ``gap`` ≥ 1.
+
+    ``gap`` steps of the cube are one step of the (2·gap + 1)³ box, which separates into a
+    running maximum along each axis (outside the array is empty): the same voxels as
+    ``ndimage.binary_dilation(mask, _CUBE, iterations=gap)`` in a few passes of linear cost
+    (3× faster at gap 1 and more at larger gaps).
+    """
+    out = np.asarray(mask, bool).view(np.uint8)
+    for axis in range(out.ndim):
+        out = ndimage.maximum_filter1d(out, 2 * int(gap) + 1, axis=axis, mode="constant",
+                                       cval=0)
+    return out.view(bool)
 
 
 @dataclasses.dataclass

@@ -26,6 +26,7 @@ Choices the spec leaves open:
   one bin.
 """
 
+import functools
 import math
 import warnings
 
@@ -112,8 +113,16 @@ def sphericity(volume, area):
     return np.cbrt(36.0 * math.pi * volume ** 2) / area
 
 
+_MC_MEMO_VOXELS = 125
+"""Crops of at most this many voxels have their area remembered (:func:`marching_cubes_area`)."""
+
+
 def marching_cubes_area(mask, *, spacing=1.0):
     """Surface area of a binary object by marching cubes at level 0.5 on a zero-padded crop.
+
+    Most voids are a few voxels and their shapes repeat (at 256³ of a bead, 9428 of 9838
+    voids fit in 125 voxels, in 2052 distinct shapes): the area of a small crop is computed
+    once per shape and spacing and remembered (the same number, without the mesh).
 
     Args:
         mask: boolean (P, M, N).
@@ -122,12 +131,25 @@ def marching_cubes_area(mask, *, spacing=1.0):
     Returns:
         Area, m².
     """
+    h = check_spacing(spacing)
+    mask = np.asarray(mask, bool)
+    if mask.size <= _MC_MEMO_VOXELS:
+        return _small_area(mask.shape, np.packbits(mask, axis=None).tobytes(), h)
+    return _area(mask, h)
+
+
+def _area(mask, h):
     from skimage import measure
 
-    h = check_spacing(spacing)
     padded = np.pad(np.asarray(mask, np.float32), 1)
     verts, faces, _, _ = measure.marching_cubes(padded, level=0.5, spacing=(h, h, h))
     return float(measure.mesh_surface_area(verts, faces))
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _small_area(shape, bits, h):
+    mask = np.unpackbits(np.frombuffer(bits, np.uint8), count=math.prod(shape))
+    return _area(mask.reshape(shape).astype(bool), h)
 
 
 def component_table(label_image, *, spacing, marching_cubes=False):

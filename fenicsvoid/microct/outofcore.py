@@ -254,56 +254,58 @@ def _mc_task(args):
 
 # ----------------------------------------------------------------------------- per-chunk tasks
 
+def _skeleton_chunk(args):
+    """The skeleton voxels of one chunk with their component (S5 h, first pass).
+
+    One row per voxel with the largest fibre index where several fibres meet (as the
+    in-memory skeleton's last write), only voxels of a component (label > 0).
+    """
+    comp_path, skel_path, bounds, chunk = args
+    clo = np.array([s.start for s in chunk])
+    chi = np.array([s.stop for s in chunk])
+    rows = _load_buckets(skel_path, clo, chi, bounds)
+    if not len(rows):
+        return np.zeros((0, 5), np.int64)
+    comp = _read(comp_path, clo, chi)
+    q, k = rows[:, :3], rows[:, 3]
+    c_of = comp[tuple((q - clo).T)].astype(np.int64)
+    keep = c_of > 0
+    q, k, c_of = q[keep], k[keep], c_of[keep]
+    order = np.lexsort((k, np.ravel_multi_index(tuple(q.T), [int(b[-1]) for b in bounds])))
+    lin = np.ravel_multi_index(tuple(q[order].T), [int(b[-1]) for b in bounds])
+    last = order[np.r_[lin[1:] != lin[:-1], True]] if len(lin) else order
+    return np.column_stack([q[last], k[last], c_of[last]])
+
+
 def _assign_chunk(args):
     """S5 h on one chunk: each component voxel to its nearest skeleton voxel's fibre.
 
-    As :func:`features.assign_fibre_voxels`: a component whose skeleton voxels all belong to
-    one fibre is that fibre; the others are solved on their whole boxes (the components'
-    skeletons lie inside their boxes, so the union of the boxes that meet the chunk holds
-    them all). Only the chunk's part is returned.
+    As :func:`features.assign_fibre_voxels`: the components of one fibre from the lookup
+    ``single``, the shared ones by :func:`features.nearest_skeleton_fibre` at the chunk's
+    voxels, against the component's whole skeleton (``rows``/``offsets`` of
+    :func:`features.skeleton_by_component`).
     """
-    comp_path, skel_path, box_path, bounds, chunk, shape = args
-    boxes = np.load(box_path, mmap_mode="r")
-    box_lo, box_hi = boxes[:, :3], boxes[:, 3:]
+    comp_path, lut_path, chunk = args
     clo = np.array([s.start for s in chunk])
     chi = np.array([s.stop for s in chunk])
-    out = np.zeros(tuple(chi - clo), np.int32)
-    meet = np.flatnonzero(np.all(box_lo < chi, axis=1) & np.all(box_hi > clo, axis=1))
-    if not meet.size:
+    comp = _read(comp_path, clo, chi)
+    single = np.load(lut_path + "_single.npy", mmap_mode="r")
+    offsets = np.load(lut_path + "_offsets.npy", mmap_mode="r")
+    out = np.asarray(single[comp.ravel()], np.int32).reshape(comp.shape)
+    shared = np.asarray(offsets[1:] > offsets[:-1])[comp]
+    if not shared.any():
         return chunk, out
-    lo = np.minimum(box_lo[meet].min(axis=0), clo)
-    hi = np.maximum(box_hi[meet].max(axis=0), chi)
-    comp = _read(comp_path, lo, hi)
-    rows = _load_buckets(skel_path, lo, hi, bounds)
-    q, k = rows[:, :3] - lo, rows[:, 3].astype(np.int32)
-    c_of = comp[tuple(q.T)]
-    keep = c_of > 0
-    q, k, c_of = q[keep], k[keep], c_of[keep]
-    # one row per voxel, the largest fibre index (as the in-memory skeleton's last write)
-    order = np.lexsort((k, np.ravel_multi_index(tuple(q.T), comp.shape)))
-    lin = np.ravel_multi_index(tuple(q[order].T), comp.shape)
-    last = order[np.r_[lin[1:] != lin[:-1], True]] if len(lin) else order
-    q, k, c_of = q[last], k[last], c_of[last]
-    single, multi = features.fibres_of_components(c_of, k, len(boxes))
-    inner = comp[_slices(clo - lo, chi - lo)]
-    out[...] = single[inner]
-    meet_multi = np.intersect1d(meet + 1, multi)
-    if not meet_multi.size:
-        return chunk, out
-    skel = np.zeros(comp.shape, np.int32)
-    skel[tuple(q.T)] = k
-    for c in meet_multi:
-        blo, bhi = np.asarray(box_lo[c - 1]) - lo, np.asarray(box_hi[c - 1]) - lo
-        sl = _slices(blo, bhi)
-        nearest = features.nearest_skeleton_fibre(comp[sl] == c, skel[sl])
-        # the chunk's part of the box
-        olo, ohi = np.maximum(blo, clo - lo), np.minimum(bhi, chi - lo)
-        if np.any(olo >= ohi):
-            continue
-        part = _slices(olo - blo, ohi - blo)
-        mask = comp[_slices(olo, ohi)] == c
-        sub = out[_slices(olo - (clo - lo), ohi - (clo - lo))]
-        sub[mask] = nearest[part][mask]
+    rows = np.load(lut_path + "_rows.npy", mmap_mode="r")
+    local = np.argwhere(shared)
+    labels = comp[shared]
+    order = np.argsort(labels, kind="stable")  # C order kept within a component
+    local, labels = local[order], labels[order]
+    starts = np.flatnonzero(np.r_[True, labels[1:] != labels[:-1]])
+    for a, b in zip(starts, np.r_[starts[1:], len(labels)], strict=True):
+        c = int(labels[a])
+        fid = features.nearest_skeleton_fibre(local[a:b] + clo,
+                                              np.asarray(rows[offsets[c]:offsets[c + 1]]))
+        out[tuple(local[a:b].T)] = fid
     return chunk, out
 
 
@@ -646,18 +648,19 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         skel_q.append(q), skel_k.append(np.full(len(q), k))
     skel_path = _save_buckets(os.path.join(str(scratch), "skeleton.npy"), np.vstack(skel_q),
                               np.concatenate(skel_k), bounds)
-    all_lo = np.array([[s.start for s in sl] for sl in slices if sl is not None], int)
-    all_hi = np.array([[s.stop for s in sl] for sl in slices if sl is not None], int)
-    present = np.array([sl is not None for sl in slices], bool)
-    # boxes indexed by component label - 1 (absent labels get an empty box)
-    box_all_lo = np.zeros((n, 3), int)
-    box_all_hi = np.zeros((n, 3), int)
-    box_all_lo[present], box_all_hi[present] = all_lo.reshape(-1, 3), all_hi.reshape(-1, 3)
-    box_path = os.path.join(str(scratch), "component_boxes.npy")
-    np.save(box_path, np.hstack([box_all_lo, box_all_hi]))
+    met = engine.map(_skeleton_chunk, [(store["fibre_component"], skel_path, bounds, ch)
+                                       for ch in tasks_chunks], label="S5 skeleton components")
+    met = np.vstack(met) if met else np.zeros((0, 5), np.int64)
+    single, _ = features.fibres_of_components(met[:, 4], met[:, 3], n)
+    rows, offsets = features.skeleton_by_component(met[:, :3], met[:, 3], met[:, 4])
+    offsets = np.concatenate([offsets, np.full(n + 2 - len(offsets), offsets[-1])])
+    lut_path = os.path.join(str(scratch), "skeleton_components")
+    for name, arr in (("single", single), ("offsets", offsets), ("rows", rows)):
+        np.save(f"{lut_path}_{name}.npy", arr)
+    del met, rows
     _write_chunks(engine, store["fibre_id"], shape, chunks, np.int32,
-                  [(store["fibre_component"], skel_path, box_path, bounds, ch, shape)
-                   for ch in tasks_chunks], _assign_chunk, "S5 fibre voxels")
+                  [(store["fibre_component"], lut_path, ch) for ch in tasks_chunks],
+                  _assign_chunk, "S5 fibre voxels")
 
     # S6: each fibre's volume, fragment aspect ratio and box (boxes from per-chunk extremes)
     nf = len(fibres)
