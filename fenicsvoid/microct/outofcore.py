@@ -38,11 +38,11 @@ indices of each tip region) — O(number of objects), not O(voxels).
 """
 
 import dataclasses
+import functools
 import math
 import os
 
 import numpy as np
-from scipy import ndimage
 
 from fenicsvoid.microct import analysis, blockwise, features, maps, metrics
 from fenicsvoid.microct.io import check_spacing, index_to_physical, parse_axes
@@ -347,19 +347,31 @@ class _Halo:
         return self.func(*boxes, chunk, *self.args)
 
 
-def _contacts_chunk(vlab, fid, tips, chunk, tip_rows_path, bounds, shape, gap, n_void):
+def _lookup(path, block):
+    """``table[block]`` with the table of a .npy file (memory-mapped)."""
+    return np.asarray(np.load(path, mmap_mode="r")[block.ravel()]).reshape(block.shape)
+
+
+def _present(labels):
+    """The labels > 0 among ``labels``, sorted (a chunk's share of a per-object table)."""
+    u = np.unique(labels)
+    return u[u > 0]
+
+
+def _contacts_chunk(vlab, fid, tips, chunk, tip_rows_path, bounds, shape, gap):
     """S8 on one chunk: void labels near the analysed fibres and the valid tips; tips near voids.
 
-    Dilation by ``gap`` steps of the 3×3×3 cube needs a halo of ``gap`` voxels (the blocks
-    carry it); outside the volume the masks are empty (scipy's ``border_value = 0``).
+    Each as the labels concerned (not a table over every void: the chunks' results together
+    are then as large as the voids, not as voids × chunks). Dilation by ``gap`` steps of the
+    3×3×3 cube needs a halo of ``gap`` voxels (the blocks carry it); outside the volume the
+    masks are empty (scipy's ``border_value = 0``).
     """
     _, _, inner = _halo(chunk, gap, shape)
     v = vlab[inner]
     near_fibre = features.dilate(fid > 0, gap)[inner]
     near_tip = features.dilate(tips > 0, gap)[inner]
     near_void = features.dilate(vlab > 0, gap)[inner]
-    t_fibre = np.bincount(v[near_fibre], minlength=n_void + 1)[1:] > 0
-    t_tip = np.bincount(v[near_tip], minlength=n_void + 1)[1:] > 0
+    t_fibre, t_tip = (_present(v[near]) for near in (near_fibre, near_tip))
     clo = np.array([s.start for s in chunk])
     chi = np.array([s.stop for s in chunk])
     rows = _load_buckets(tip_rows_path, clo, chi, bounds)
@@ -383,7 +395,7 @@ def _tip_mask_chunk(args):
     return chunk, out
 
 
-def _faces_chunk(vl_halo, labels_halo, chunk, shape, n_void):
+def _faces_chunk(vl_halo, labels_halo, chunk, shape):
     """Voxel faces, border contact, voxel-index sums and phase counts on one chunk.
 
     A face is counted by the chunk that holds the voxel on its low side (or, on the volume's
@@ -397,7 +409,7 @@ def _faces_chunk(vl_halo, labels_halo, chunk, shape, n_void):
     vl = vl_halo[tuple(slice(int(a), None) for a in clo - lo)]
     pad = [(1 if clo[a] == 0 else 0, 1 if chi[a] == shape[a] else 0) for a in range(3)]
     lab = np.pad(vl, pad)
-    faces = np.zeros(n_void + 1, np.int64)
+    pairs = []
     # the chunk's voxels inside the padded array
     start = np.array([p[0] for p in pad])
     stop = start + (chi - clo)
@@ -410,22 +422,23 @@ def _faces_chunk(vl_halo, labels_halo, chunk, shape, n_void):
         b_sel[axis] = slice(first.start + 1, first.stop + 1)
         a, b = lab[tuple(a_sel)], lab[tuple(b_sel)]
         diff = a != b
-        faces += np.bincount(a[diff].ravel(), minlength=n_void + 1)
-        faces += np.bincount(b[diff].ravel(), minlength=n_void + 1)
-    faces[0] = 0
+        pairs += [a[diff].ravel(), b[diff].ravel()]
+    ids, counts = np.unique(np.concatenate(pairs), return_counts=True)
+    faces = (ids[ids > 0], counts[ids > 0])
     own = vl[_slices(np.zeros(3, int), chi - clo)]
-    border = np.zeros(n_void + 1, bool)
+    border = []
     for axis in range(3):
         if clo[axis] == 0:
-            border[np.unique(np.take(own, 0, axis=axis))] = True
+            border.append(np.take(own, 0, axis=axis).ravel())
         if chi[axis] == shape[axis]:
-            border[np.unique(np.take(own, -1, axis=axis))] = True
+            border.append(np.take(own, -1, axis=axis).ravel())
+    border = _present(np.concatenate(border)) if border else np.zeros(0, own.dtype)
     flat = own.ravel()
     nz = np.flatnonzero(flat)
     where = np.unravel_index(nz, own.shape)
-    sums = np.zeros((n_void + 1, 3))
-    for a in range(3):
-        sums[:, a] = np.bincount(flat[nz], weights=where[a] + clo[a], minlength=n_void + 1)
+    ids, inverse = np.unique(flat[nz], return_inverse=True)
+    sums = (ids, np.column_stack([np.bincount(inverse, weights=where[a] + clo[a],
+                                              minlength=ids.size) for a in range(3)]))
     phases = np.bincount(labels_halo[inner].ravel(), minlength=3)[:3]
     return faces, border, sums, phases
 
@@ -442,20 +455,8 @@ def _structure_halo(sigma, rho):
 def _structure_chunk(lab, grey, chunk, shape, sigma, rho):
     """The structure-tensor orientation sum of one chunk (as the in-memory slabs)."""
     _, _, inner = _halo(chunk, _structure_halo(sigma, rho), shape)
-    m = lab[inner] == 1
-    if not m.any():
-        return np.zeros((3, 3)), 0
     image = grey if grey is not None else (lab == 1)
-    smooth = ndimage.gaussian_filter(image.astype(np.float32), sigma, mode="nearest")
-    grad = np.gradient(smooth)
-    S = np.empty((int(m.sum()), 3, 3))
-    for i in range(3):
-        for j in range(i, 3):
-            sij = ndimage.gaussian_filter(grad[i] * grad[j], rho, mode="nearest")
-            S[:, i, j] = S[:, j, i] = sij[inner][m]
-    _, vec = np.linalg.eigh(S)
-    p = vec[:, :, 0]
-    return p.T @ p, int(p.shape[0])
+    return metrics.structure_orientation_sum(image, lab[inner] == 1, inner, sigma, rho)
 
 
 def _structure_labels_chunk(lab, chunk, shape, sigma, rho):
@@ -724,30 +725,37 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         keep[0] = False
         remap = np.zeros(nv + 1, np.int32)
         remap[keep] = np.arange(1, keep.sum() + 1)
-        vlab = vlab.map_blocks(lambda b, r=remap: r[b], dtype=np.int32)
+        remap_path = os.path.join(str(scratch), "void_remap.npy")
+        np.save(remap_path, remap)  # read by each block, not copied into every task
+        vlab = vlab.map_blocks(functools.partial(_lookup, remap_path), dtype=np.int32)
         nv = int(keep.sum())
     vlab = _store(engine, vlab.astype(np.int32), store["void_label"], "S8 void components")
     vsizes, vslices = blockwise.objects(vlab, nv, compute=engine.compute)
     contacts = _map_halo(engine, _contacts_chunk,
                          [store["void_label"], store["fibre_id"], store["tips"]],
                          params.contact_gap, lab.chunks,
-                         (tip_path, bounds, shape, params.contact_gap, nv), "S8 contacts")
+                         (tip_path, bounds, shape, params.contact_gap), "S8 contacts")
     touches_fibre = np.zeros(nv, bool)
     touches_tip = np.zeros(nv, bool)
     tip_touched = np.zeros(len(rows), bool)
     for t_f, t_t, touched in contacts:
-        touches_fibre |= t_f
-        touches_tip |= t_t
+        touches_fibre[t_f - 1] = True
+        touches_tip[t_t - 1] = True
         tip_touched[touched[touched > 0] - 1] = True
     tip_touched &= tip_valid
     category = np.where(touches_tip, 1, np.where(touches_fibre, 2, 0))
 
     # S9: the void table (faces, border contact, centroids, phase counts), chunk by chunk
     parts = _map_halo(engine, _faces_chunk, [store["void_label"], store["labels"]], 1,
-                      lab.chunks, (shape, nv), "S9 void faces")
-    faces = sum(p[0] for p in parts)[1:]
-    border = np.logical_or.reduce([p[1] for p in parts])[1:]
-    sums = sum(p[2] for p in parts)[1:]
+                      lab.chunks, (shape,), "S9 void faces")
+    faces = np.zeros(nv + 1, np.int64)
+    border = np.zeros(nv + 1, bool)
+    sums = np.zeros((nv + 1, 3))
+    for (f_ids, f_counts), b_ids, (s_ids, s_vals), _ in parts:  # in chunk order
+        np.add.at(faces, f_ids, f_counts)
+        border[b_ids] = True
+        np.add.at(sums, s_ids, s_vals)
+    faces, border, sums = faces[1:], border[1:], sums[1:]
     phase_voxels = sum(p[3] for p in parts)
     voxels = np.asarray(vsizes[1:nv + 1], np.int64)
     centroid = sums / np.maximum(voxels, 1)[:, None] if nv else np.zeros((0, 3))
