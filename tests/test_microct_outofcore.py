@@ -124,3 +124,23 @@ def test_two_workers_equal_in_memory(bead, tmp_path):
         got = outofcore.characterise_chunked(da.from_array(bead.labels, chunks=32), spacing=H,
                                              scratch=tmp_path / "w", engine=engine)
     _assert_tables_equal(got.tables, ref.tables)
+
+
+def test_a_chunk_reports_only_the_voids_it_holds():
+    """S8/S9 per-chunk results grow with the chunk's voids, not with the volume's."""
+    shape = (16, 16, 64)
+    vl = np.zeros(shape, np.int32)
+    for j in range(30):  # 30 one-voxel voids along x, 2 of them in the first chunk
+        vl[8, 8, 2 * j + 1] = j + 1
+    labels = np.where(vl > 0, 2, 0).astype(np.uint8)
+    chunk = (slice(0, 16), slice(0, 16), slice(0, 4))
+    lo, hi, _ = outofcore._halo(chunk, 1, shape)
+    box = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi, strict=True))
+    (f_ids, f_counts), border, (s_ids, sums), phases = outofcore._faces_chunk(
+        vl[box], labels[box], chunk, shape)
+    np.testing.assert_array_equal(f_ids, [1, 2])
+    np.testing.assert_array_equal(f_counts, [6, 6])  # a lone voxel has six faces
+    np.testing.assert_array_equal(s_ids, [1, 2])
+    np.testing.assert_array_equal(sums, [[8, 8, 1], [8, 8, 3]])
+    assert border.size == 0  # x = 0 is matrix here
+    assert phases.tolist() == [16 * 16 * 4 - 2, 0, 2]

@@ -26,10 +26,13 @@ How (the in-memory pipeline is object-based, so is this one):
   fragments (skeleton points), never voxels.
 * **Per-chunk steps** (S5 h voxel assignment to the nearest skeleton voxel, S8 contact by
   dilation, the voxel-face areas, the phase counts, the structure tensor) read the chunk with
-  the halo the operation needs (the component boxes that meet the chunk for S5 h; ``contact_gap``
-  voxels for S8; one voxel for the faces; ``4(σ + ρ) + 2`` for the structure tensor), so each
-  voxel sees what it sees in the whole volume, and write only their own chunk (no two tasks
-  write one zarr chunk).
+  the halo the operation needs (none for S5 h, which first finds the component of every
+  skeleton voxel in a pass over the chunks, then gives a component of one fibre to that fibre
+  and splits a shared one by a k-d tree of its whole skeleton, queried at the chunk's voxels;
+  ``contact_gap`` voxels for S8; one voxel for the faces; ``4(σ + ρ) + 2`` for the structure
+  tensor), so each voxel sees what it sees in the whole volume, and write only their own
+  chunk (no two tasks write one zarr chunk). What a chunk returns is about the objects it
+  holds (their labels and partial sums), never a table over every object of the volume.
 * ``fibre_intensity = "grey"`` reads the grey volume's crop for each cluster.
 
 Memory: a task holds its chunk (or its batch's region) and a few int32 copies of it; the client
