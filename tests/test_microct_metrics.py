@@ -203,12 +203,14 @@ def test_marching_cubes_area_of_a_voxel_and_of_remembered_shapes():
 
 
 def test_smallest_eigenvector_against_lapack_and_at_multiple_eigenvalues():
+    """The structure tensor's fibre axis (orientation.eigen.fast_smallest_eigenvector)."""
+    from fenicsvoid.orientation.eigen import fast_smallest_eigenvector
+
     rng = np.random.default_rng(7)
     x = rng.normal(size=(5000, 3, 3))
     s = x @ x.transpose(0, 2, 1)
     s[:50] *= 1e-30  # tiny scales as well
-    entries = (s[:, 0, 0], s[:, 1, 1], s[:, 2, 2], s[:, 0, 1], s[:, 0, 2], s[:, 1, 2])
-    v = metrics.smallest_eigenvector(*entries)
+    v = fast_smallest_eigenvector(s)
     lam, vec = np.linalg.eigh(s)
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, atol=1e-14)
     # the same axis where λ_min is simple (sign free), so the same p pᵀ
@@ -218,9 +220,8 @@ def test_smallest_eigenvector_against_lapack_and_at_multiple_eigenvalues():
     # an eigenvector of λ_min always: S v = λ_min v
     res = np.einsum("nij,nj->ni", s, v) - lam[:, :1] * v
     assert np.all(np.linalg.norm(res, axis=1) <= 1e-9 * lam[:, 2])
-    # multiple eigenvalues: a vector of the eigenspace; zero and the identity: (1, 0, 0)
+    # multiple eigenvalues: a unit vector of the eigenspace of λ_min
     for d, space in (((1.0, 1.0, 2.0), (0, 1)), ((1.0, 2.0, 2.0), (0,)),
-                     ((3.0, 3.0, 3.0), (0,)), ((0.0, 0.0, 0.0), (0,))):
-        (u,) = metrics.smallest_eigenvector(*([np.array([c]) for c in d]
-                                              + [np.zeros(1)] * 3))
+                     ((3.0, 3.0, 3.0), (0, 1, 2)), ((0.0, 0.0, 0.0), (0, 1, 2))):
+        (u,) = fast_smallest_eigenvector(np.diag(d)[None])
         assert np.linalg.norm(u[list(space)]) == pytest.approx(1.0, abs=1e-12)

@@ -34,6 +34,7 @@ import numpy as np
 from scipy import ndimage, stats
 
 from fenicsvoid.microct.io import check_spacing
+from fenicsvoid.orientation.eigen import fast_smallest_eigenvector
 
 PHASES = {"matrix": 0, "fibre": 1, "void": 2}
 """Phase name → label (spec 03 §2)."""
@@ -275,8 +276,8 @@ def structure_orientation_sum(block, mask, inner, sigma, rho):
 
     The step that :func:`structure_tensor_orientation` makes per slab and the chunked
     pipeline per chunk: smoothing, gradient and integration on ``block`` (which holds the
-    halo), the fibre axis (:func:`smallest_eigenvector`) at the voxels of ``mask``, the part
-    ``block[inner]`` without the halo.
+    halo), the fibre axis (:func:`fenicsvoid.orientation.eigen.fast_smallest_eigenvector`, closed
+    form) at the voxels of ``mask``, the part ``block[inner]`` without the halo.
 
     Args:
         block: grey (or indicator) values with the halo.
@@ -294,61 +295,13 @@ def structure_orientation_sum(block, mask, inner, sigma, rho):
     smooth = ndimage.gaussian_filter(np.asarray(block).astype(np.float32), sigma,
                                      mode="nearest")
     grad = np.gradient(smooth)
-    s = {}
+    S = np.empty((int(m.sum()), 3, 3))
     for i in range(3):
         for j in range(i, 3):
             sij = ndimage.gaussian_filter(grad[i] * grad[j], rho, mode="nearest")
-            s[i, j] = sij[inner][m].astype(float)
-    p = smallest_eigenvector(s[0, 0], s[1, 1], s[2, 2], s[0, 1], s[0, 2], s[1, 2])
+            S[:, i, j] = S[:, j, i] = sij[inner][m]
+    p = fast_smallest_eigenvector(S)
     return p.T @ p, int(p.shape[0])
-
-
-def smallest_eigenvector(s00, s11, s22, s01, s02, s12):
-    """Unit eigenvectors (n, 3) of the smallest eigenvalue of symmetric 3×3 matrices.
-
-    Closed form: the eigenvalue by the trigonometric solution of the characteristic cubic
-    (Smith, Commun. ACM 4, 1961), the eigenvector as the largest cross product of two rows of
-    S − λI (each row is orthogonal to it). 2.7× faster than LAPACK's batched ``eigh`` on the
-    structure tensors of a bead, and p pᵀ agrees with it to 1e-14 where λ_min is simple;
-    where it is multiple any unit vector of its eigenspace is returned (as ``eigh`` does),
-    (1, 0, 0) for a multiple of the identity.
-
-    Args:
-        s00: (n,) entries S_00.
-        s11: S_11.
-        s22: S_22.
-        s01: S_01.
-        s02: S_02.
-        s12: S_12.
-
-    Returns:
-        (n, 3) float.
-    """
-    a00, a11, a22, a01, a02, a12 = (np.asarray(x, float).ravel()
-                                    for x in (s00, s11, s22, s01, s02, s12))
-    q = (a00 + a11 + a22) / 3.0
-    b00, b11, b22 = a00 - q, a11 - q, a22 - q
-    p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0
-    p = np.sqrt(p2)
-    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
-           + a02 * (a01 * a12 - b11 * a02))
-    den = 2.0 * p2 * p
-    r = np.divide(det, den, out=np.zeros_like(det), where=den > 0)
-    lam = q + 2.0 * p * np.cos(np.arccos(np.clip(r, -1.0, 1.0)) / 3.0 + 2.0 * math.pi / 3.0)
-    d0, d1, d2 = a00 - lam, a11 - lam, a22 - lam
-    # cross products of the rows (d0, a01, a02), (a01, d1, a12), (a02, a12, d2)
-    cands = [np.stack(c, axis=1) for c in (
-        (a01 * a12 - a02 * d1, a02 * a01 - d0 * a12, d0 * d1 - a01 * a01),
-        (a01 * d2 - a02 * a12, a02 * a02 - d0 * d2, d0 * a12 - a01 * a02),
-        (d1 * d2 - a12 * a12, a12 * a02 - a01 * d2, a01 * a12 - d1 * a02))]
-    norms = np.stack([(c * c).sum(axis=1) for c in cands], axis=1)
-    best = norms.argmax(axis=1)
-    v = np.choose(best[:, None], cands)
-    length = np.sqrt(norms[np.arange(best.size), best])
-    ok = length > 0
-    v[ok] /= length[ok, None]
-    v[~ok] = (1.0, 0.0, 0.0)
-    return v
 
 
 def principal_direction(a2):

@@ -274,8 +274,9 @@ def _skeleton_chunk(args):
     c_of = comp[tuple((q - clo).T)].astype(np.int64)
     keep = c_of > 0
     q, k, c_of = q[keep], k[keep], c_of[keep]
-    order = np.lexsort((k, np.ravel_multi_index(tuple(q.T), [int(b[-1]) for b in bounds])))
-    lin = np.ravel_multi_index(tuple(q[order].T), [int(b[-1]) for b in bounds])
+    lin = np.ravel_multi_index(tuple(q.T), [int(b[-1]) for b in bounds])
+    order = np.lexsort((k, lin))
+    lin = lin[order]
     last = order[np.r_[lin[1:] != lin[:-1], True]] if len(lin) else order
     return np.column_stack([q[last], k[last], c_of[last]])
 

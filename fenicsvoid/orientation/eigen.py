@@ -256,6 +256,32 @@ def _null_vector(a, lam):
     return best / np.sqrt(np.where(norm > 0.0, norm, 1.0))[..., None]
 
 
+def fast_smallest_eigenvector(a):
+    """Unit eigenvectors of the smallest eigenvalue of symmetric 3×3 tensors, vectorised.
+
+    As φ_3 of :func:`fast_eigh` (the null vector of ``a − Λ3 I``), computing only that one;
+    the points where Λ3 is not simple to :data:`FAST_EIGH_GAP` of the spread, or that are
+    isotropic, take LAPACK's vector (:func:`sorted_eigh`). Sign free.
+
+    Args:
+        a: symmetric tensors (N, 3, 3).
+
+    Returns:
+        (N, 3) unit vectors.
+    """
+    a = np.asarray(a, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lam = _cubic_eigenvalues(a[..., 0, 0], a[..., 1, 1], a[..., 2, 2], a[..., 1, 0],
+                                 a[..., 2, 0], a[..., 2, 1])
+        spread = lam[..., 0] - lam[..., 2]
+        slow = (~(lam[..., 1] - lam[..., 2] > FAST_EIGH_GAP * spread)
+                | ~(spread > _FAST_EIGH_SPREAD * np.abs(lam).max(-1)))
+        v = _null_vector(a, lam[..., 2])
+    if np.any(slow):
+        v[slow] = sorted_eigh(a[slow])[1][..., :, 2]
+    return v
+
+
 def fast_eigh(a):
     """Sorted eigenvalues and unit eigenvectors of symmetric 3×3 tensors, vectorised.
 
