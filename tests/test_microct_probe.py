@@ -541,3 +541,30 @@ def test_probe_reads_headers_only_and_scan_reads_once_in_bounded_memory(tmp_path
     assert (stats.minimum, stats.maximum) == (0, 511)
     assert 2 * np.prod(shape) <= read < 2 * np.prod(shape) + 64 * 1024
     assert peak < 4 * chunk
+
+
+@pytest.mark.parametrize("fmt", ["zarr", "hdf5"])
+def test_a_chunked_store_is_scanned_in_slabs_as_deep_as_its_chunks(tmp_path, fmt):
+    """Each storage chunk decoded once: slabs of whole planes as deep as a chunk, not 2 MiB."""
+    tmp = _tmp(tmp_path)
+    vol = np.random.default_rng(2).integers(0, 200, (40, 24, 16)).astype(np.uint8)
+    vol[0, 0, 0], vol[-1, -1, -1] = 0, 255
+    if fmt == "zarr":
+        import zarr
+
+        path = tmp / "v.zarr"
+        zarr.open_array(str(path), mode="w", shape=vol.shape, chunks=(16, 8, 8),
+                        dtype=vol.dtype)[...] = vol
+        dataset = ""
+    else:
+        import h5py
+
+        path, dataset = tmp / "v.h5", "grey"
+        with h5py.File(path, "w") as fh:
+            fh.create_dataset(dataset, data=vol, chunks=(16, 8, 8))
+    info = io.probe_volume(path, dataset=dataset)
+    slabs = [(axis, start, block.shape[0]) for axis, start, block in
+             io._slabs(info, chunk_bytes=24 * 16)]  # one plane's bytes
+    assert slabs == [(0, 0, 16), (0, 16, 16), (0, 32, 8)]
+    stats = io.scan_volume(path, dataset=dataset, chunk_bytes=24 * 16)
+    assert (stats.minimum, stats.maximum) == (0, 255)

@@ -227,6 +227,10 @@ CHUNK_BYTES = 2 << 20
 """Default slab size of :func:`scan_volume`, bytes: small enough to stay in cache between the
 passes over a slab (minimum, then maximum), measured fastest among 0.25–64 MiB."""
 
+STORED_SLAB_BYTES = 256 << 20
+"""The largest slab of whole planes read from a chunked HDF5/zarr array to decode each of its
+chunks once (a slab as deep as a chunk); beyond it, thinner slabs decode a chunk again each."""
+
 FORMATS = {"npy": "a .npy file", "raw": "a raw file", "tiff": "a multi-page TIFF",
            "tiff_slices": "a folder of TIFF slices", "hdf5": "an HDF5 file",
            "zarr": "a zarr store"}
@@ -903,8 +907,12 @@ def _slabs(info, chunk_bytes):
         return
     if info.format in ("hdf5", "zarr"):
         count = info.shape[0]
-        per = max(1, min(count, chunk_bytes // (info.nbytes // count)))
+        plane = info.nbytes // count
+        per = max(1, min(count, chunk_bytes // plane))
         with _stored_array(info) as data:
+            depth = (getattr(data, "chunks", None) or (0,))[0]
+            if depth and per < depth and depth * plane <= STORED_SLAB_BYTES:
+                per = depth  # a slab thinner than a chunk decodes each chunk many times
             for start in range(0, count, per):
                 yield 0, start, np.asarray(data[start:start + per], native)
         return
@@ -1013,8 +1021,10 @@ def scan_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, 
 
     After :func:`probe_volume` (same keys) and :func:`check_rois`, the voxels are read once,
     slab by slab (``chunk_bytes`` per slab, or one plane if larger; a TIFF page by page; an
-    HDF5 or zarr array in slabs of whole planes, each storage chunk decoded once per slab it
-    meets), so the memory is a few slabs whatever the volume's size. Each slab costs a minimum and a
+    HDF5 or zarr array in slabs of whole planes as deep as its chunks where that slab is at most
+    :data:`STORED_SLAB_BYTES`, so each storage chunk is decoded once: at 1000³ in 128³ zarr
+    chunks, 2 MiB slabs decoded each chunk 64 times and the check took a minute), so the
+    memory is a few slabs whatever the volume's size. Each slab costs a minimum and a
     maximum; the rest only where they signal something. Refused:
 
     * a float volume with NaN or ±inf anywhere;

@@ -321,6 +321,29 @@ def _halo(chunk, depth, shape):
     return lo, hi, inner
 
 
+STRUCTURE_BLOCK = 256
+"""Side (voxels) of the blocks S10 works on: whole chunks grouped to about this side. Its halo
+of 4(σ + ρ) + 2 = 14 voxels is 81 % of a 128³ chunk's volume and 37 % of a 256³ block's; a
+block holds about eight float32 copies of itself (≈ 0.7 GB at 284³)."""
+
+
+def grouped_chunks(chunks, side):
+    """Chunks merged in runs of ``max(1, round(side / first chunk))`` along each axis.
+
+    Args:
+        chunks: a dask chunks tuple.
+        side: the wanted block side, voxels.
+
+    Returns:
+        The coarser chunks tuple (its blocks are unions of whole chunks).
+    """
+    out = []
+    for c in chunks:
+        k = max(1, int(round(side / max(int(c[0]), 1))))
+        out.append(tuple(int(sum(c[i:i + k])) for i in range(0, len(c), k)))
+    return tuple(out)
+
+
 def _map_halo(engine, func, paths, depth, chunks, args, label):
     """``func(*blocks, chunk, *args)`` for every chunk, each block its chunk plus ``depth``.
 
@@ -796,7 +819,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         halo = _structure_halo(params.structure_sigma, params.structure_rho)
         paths = [store["labels"]] + ([grey_path] if grey_path else [])
         func = _structure_chunk if grey_path else _structure_labels_chunk
-        acc = _map_halo(engine, func, paths, halo, lab.chunks,
+        acc = _map_halo(engine, func, paths, halo, grouped_chunks(lab.chunks, STRUCTURE_BLOCK),
                         (shape, params.structure_sigma, params.structure_rho),
                         "S10 structure tensor")
         total = sum(a for a, _ in acc)
