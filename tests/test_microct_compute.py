@@ -56,14 +56,40 @@ def test_workers_keep_the_allocator_reusing_memory():
     assert compute.worker_environ(None, {})["MALLOC_MMAP_THRESHOLD_"] == 32 * 2 ** 20
 
 
+def _samplers():
+    """distributed's statistical profiler threads running in this process."""
+    import threading
+
+    return sum(t.name == "Profile" and t.is_alive() for t in threading.enumerate())
+
+
+def _profiling(dask_worker):
+    """(profiler threads, whether the worker samples its tasks) in a worker."""
+    return _samplers(), "profile" in dask_worker.periodic_callbacks
+
+
+def test_local_cluster_profiler_off_unless_the_user_set_it():
+    assert compute.local_cluster_config({}) == {"distributed.worker.profile.enabled": False}
+    for value in ("True", "False"):
+        env = {"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": value}
+        assert compute.local_cluster_config(env) == {}
+
+
 @pytest.mark.skip_in_parallel
 def test_local_workers_start_with_the_allocator_settings():
     import os
 
     before = {k: os.environ.get(k) for k in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")}
     for _ in range(2):  # the second cluster starts after the first's nannies changed os.environ
+        samplers = _samplers()  # an earlier cluster's event loop may be sampled already
         with compute.Engine(workers=2) as engine:
             seen = engine.client.run(lambda: (os.environ.get("MALLOC_MMAP_THRESHOLD_"),
                                               os.environ.get("MALLOC_TRIM_THRESHOLD_")))
+            profiling = engine.client.run(_profiling)
+            started = _samplers() - samplers
         assert sorted(seen.values()) == [(str(32 * 2 ** 20), str(64 * 2 ** 20))] * 2
+        # no statistical profiler in the workers, nor a new one in this process (scheduler,
+        # nannies)
+        assert list(profiling.values()) == [(0, False)] * 2
+        assert started == 0
         assert {k: os.environ.get(k) for k in before} == before

@@ -451,3 +451,26 @@ def test_skeleton_segments_are_the_labelled_pieces_between_branch_voxels():
     y[0, 10 + np.arange(11), 10 + np.arange(11)] = True
     y[0, 10 - np.arange(11), 10 + np.arange(11)] = True
     assert len(features.split_at_branches(y)) == 3
+
+
+def test_inside_distance_equals_the_transform_of_any_padding():
+    """S5 b's distance intensity on the cluster's own box: the same values as on the box padded
+    by 3σ of background (the nearest outside background is one step beyond a face)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(7)
+    for trial in range(30):
+        shape = tuple(rng.integers(1, 14, 3))
+        mask = rng.random(shape) < rng.uniform(0.3, 1.0)
+        if trial % 5 == 0:
+            mask[:] = True  # no background inside: the nearest is always beyond a face
+        got = features._inside_distance(mask)
+        for margin in (1, 2, 9):
+            want = ndimage.distance_transform_edt(np.pad(mask, margin))
+            inner = tuple(slice(margin, margin + s) for s in shape)
+            assert np.array_equal(got, want[inner])
+    full = np.ones((5, 7, 9), bool)  # distance to the nearest face, + 1
+    idx = np.indices(full.shape)
+    near = np.min([np.minimum(i + 1, n - i) for i, n in zip(idx, full.shape, strict=True)],
+                  axis=0)
+    assert np.array_equal(features._inside_distance(full), near.astype(float))

@@ -225,3 +225,19 @@ def test_smallest_eigenvector_against_lapack_and_at_multiple_eigenvalues():
                      ((3.0, 3.0, 3.0), (0, 1, 2)), ((0.0, 0.0, 0.0), (0, 1, 2))):
         (u,) = fast_smallest_eigenvector(np.diag(d)[None])
         assert np.linalg.norm(u[list(space)]) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_integration_cropped_between_passes_is_scipys_gaussian_bit_for_bit():
+    """S10's ρ-Gaussian with each pass cropped to the inner range of its axis: the values of
+    the whole filter restricted to the inner box, exactly (float32 as in the pipeline)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((30, 26, 34)).astype(np.float32)
+    for rho, inner in ((2.0, (slice(9, 21), slice(9, 17), slice(9, 25))),
+                       (1.5, (slice(0, 30), slice(3, 26), slice(0, 7))),
+                       (3.0, (slice(12, 13), slice(0, 26), slice(5, 29))),
+                       (2.0, (slice(4, 20),))):  # the in-memory slabs: axis 0 only
+        want = ndimage.gaussian_filter(x, rho, mode="nearest")[inner]
+        got = metrics._integrate(x, rho, inner)
+        assert got.dtype == want.dtype and np.array_equal(got, want)

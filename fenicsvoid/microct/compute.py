@@ -25,6 +25,13 @@ Choices:
   task ran 1.5–2× slower than there. :func:`worker_environ` sets the mmap threshold to
   32 MiB (glibc's own ceiling for the sliding threshold) and the trim threshold to 64 MiB
   (twice that, as glibc keeps them) unless the user's dask configuration sets them.
+* The local cluster's statistical profiler is off (:func:`local_cluster_config`): every
+  distributed server samples its event loop's stack every 10 ms, and every worker its task
+  threads', each time taking the GIL. At 1000³ the sampler in this process (scheduler and
+  nannies) used 8 % of its CPU while the pipeline's own serial steps waited for it, and 1.6 %
+  of each worker's. ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED`` set in the environment
+  is the user's choice and is kept (the dashboard's profile page needs it); a cluster given
+  by ``scheduler`` is the user's and is not touched.
 * ``workers = 1`` with ``threads_per_worker = 1``, or :class:`Engine` without a table, runs
   on dask's synchronous scheduler in this process (no cluster; the tests' reference).
 * The client is dask's default while the engine is open (a dask computation anywhere in
@@ -44,7 +51,7 @@ import time
 
 import numpy as np
 
-__all__ = ["Engine", "default_workers", "worker_environ"]
+__all__ = ["Engine", "default_workers", "local_cluster_config", "worker_environ"]
 
 
 def default_workers():
@@ -85,9 +92,27 @@ def worker_environ(configured, environ=None):
     return env
 
 
+_PROFILE_KEY = "distributed.worker.profile.enabled"
+_PROFILE_ENV = "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"
+
+
+def local_cluster_config(environ=None):
+    """Dask settings of the local cluster's servers (module docstring): the profiler off.
+
+    Args:
+        environ: this process's environment (default ``os.environ``); the user's
+            ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED`` there keeps the profiler as set.
+
+    Returns:
+        A dict for :func:`dask.config.set` (empty when the user chose).
+    """
+    environ = os.environ if environ is None else environ
+    return {} if _PROFILE_ENV in environ else {_PROFILE_KEY: False}
+
+
 @contextlib.contextmanager
 def _worker_environ():
-    """Start local workers with :func:`worker_environ`.
+    """Start local workers with :func:`worker_environ` and :func:`local_cluster_config`.
 
     Set in dask's configuration and, as distributed lets this process's environment override
     it, in ``os.environ`` while they start (then restored); the nannies keep their copy for
@@ -100,7 +125,7 @@ def _worker_environ():
     saved = {k: os.environ.get(k) for k in env}
     os.environ.update({k: str(v) for k, v in env.items()})
     try:
-        with dask.config.set({key: env}):
+        with dask.config.set({key: env, **local_cluster_config()}):
             yield
     finally:
         for k, v in saved.items():

@@ -375,6 +375,17 @@ def straight_segments(points, *, tol=1.0, min_points=3, midpoints=False):
             + straight_segments(pts[k:], tol=tol, min_points=min_points, midpoints=midpoints))
 
 
+def _inside_distance(mask):
+    """``distance_transform_edt`` of ``mask`` with background all around it, on its own box.
+
+    Equal to the transform of ``mask`` padded by any margin of background, at every voxel of
+    the box: the nearest background voxel outside the box is one step beyond a face, in the
+    one-voxel layer kept here. On a cluster's box padded by 3σ the transform had twice the
+    voxels (a fifth of S5's time at 1000³).
+    """
+    return ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1, 1:-1]
+
+
 def _frangi_fragments(mask, grey, params, d_f):
     """S5 a–d on one cluster crop: intensity, Frangi, Otsu, skeleton, segments."""
     from skimage.filters import threshold_otsu
@@ -388,7 +399,7 @@ def _frangi_fragments(mask, grey, params, d_f):
         lo, hi = g[pad].min(), g[pad].max()
         intensity = np.where(pad, (g - lo) / (hi - lo) if hi > lo else 1.0, 0.0)
     else:
-        intensity = ndimage.distance_transform_edt(pad)
+        intensity = np.pad(_inside_distance(mask), margin)
     inside = frangi_at(intensity, pad, params.frangi_sigmas)
     vessels = pad.copy()
     if inside.size and np.ptp(inside) > 0:

@@ -271,6 +271,22 @@ def structure_tensor_orientation(image, mask, *, sigma=1.0, rho=2.0, slab=128):
     return acc / n
 
 
+def _integrate(product, rho, inner):
+    """``ndimage.gaussian_filter(product, rho, mode="nearest")[inner]``, cropped between passes.
+
+    The filter is three 1-D passes, axis 0, 1, 2, each along lines that the others do not
+    mix: after the pass along an axis only ``inner``'s range of that axis is kept. The same
+    values bit for bit, with 10 % fewer outputs on a 256³ block and its 14-voxel halo.
+    ``inner`` may name the leading axes only (the in-memory slabs crop axis 0).
+    """
+    inner = tuple(inner) + (slice(None),) * (product.ndim - len(inner))
+    out = product
+    for axis, keep in enumerate(inner):
+        out = ndimage.gaussian_filter1d(out, rho, axis=axis, mode="nearest")
+        out = out[(slice(None),) * axis + (keep,)]
+    return out
+
+
 def structure_orientation_sum(block, mask, inner, sigma, rho):
     """Σ p pᵀ of the structure tensor's fibre axes over the masked voxels of a block.
 
@@ -298,8 +314,8 @@ def structure_orientation_sum(block, mask, inner, sigma, rho):
     S = np.empty((int(m.sum()), 3, 3))
     for i in range(3):
         for j in range(i, 3):
-            sij = ndimage.gaussian_filter(grad[i] * grad[j], rho, mode="nearest")
-            S[:, i, j] = S[:, j, i] = sij[inner][m]
+            sij = _integrate(grad[i] * grad[j], rho, inner)
+            S[:, i, j] = S[:, j, i] = sij[m]
     p = fast_smallest_eigenvector(S)
     return p.T @ p, int(p.shape[0])
 

@@ -160,6 +160,32 @@ def _batches(lo, bounds, hi=None, *, limit=4096):
     return out
 
 
+@dataclasses.dataclass(frozen=True)
+class _Boxes:
+    """A batch of objects as arrays: ids (k,), box corners lo and hi (k, 3), hi exclusive.
+
+    One pickle per batch instead of a tuple per object: distributed walks every nested tuple
+    of a task's arguments, which took 13 s on the client for the 586k voids of 1000³.
+    Iterating gives ``(id, (lo, hi))``.
+    """
+
+    ids: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @classmethod
+    def take(cls, ids, lo, hi, rows):
+        """The objects ``rows`` of the arrays ``ids``, ``lo``, ``hi``."""
+        return cls(np.asarray(ids, np.int64)[rows], np.asarray(lo)[rows], np.asarray(hi)[rows])
+
+    def __iter__(self):
+        return zip(self.ids.tolist(), zip(self.lo, self.hi, strict=True), strict=True)
+
+    def union(self):
+        """The bounding box (lo, hi) of the batch."""
+        return _union((self.lo, self.hi))
+
+
 class _Window:
     """A crop that answers global indices (``shape`` is the whole volume's), for S5 g."""
 
@@ -175,7 +201,7 @@ class _Window:
 def _fragments_task(args):
     """S5 a–d on a batch of fibre components (as in :func:`features.detect_fibres`)."""
     comp_path, grey_path, items, params, d_f = args
-    lo, hi = _union((np.array([b[0] for _, b in items]), np.array([b[1] for _, b in items])))
+    lo, hi = items.union()
     comp = _read(comp_path, lo, hi)
     grey = None if grey_path is None else _read(grey_path, lo, hi)
     out = []
@@ -187,8 +213,44 @@ def _fragments_task(args):
         offset = np.asarray(blo)
         if not segs:
             segs = [features.axis_points(np.argwhere(crop))]
-        out.append((c, [s + offset for s in segs], bool(cluster)))
+        # each fragment's axis here, not on the client (11 s of serial work at 1000³)
+        out.append((c, [features.Fragment(s + offset, c) for s in segs], bool(cluster)))
     return out
+
+
+CHAIN_BATCH = 2048
+"""Chains per task of S5 f–g (:func:`_chain_task`)."""
+
+
+def _chain_jobs(fragments, chains, extended, params, d_f):
+    """The chains of :func:`features.fibre_chains` in batches, each with what it needs.
+
+    A batch holds consecutive chains (so the fibres keep :func:`features.chain_fibres`'s
+    order), their fragments, joined ends, gap fills and the S5 g result of each free end.
+    """
+    groups, used_ends, fills = chains
+    roots = list(groups)
+    jobs = []
+    for a in range(0, len(roots), CHAIN_BATCH):
+        sub = {r: groups[r] for r in roots[a:a + CHAIN_BATCH]}
+        members = [i for m in sub.values() for i in m]
+        used = {x for i in members for x in (2 * i, 2 * i + 1) if x in used_ends}
+        ext = {(i, e): extended[(i, e)] for i in members for e in (0, 1)
+               if 2 * i + e not in used}
+        jobs.append(({i: fragments[i] for i in members},
+                     (sub, used, {r: fills[r] for r in sub if r in fills}), ext, params, d_f))
+    return jobs
+
+
+def _chain_task(args):
+    """S5 f–g of a batch of chains (:func:`features.chain_fibres`) and each fibre's map points.
+
+    Returns ``[(fibre, its segments' midpoints)]`` (:func:`maps.fibre_midpoints`): both
+    split the skeleton, which was 40 s of serial work on the client at 1000³.
+    """
+    fragments, chains, ext, params, d_f = args
+    fibres = features.chain_fibres(fragments, chains, lambda i, e: ext[(i, e)], params, d_f)
+    return [(f, maps.fibre_midpoints(f, params, d_f)) for f in fibres]
 
 
 def _extend_task(args):
@@ -206,7 +268,7 @@ def _extend_task(args):
 def _finish_task(args):
     """S6 volume, fragment aspect ratio and box of a batch of fibres (``finish_fibres``)."""
     fid_path, items = args
-    lo, hi = _union((np.array([b[0] for _, b in items]), np.array([b[1] for _, b in items])))
+    lo, hi = items.union()
     fid = _read(fid_path, lo, hi)
     out = []
     for k, (blo, bhi) in items:
@@ -248,7 +310,7 @@ def _tips_task(args):
 def _mc_task(args):
     """Marching-cubes area of a batch of voids (as :func:`metrics.component_table`)."""
     vlab_path, items, h = args
-    lo, hi = _union((np.array([b[0] for _, b in items]), np.array([b[1] for _, b in items])))
+    lo, hi = items.union()
     vlab = _read(vlab_path, lo, hi)
     return [(j, metrics.marching_cubes_area(
         vlab[_slices(np.asarray(blo) - lo, np.asarray(bhi) - lo)] == j + 1, spacing=h))
@@ -637,18 +699,18 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     box_hi = np.array([[s.stop for s in slices[c - 1]] for c in comps], int).reshape(-1, 3)
 
     # S5 a–d per component, in component order
-    items = [(c, (box_lo[i], box_hi[i])) for i, c in enumerate(comps)]
     batches = _batches(box_lo, bounds, box_hi)
     results = engine.map(_fragments_task, [
         (store["fibre_component"], grey_path if params.fibre_intensity == "grey" else None,
-         [items[i] for i in b], params, d_f) for b in batches], label="S5 fibre fragments")
+         _Boxes.take(comps, box_lo, box_hi, b), params, d_f) for b in batches],
+        label="S5 fibre fragments")
     frag_by_comp = {}
     clusters = 0
     for batch in results:
-        for c, segs, cluster in batch:
-            frag_by_comp[c] = segs
+        for c, frags, cluster in batch:
+            frag_by_comp[c] = frags
             clusters += cluster
-    fragments = [features.Fragment(s, c) for c in comps for s in frag_by_comp[c]]
+    fragments = [f for c in comps for f in frag_by_comp[c]]
 
     # S5 e on the client: merge overlaps, stitch (across components, hence chunks)
     fragments, merges = features._merge_overlaps(fragments, params, d_f)
@@ -665,8 +727,10 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         (store["labels"], [ext_items[j] for j in b], cap, shape)
         for b in _batches(corner, bounds)], label="S5 end extension")
     extended = {key: (end, added) for batch in ext for key, end, added in batch}
-    fibres = features.chain_fibres(fragments, chains, lambda i, e: extended[(i, e)], params,
-                                   d_f)
+    chained = engine.map(_chain_task, _chain_jobs(fragments, chains, extended, params, d_f),
+                         label="S5 fibre chains")
+    fibres = [f for batch in chained for f, _ in batch]
+    midpoints = [m for batch in chained for _, m in batch]
 
     # S5 h: fibre_id chunk by chunk
     skel_q, skel_k = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)]
@@ -699,7 +763,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         flo = np.array([[s.start for s in fslices[k]] for k in have], int).reshape(-1, 3)
         fhi = np.array([[s.stop for s in fslices[k]] for k in have], int).reshape(-1, 3)
         fin = engine.map(_finish_task, [
-            (store["fibre_id"], [(have[j], (flo[j], fhi[j])) for j in b])
+            (store["fibre_id"], _Boxes.take(have, flo, fhi, b))
             for b in _batches(flo, bounds, fhi)], label="S6 fibre volumes")
         for batch in fin:
             for k, voxels, ar, bbox in batch:
@@ -794,7 +858,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         vlo = np.array([[s.start for s in vslices[j]] for j in have], int).reshape(-1, 3)
         vhi = np.array([[s.stop for s in vslices[j]] for j in have], int).reshape(-1, 3)
         res = engine.map(_mc_task, [
-            (store["void_label"], [(have[i], (vlo[i], vhi[i])) for i in b], h)
+            (store["void_label"], _Boxes.take(have, vlo, vhi, b), h)
             for b in _batches(vlo, bounds, vhi)], label="S9 void surfaces")
         for batch in res:
             for j, a in batch:
@@ -827,6 +891,6 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         a_st = total / count if count else np.full((3, 3), np.nan)
         tables["structure"] = {"tensor_sum": index_to_physical(a_st, axes, order=2) * n_fibre,
                                "voxels": n_fibre}
-    mids = [m for f in fibres if f.voxels > 0 for m in maps.fibre_midpoints(f, params, d_f)]
+    mids = [m for f, fm in zip(fibres, midpoints, strict=True) if f.voxels > 0 for m in fm]
     return ChunkedCharacterisation(tables, h, axes, params, shape, store, centroid,
                                    np.array(mids, float).reshape(-1, 3), fibres)
