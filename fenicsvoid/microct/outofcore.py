@@ -15,8 +15,9 @@ How (the in-memory pipeline is object-based, so is this one):
   chunked like the volume. Connected components across chunk borders, in the numbering of
   ``scipy.ndimage.label``, come from :func:`fenicsvoid.microct.blockwise.label`, their sizes
   and bounding boxes from :func:`~fenicsvoid.microct.blockwise.objects`.
-* **Per-object steps** (S5 a–d fragments of each fibre component, S5 g end extension, S6 fibre
-  volume and fragment aspect ratio, S7 tip regions, the marching-cubes area of each void) run
+* **Per-object steps** (S5 a–d fragments of each fibre component, S5 g end extension, S5 f
+  assembly of each chain of stitched fragments into a fibre, S6 fibre volume and fragment
+  aspect ratio, S7 tip regions, the marching-cubes area of each void) run
   the in-memory functions of :mod:`fenicsvoid.microct.features` and
   :mod:`fenicsvoid.microct.metrics` on the object's own crop, read from the zarr store: the
   same input, so the same output. Objects are batched by the chunk that holds their bounding
