@@ -57,3 +57,39 @@ def test_empty_mask_and_bad_input():
         frangi_at(image, np.ones(image.shape, bool), [-1.0])
     with pytest.raises(ValueError, match="non-negative scales"):
         frangi_at(image, np.ones(image.shape, bool), [])
+
+
+def _whole_hessian(image, sigma):
+    """scikit-image 0.19's ``hessian_matrix(image, sigma, order="rc", mode="reflect")``.
+
+    On 0.19 itself; on later versions (whose Frangi uses Gaussian derivatives instead) its
+    0.19 formula: the smoothed image's nested ``np.gradient``.
+    """
+    from itertools import combinations_with_replacement
+
+    from fenicsvoid.microct.vesselness import _gaussian_derivatives
+
+    if not _gaussian_derivatives():
+        from skimage.feature import hessian_matrix
+
+        return hessian_matrix(image, sigma=sigma, order="rc", mode="reflect", cval=0)
+    gradients = np.gradient(ndimage.gaussian_filter(image, sigma, mode="reflect", cval=0))
+    return [np.gradient(gradients[a0], axis=a1)
+            for a0, a1 in combinations_with_replacement(reversed(range(3)), 2)]
+
+
+@pytest.mark.parametrize("box", [(slice(7, 20), slice(5, 30), slice(9, 31)),
+                                 (slice(0, 3), slice(0, 33), slice(25, 40)),
+                                 (slice(0, 27), slice(0, 33), slice(0, 40)),
+                                 (slice(13, 14), slice(1, 2), slice(38, 40))])
+def test_hessian_on_a_box_is_scikit_images_bit_for_bit(box):
+    """The legacy Hessian smoothed with each pass cropped to the box + 2 voxels: the whole
+    filter's values on the box, exactly, inside the image and where the box meets its faces."""
+    from fenicsvoid.microct.vesselness import _legacy_hessian
+
+    image = np.random.default_rng(5).random((27, 33, 40))
+    for sigma in (0.8, 2.0, 3.0):
+        want = [e[box] for e in _whole_hessian(image, sigma)]
+        got = _legacy_hessian(image, sigma, box)
+        assert len(got) == 6
+        assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))

@@ -21,6 +21,11 @@ The formula is that of the installed scikit-image, whose versions differ (both i
   S = √Σλ²; V = (1 − e^{−R_A²/2α²}) e^{−R_B²/2β²} (1 − e^{−S²/2γ²}) with γ = max S / 2 over the
   whole image at the first scale.
 
+With 0.19 the Hessian is computed on the mask's bounding box only (:func:`_legacy_hessian`):
+the Gaussian's three 1-D passes each cropped, after their pass, to the box and the two voxels
+the nested finite differences reach beyond it; the same values bit for bit. The pipeline
+pads a cluster by 3σ, so the box is about half of the padded crop.
+
 The maximum over the scales is returned. The values equal scikit-image's at the masked voxels
 (the same Hessian and the same batched ``eigvalsh``); with ≥ 0.20, γ comes from the Frobenius
 norm of the Hessian over the image, which equals max √Σλ² up to rounding.
@@ -30,6 +35,7 @@ import functools
 import inspect
 
 import numpy as np
+from scipy import ndimage
 
 __all__ = ["frangi_at"]
 
@@ -45,6 +51,30 @@ def _hessian(image, sigma, gaussian_derivatives):
         return hessian_matrix(image, sigma, mode="reflect", cval=0,
                               use_gaussian_derivatives=True)
     return hessian_matrix(image, sigma=sigma, order="rc", mode="reflect", cval=0)
+
+
+def _legacy_hessian(image, sigma, box):
+    """scikit-image 0.19's ``hessian_matrix(image, sigma, order="rc", mode="reflect")[k][box]``.
+
+    The smoothing is ``ndimage.gaussian_filter``'s passes (axis 0, 1, 2, truncated at 4σ),
+    each cropped after its pass to ``box`` widened by the 2 voxels of ``np.gradient`` applied
+    twice (central differences; a one-sided difference only where the image itself ends, as
+    in the whole filter). Elements in scikit-image's order.
+    """
+    from itertools import combinations_with_replacement
+
+    reach = tuple(slice(max(0, b.start - 2), min(n, b.stop + 2))
+                  for b, n in zip(box, image.shape, strict=True))
+    smooth = image
+    for axis, keep in enumerate(reach):
+        smooth = ndimage.gaussian_filter1d(smooth, sigma, axis=axis, mode="reflect", cval=0,
+                                           truncate=4.0)
+        smooth = smooth[(slice(None),) * axis + (keep,)]
+    gradients = np.gradient(smooth)
+    inner = tuple(slice(b.start - r.start, b.stop - r.start)
+                  for b, r in zip(box, reach, strict=True))
+    return [np.gradient(gradients[a0], axis=a1)[inner]
+            for a0, a1 in combinations_with_replacement(reversed(range(image.ndim)), 2)]
 
 
 @functools.lru_cache(maxsize=1)
@@ -102,6 +132,7 @@ def frangi_at(image, mask, sigmas):
     if best.size == 0:
         return best
     gamma = None if modern else _GAMMA_LEGACY
+    box = ndimage.find_objects(mask.view(np.uint8))[0]
     dark = -image if modern else None  # ≥ 0.20 filters the negated image (bright ridges)
     for sigma in sigmas:
         if modern:
@@ -119,7 +150,7 @@ def frangi_at(image, mask, sigmas):
             vals *= np.exp(-(r_b ** 2) / (2 * _BETA ** 2), dtype=image.dtype)
             vals *= 1.0 - np.exp(-(s ** 2) / (2 * gamma ** 2), dtype=image.dtype)
         else:
-            lam = _eigenvalues(_hessian(image, sigma, False), mask, sigma ** 2)
+            lam = _eigenvalues(_legacy_hessian(image, sigma, box), mask[box], sigma ** 2)
             l1, l2, l3 = lam
             r_a = np.divide(l2, np.where(l3 == 0, _TINY, l3)) ** 2
             blob = np.abs(l2 * l3) ** 0.5
