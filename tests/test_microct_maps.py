@@ -88,6 +88,25 @@ def test_block_fractions_are_exact_counts_and_dask_matches_numpy(block):
                                   segments=_segment_table()))
 
 
+def test_representative_size_counts_every_side_in_one_pass_exactly():
+    """The study's sides from one read of each chunk: the same maps as one side at a time,
+    on chunks that align with no side (dask) and on slabs (numpy)."""
+    shape = (40, 48, 56)
+    lab = _random_labels(shape)
+    sizes = (5, 7, 12, 16, 30)
+    lazy = da.from_array(lab, chunks=(13, 17, 20))
+    for volume in (lab, lazy):
+        rs = maps.representative_size(volume, sizes=sizes, spacing=H, voids=_void_table(),
+                                      segments=_segment_table())
+        for side, m in zip(rs.sizes, rs.maps, strict=True):
+            _same_maps(m, maps.block_maps(lab, block=side, spacing=H, voids=_void_table(),
+                                          segments=_segment_table()))
+            for idx in np.ndindex(*m.grid):
+                sl = tuple(slice(i * side, (i + 1) * side) for i in idx)
+                np.testing.assert_array_equal(m.phase_voxels[idx],
+                                              np.bincount(lab[sl].ravel(), minlength=3))
+
+
 def test_zarr_volume_is_read_in_slabs_and_through_dask(tmp_path):
     folder = _folder(tmp_path)
     lab = _random_labels((40, 48, 56), seed=12)

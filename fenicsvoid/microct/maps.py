@@ -277,39 +277,55 @@ def _grid_shape(shape, block):
     return tuple(-(-s // block) for s in shape)
 
 
-def _chunk_counts(chunk, offset, block):
-    """Fibre and void voxels of the blocks a chunk meets.
+def _chunk_counts(chunk, offset, blocks):
+    """Fibre and void voxels of the blocks a chunk meets, for every block side of ``blocks``.
+
+    One reduction over the chunk's voxels onto the cells cut by every side's block edges
+    (the union of the edges), then, per side, sums of those cells: the representative-size
+    study reads each chunk once for all its sides.
 
     Args:
         chunk: integer labels (p, m, n), a piece of the volume.
         offset: (3,) index of the chunk's first voxel in the volume.
-        block: block side, voxels.
+        blocks: block sides, voxels.
 
     Returns:
-        ``(first, counts, low, high)``: the block index (3,) of the chunk's first voxel, int64
-        counts (bp, bm, bn, 2) of labels 1 and 2 in the blocks met, and the chunk's smallest
-        and largest label.
+        ``(per_side, low, high)``: for each side ``(first, counts)``, the block index (3,) of
+        the chunk's first voxel and int64 counts (bp, bm, bn, 2) of labels 1 and 2 in the
+        blocks met; and the chunk's smallest and largest label.
     """
     chunk = np.asarray(chunk)
-    first = tuple(int(o) // block for o in offset)
-    starts = []
-    for o, s in zip(offset, chunk.shape, strict=True):
-        edges = np.arange((int(o) // block + 1) * block, int(o) + s, block) - int(o)
-        starts.append(np.concatenate([[0], edges]).astype(np.intp))
-    counts = np.empty(tuple(len(s) for s in starts) + (2,), np.int64)
+    offset = [int(o) for o in offset]
+    cells = []
+    for o, n in zip(offset, chunk.shape, strict=True):
+        edges = [np.arange((o // b + 1) * b, o + n, b) for b in blocks]
+        cells.append((np.unique(np.concatenate([[o]] + edges)) - o).astype(np.intp))
+    base = np.empty(tuple(len(c) for c in cells) + (2,), np.int64)
     for j, phase in enumerate((1, 2)):
-        c = np.add.reduceat(chunk == phase, starts[0], axis=0, dtype=np.int64)
-        c = np.add.reduceat(c, starts[1], axis=1)
-        counts[..., j] = np.add.reduceat(c, starts[2], axis=2)
-    return first, counts, int(chunk.min()), int(chunk.max())
+        c = np.add.reduceat(chunk == phase, cells[0], axis=0, dtype=np.int64)
+        c = np.add.reduceat(c, cells[1], axis=1)
+        base[..., j] = np.add.reduceat(c, cells[2], axis=2)
+    per_side = []
+    for b in blocks:
+        c = base
+        for axis, (o, e) in enumerate(zip(offset, cells, strict=True)):
+            owner = (o + e) // b  # the block of each cell, non-decreasing
+            c = np.add.reduceat(c, np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]]),
+                                axis=axis)
+        per_side.append((tuple(o // b for o in offset), c))
+    return per_side, int(chunk.min()), int(chunk.max())
 
 
 def _is_dask(labels):
     return type(labels).__module__.split(".")[0] == "dask"
 
 
-def _phase_counts(labels, shape, block):
-    """int64 (BP, BM, BN, 3) matrix/fibre/void voxels per block, numpy or dask labels."""
+def _phase_counts(labels, shape, blocks):
+    """int64 (BP, BM, BN, 3) matrix/fibre/void voxels per block, and the blocks' voxels.
+
+    For each side of ``blocks``, from one pass over the volume (numpy or dask labels).
+    """
+    blocks = tuple(int(b) for b in blocks)
     if _is_dask(labels):
         import dask
 
@@ -317,27 +333,30 @@ def _phase_counts(labels, shape, block):
         parts = labels.to_delayed()
         calls = [dask.delayed(_chunk_counts)(parts[idx], tuple(int(offsets[a][i])
                                                                for a, i in enumerate(idx)),
-                                             block)
+                                             blocks)
                  for idx in np.ndindex(*parts.shape)]
         results = dask.compute(*calls)
     else:
         plane = shape[1] * shape[2]
         step = max(1, _SLAB_VOXELS // max(plane, 1))
-        results = [_chunk_counts(labels[p:p + step], (p, 0, 0), block)
+        results = [_chunk_counts(labels[p:p + step], (p, 0, 0), blocks)
                    for p in range(0, shape[0], step)]
-    low = min(r[2] for r in results)
-    high = max(r[3] for r in results)
+    low = min(r[1] for r in results)
+    high = max(r[2] for r in results)
     if low < 0 or high > 2:
         raise ValueError(f"labels: expected values 0 (matrix), 1 (fibre), 2 (void), found "
                          f"values from {low} to {high}")
-    grid = _grid_shape(shape, block)
-    counts = np.zeros(grid + (3,), np.int64)
-    for first, c, _, _ in results:
-        sl = tuple(slice(f, f + n) for f, n in zip(first, c.shape[:3], strict=True))
-        counts[sl + (slice(1, 3),)] += c
-    voxels = _block_voxels(shape, block)
-    counts[..., 0] = voxels - counts[..., 1] - counts[..., 2]
-    return counts, voxels
+    out = []
+    for k, block in enumerate(blocks):
+        counts = np.zeros(_grid_shape(shape, block) + (3,), np.int64)
+        for per_side, _, _ in results:
+            first, c = per_side[k]
+            sl = tuple(slice(f, f + n) for f, n in zip(first, c.shape[:3], strict=True))
+            counts[sl + (slice(1, 3),)] += c
+        voxels = _block_voxels(shape, block)
+        counts[..., 0] = voxels - counts[..., 1] - counts[..., 2]
+        out.append((counts, voxels))
+    return out
 
 
 def _block_voxels(shape, block):
@@ -414,7 +433,13 @@ def block_maps(labels, *, block, spacing, axes="zyx", voids=None, segments=None)
     shape = _check_labels(labels)
     voids = None if voids is None else _check_voids(voids)
     segments = None if segments is None else _check_segments(segments)
-    counts, voxels = _phase_counts(labels, shape, block)
+    return _block_maps(shape, block, h, axes, voids, segments,
+                       _phase_counts(labels, shape, (block,))[0])
+
+
+def _block_maps(shape, block, h, axes, voids, segments, phase_counts):
+    """:func:`block_maps` of checked arguments and the blocks' phase counts."""
+    counts, voxels = phase_counts
     grid = voxels.shape
     nb = voxels.size
     lo = [np.arange(0, s, block) for s in shape]
@@ -1028,10 +1053,14 @@ def representative_size(labels, *, sizes, spacing, axes="zyx", voids=None, segme
         raise ValueError("sizes: expected at least one block side, found none")
     if not (isinstance(tolerance, int | float) and math.isfinite(tolerance) and tolerance > 0):
         raise ValueError(f"tolerance: expected a positive relative noise, found {tolerance!r}")
+    h = check_spacing(spacing)
+    parse_axes(axes)
+    shape = _check_labels(labels)
+    voids = None if voids is None else _check_voids(voids)
+    segments = None if segments is None else _check_segments(segments)
     all_maps, rows = [], []
-    for s in sizes:
-        m = block_maps(labels, block=s, spacing=spacing, axes=axes, voids=voids,
-                       segments=segments)
+    for s, counts in zip(sizes, _phase_counts(labels, shape, sizes), strict=True):  # one pass
+        m = _block_maps(shape, s, h, axes, voids, segments, counts)
         all_maps.append(m)
         rows.append(map_noise(m))
     noise = {name: np.array([r.get(name, math.nan) for r in rows]) for name in NOISE_MAPS
