@@ -1031,7 +1031,8 @@ def representative_size(labels, *, sizes, spacing, axes="zyx", voids=None, segme
 
     Criterion: the noise of :func:`map_noise` (block-to-block scatter relative to the global
     value, insensitive to an affine gradient across the bead) of both ϑ_v and ϑ_f is below
-    ``tolerance``. For a Poisson field the noise falls like block^(−3/2).
+    ``tolerance``. For a Poisson field the noise falls like block^(−3/2). The phases of
+    every side are counted in one pass over the volume.
 
     Args:
         labels: integer labels (P, M, N), numpy or dask (as :func:`block_maps`).
