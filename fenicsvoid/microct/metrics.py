@@ -271,20 +271,25 @@ def structure_tensor_orientation(image, mask, *, sigma=1.0, rho=2.0, slab=128):
     return acc / n
 
 
-def _integrate(product, rho, inner):
-    """``ndimage.gaussian_filter(product, rho, mode="nearest")[inner]``, cropped between passes.
+def cropped_gaussian(image, sigma, keep, mode="nearest"):
+    """``ndimage.gaussian_filter(image, sigma, mode=mode)[keep]``, cropped between passes.
 
-    The filter is three 1-D passes, axis 0, 1, 2, each along lines that the others do not
-    mix: after the pass along an axis only ``inner``'s range of that axis is kept. The same
-    values bit for bit, with 10 % fewer outputs on a 256³ block and its 14-voxel halo.
-    ``inner`` may name the leading axes only (the in-memory slabs crop axis 0).
+    The filter is one 1-D pass per axis, in axis order, each along lines the others do not
+    mix: after the pass along an axis only ``keep``'s range of that axis is kept. The same
+    values bit for bit, with fewer outputs (10 % on a 256³ block with a 14-voxel halo).
+    ``keep`` may name the leading axes only (the in-memory slabs crop axis 0).
     """
-    inner = tuple(inner) + (slice(None),) * (product.ndim - len(inner))
-    out = product
-    for axis, keep in enumerate(inner):
-        out = ndimage.gaussian_filter1d(out, rho, axis=axis, mode="nearest")
-        out = out[(slice(None),) * axis + (keep,)]
+    keep = tuple(keep) + (slice(None),) * (image.ndim - len(keep))
+    out = image
+    for axis, k in enumerate(keep):
+        out = ndimage.gaussian_filter1d(out, sigma, axis=axis, mode=mode)
+        out = out[(slice(None),) * axis + (k,)]
     return out
+
+
+def _integrate(product, rho, inner):
+    """S10's ρ-Gaussian of a gradient product on ``inner`` (:func:`cropped_gaussian`)."""
+    return cropped_gaussian(product, rho, inner)
 
 
 def structure_orientation_sum(block, mask, inner, sigma, rho):

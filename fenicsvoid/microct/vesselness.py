@@ -65,11 +65,9 @@ def _legacy_hessian(image, sigma, box):
 
     reach = tuple(slice(max(0, b.start - 2), min(n, b.stop + 2))
                   for b, n in zip(box, image.shape, strict=True))
-    smooth = image
-    for axis, keep in enumerate(reach):
-        smooth = ndimage.gaussian_filter1d(smooth, sigma, axis=axis, mode="reflect", cval=0,
-                                           truncate=4.0)
-        smooth = smooth[(slice(None),) * axis + (keep,)]
+    from fenicsvoid.microct.metrics import cropped_gaussian
+
+    smooth = cropped_gaussian(image, sigma, reach, mode="reflect")
     gradients = np.gradient(smooth)
     inner = tuple(slice(b.start - r.start, b.stop - r.start)
                   for b, r in zip(box, reach, strict=True))
