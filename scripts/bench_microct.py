@@ -13,7 +13,9 @@ Out of core (``--chunked``): for each size N a bead-scale synthetic volume
 zarr store in the output folder (generation timed apart, not counted). For each number of
 workers W the microct scene runs on it as a user runs it: a case file with ``[volume] path`` on
 the store's ``grey`` array and ``[compute] engine = "dask"``, ``workers = W``, ``chunk``,
-``[maps] block`` (N/8 by default, the default representative-size study), no ROIs, no figures,
+``[maps] block`` (N/8 by default, the default representative-size study), no ROIs, no figures
+(``--input slices``: the case reads a folder of TIFF slices, one file per plane, written from the
+store's grey array, as a scanner exports them),
 run by ``fenicsvoid run CASE --out DIR`` in a subprocess. Measured: the wall time of the command
 (import, case check with its one streamed read of the volume, the scene, the results files), the
 scene's ``wall_time`` and ``compute.stage_times`` from ``summary.json``, and the peak resident
@@ -35,13 +37,14 @@ against voxels, one line per W); the stores are deleted at the end unless ``--ke
 
 Usage: ``.venv/bin/python scripts/bench_microct.py [--sizes 128 250 500] [--out DIR]``, or
 ``.venv/bin/python scripts/bench_microct.py --chunked [--sizes 256 512 1000] [--workers 1 2]
-[--chunk 128] [--block B] [--substeps] [--keep] [--out DIR]``.
+[--chunk 128] [--block B] [--substeps] [--input zarr|slices] [--keep] [--out DIR]``.
 """
 
 import argparse
 import json
 import re
 import resource
+import shutil
 import time
 from pathlib import Path
 
@@ -284,11 +287,12 @@ def _substeps(labels, wall):
     return steps
 
 
-def _case_text(store, *, engine, workers, chunk, block, progress):
-    rel = Path(store).name  # the case files sit in a folder beside the stores
+def _case_text(store, *, engine, workers, chunk, block, progress, slices=None):
+    rel = Path(slices or store).name  # the case files sit in a folder beside the stores
     lines = ['scene = "microct"', f'title = "bench_microct --chunked: {engine} engine"', "",
-             "[volume]", f"path = {json.dumps('../' + rel)}", 'dataset = "grey"',
-             "voxel_size = 1.4e-6", "", "[compute]", f'engine = "{engine}"']
+             "[volume]", f"path = {json.dumps('../' + rel)}"]
+    lines += [] if slices else ['dataset = "grey"']
+    lines += ["voxel_size = 1.4e-6", "", "[compute]", f'engine = "{engine}"']
     if engine == "dask":
         lines += [f"workers = {workers}", f"chunk = {chunk}",
                   f"progress = {'true' if progress else 'false'}", "", "[maps]",
@@ -332,18 +336,39 @@ def _store_bytes(path):
     return sum(f.stat().st_size for f in Path(path).rglob("*") if f.is_file())
 
 
-def _one_run(store, size, *, engine, workers, chunk, block, progress, out):
+def _write_slices(store, folder):
+    """The store's grey volume as a folder of TIFF slices, one per plane (kept as written)."""
+    import tifffile
+    import zarr
+
+    grey = zarr.open(str(store), mode="r")["grey"]
+    part = folder.with_name(folder.name + ".part")
+    if part.exists():
+        shutil.rmtree(part)
+    part.mkdir(parents=True)
+    depth = grey.chunks[0]
+    width = len(str(grey.shape[0] - 1))
+    for z0 in range(0, grey.shape[0], depth):
+        slab = grey[z0:z0 + depth]
+        for i, plane in enumerate(slab):
+            tifffile.imwrite(part / f"slice_{z0 + i:0{width}d}.tif", plane)
+    part.rename(folder)
+
+
+def _one_run(store, size, *, engine, workers, chunk, block, progress, out, slices=None):
     name = f"N{size}_{'memory' if engine == 'memory' else f'W{workers}'}"
+    name += "_slices" if slices else ""
     case_file = out / "cases" / f"{name}.toml"
     results = out / "runs" / name
     case_file.parent.mkdir(parents=True, exist_ok=True)
     results.parent.mkdir(parents=True, exist_ok=True)
     case_file.write_text(_case_text(store, engine=engine, workers=workers, chunk=chunk,
-                                    block=block, progress=progress))
+                                    block=block, progress=progress, slices=slices))
     wall, mem, labels, cpu = _run_cli(case_file, results, out / "cases" / f"{name}.log")
     summary = json.loads((results / "summary.json").read_text())
     voxels = size ** 3
     row = {"size": size, "voxels": voxels, "engine": engine,
+           "input": "tiff_slices" if slices else "zarr",
            "workers": workers if engine == "dask" else None,
            "chunk": chunk if engine == "dask" else None,
            "block": block if engine == "dask" else None,
@@ -457,7 +482,6 @@ def _chunked_figure(rows, memory_rows, path):
 def chunked(args):
     """The out-of-core benchmark (module docstring)."""
     import os
-    import shutil
 
     from fenicsvoid.case_tables import physical_memory
     from fenicsvoid.microct import bead
@@ -469,6 +493,7 @@ def chunked(args):
     doc = {"settings": {"sizes": args.sizes, "workers": args.workers, "chunk": args.chunk,
                         "block": args.block or "N/8", "substeps": args.substeps,
                         "memory_engine_size": memory_size, "sample_interval_s": 0.2,
+                        "input": args.input,
                         "cpus": len(os.sched_getaffinity(0)),
                         "physical_memory_gb": physical_memory() / 1e9},
            "generation": [], "chunked": [], "memory_engine": []}
@@ -477,6 +502,7 @@ def chunked(args):
         doc["power_law"] = _power_law(doc["chunked"])
         (out / "bench_microct_chunked.json").write_text(json.dumps(doc, indent=2) + "\n")
 
+    made_slices = []
     for size in args.sizes:
         store = out / f"bead_{size}_c{args.chunk}.zarr"
         params = bead.BeadScaleParameters(shape=(size,) * 3, chunk=args.chunk, seed=0)
@@ -497,10 +523,19 @@ def chunked(args):
                                           f"generated in {gen['generate_s']:.1f} s")
                   + f", store {gen['store_gb']:.2f} GB (labels + grey)", flush=True)
             block = args.block or max(16, size // 8)
+            slices = None
+            if args.input == "slices":
+                slices = out / f"bead_{size}_slices"
+                if not slices.exists():
+                    t0 = time.perf_counter()
+                    made_slices.append(slices)
+                    _write_slices(store, slices)
+                    print(f"       written as {size} TIFF slices in "
+                          f"{time.perf_counter() - t0:.1f} s", flush=True)
             for w in args.workers:
                 row, summary = _one_run(store, size, engine="dask", workers=w,
                                         chunk=args.chunk, block=block,
-                                        progress=args.substeps, out=out)
+                                        progress=args.substeps, out=out, slices=slices)
                 doc["chunked"].append(row)
                 _print_row(row)
                 save()
@@ -518,6 +553,9 @@ def chunked(args):
                           f"contract keys {worst[1]:.1e} ({worst[0]})", flush=True)
                     save()
         finally:
+            if not args.keep:
+                for folder in made_slices:
+                    shutil.rmtree(folder, ignore_errors=True)
             if created and not args.keep:
                 shutil.rmtree(store, ignore_errors=True)
     save()
@@ -559,6 +597,9 @@ def main(argv=None):
                              "nearest 250; 0: none)")
     parser.add_argument("--substeps", action="store_true",
                         help="--chunked: time each labelled computation (case progress on)")
+    parser.add_argument("--input", choices=("zarr", "slices"), default="zarr",
+                        help="--chunked: the case reads the bead's zarr store, or a folder of "
+                             "TIFF slices written from it (beside the store, kept with --keep)")
     parser.add_argument("--keep", action="store_true",
                         help="--chunked: keep the zarr stores (reused by a later run)")
     args = parser.parse_args(argv)

@@ -195,6 +195,26 @@ def test_objects_with_missing_labels():
     assert slices[3] is None and slices[14] is None
 
 
+def test_boxes_are_the_slices_as_arrays():
+    """boxes(): row k - 1 holds label k's find_objects corners, -1 for an absent label."""
+    rng = np.random.default_rng(9)
+    lab = rng.integers(0, 9, (30, 26, 28)).astype(np.int32)
+    lab[lab == 4] = 0
+    lab[29, 25, 27] = 11  # a one-voxel label in the last corner
+    n = 13
+    sizes, lo, hi = blockwise.boxes(da.from_array(lab, chunks=(7, 11, 9)), n)
+    np.testing.assert_array_equal(sizes, np.bincount(lab.ravel(), minlength=n + 1))
+    assert lo.shape == hi.shape == (n, 3) and lo.dtype == hi.dtype == np.int64
+    for k, sl in enumerate(ndimage.find_objects(lab, max_label=n)):
+        if sl is None:
+            assert (lo[k] == -1).all() and (hi[k] == -1).all()
+        else:
+            assert tuple(lo[k]) == tuple(s.start for s in sl)
+            assert tuple(hi[k]) == tuple(s.stop for s in sl)
+    np.testing.assert_array_equal(hi[10], [30, 26, 28])
+    np.testing.assert_array_equal(lo[10], [29, 25, 27])
+
+
 def test_objects_refuses_bad_input():
     lab = da.from_array(np.arange(27, dtype=np.int16).reshape(3, 3, 3), chunks=2)
     with pytest.raises(ValueError, match=r"labels: expected values in 0\.\.20, found 0\.\.26"):

@@ -537,8 +537,11 @@ def _chunk_objects(block, block_info=None):
                           flat.size - nz.size, span))
 
 
-def objects(labels, n, *, compute=None):
-    """Voxel counts and bounding boxes of labels 1..n of a chunked label volume.
+def boxes(labels, n, *, compute=None):
+    """Voxel counts and bounding boxes of labels 1..n of a chunked label volume, as arrays.
+
+    The array form of :func:`objects`: a volume of millions of objects keeps three integers
+    a corner instead of a tuple of three slices per object.
 
     Args:
         labels: integer (P, M, N), a dask array (or an array-like, wrapped), values 0..n.
@@ -546,10 +549,9 @@ def objects(labels, n, *, compute=None):
         compute: computes dask collections into a tuple (default ``dask.compute``).
 
     Returns:
-        ``(sizes, slices)``: int64 (n + 1,) voxel counts (``sizes[0]`` the background), equal
-        to ``np.bincount(labels.ravel(), minlength=n + 1)``; a list of n tuples of three
-        slices (P, M, N) or ``None`` for an empty label, equal to
-        ``scipy.ndimage.find_objects(labels, max_label=n)``.
+        ``(sizes, lo, hi)``: int64 (n + 1,) voxel counts (``sizes[0]`` the background), equal
+        to ``np.bincount(labels.ravel(), minlength=n + 1)``; int64 (n, 3) inclusive lower and
+        exclusive upper corners of label k in row k - 1 (P, M, N), ``-1`` for an empty label.
 
     Raises:
         ValueError: not 3-D, not integer, a negative or non-integer ``n``, or a value
@@ -569,13 +571,40 @@ def objects(labels, n, *, compute=None):
         raise ValueError(f"labels: expected values in 0..{n}, found {lo}..{hi}")
     sizes = np.zeros(n + 1, np.int64)
     low = np.full((3, n + 1), np.iinfo(np.int64).max, np.int64)
-    high = np.full((3, n + 1), -1, np.int64)
+    high = np.full((3, n + 1), -2, np.int64)
     for values, counts, lows, highs, zeros, _ in results:
         sizes[0] += zeros
         np.add.at(sizes, values, counts)
         for d in range(3):
             np.minimum.at(low[d], values, lows[d])
             np.maximum.at(high[d], values, highs[d])
-    slices = [tuple(slice(int(low[d, k]), int(high[d, k]) + 1) for d in range(3))
-              if sizes[k] else None for k in range(1, n + 1)]
+    empty = sizes[1:] == 0
+    low, high = low[:, 1:].T.copy(), high[:, 1:].T + 1
+    low[empty] = -1
+    high[empty] = -1
+    return sizes, low, high
+
+
+def objects(labels, n, *, compute=None):
+    """Voxel counts and bounding boxes of labels 1..n of a chunked label volume.
+
+    Args:
+        labels: integer (P, M, N), a dask array (or an array-like, wrapped), values 0..n.
+        n: the largest label.
+        compute: computes dask collections into a tuple (default ``dask.compute``).
+
+    Returns:
+        ``(sizes, slices)``: int64 (n + 1,) voxel counts (``sizes[0]`` the background), equal
+        to ``np.bincount(labels.ravel(), minlength=n + 1)``; a list of n tuples of three
+        slices (P, M, N) or ``None`` for an empty label, equal to
+        ``scipy.ndimage.find_objects(labels, max_label=n)``. :func:`boxes` gives the same
+        as arrays.
+
+    Raises:
+        ValueError: not 3-D, not integer, a negative or non-integer ``n``, or a value
+            outside 0..n.
+    """
+    sizes, low, high = boxes(labels, n, compute=compute)
+    slices = [tuple(slice(int(a), int(b)) for a, b in zip(lo, hi, strict=True))
+              if size else None for size, lo, hi in zip(sizes[1:], low, high, strict=True)]
     return sizes, slices

@@ -70,7 +70,9 @@ class ChunkedCharacterisation:
         void_centroid: (n_voids, 3) index coordinates of each void's centroid.
         segment_midpoint: (n_segments, 3) index coordinates of each orientation segment's
             midpoint (the order of ``tables["segments"]``).
-        fibres: the :class:`~fenicsvoid.microct.features.Fibre` list (skeletons, ends).
+        fibres: the :class:`~fenicsvoid.microct.features.Fibre` list (ends, segments,
+            volumes; ``skeleton`` is None: the skeleton points of a bead-scale volume would
+            be the largest table the command holds, and no later step reads them).
     """
 
     tables: dict
@@ -693,11 +695,11 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
                               compute=engine.compute)
     comp = _store(engine, comp.astype(np.int32), store["fibre_component"],
                   "S4 fibre components")
-    sizes, slices = blockwise.objects(comp, n, compute=engine.compute)
-    comps = [c for c in range(1, n + 1)
-             if slices[c - 1] is not None and sizes[c] >= params.min_fibre_voxels]
-    box_lo = np.array([[s.start for s in slices[c - 1]] for c in comps], int).reshape(-1, 3)
-    box_hi = np.array([[s.stop for s in slices[c - 1]] for c in comps], int).reshape(-1, 3)
+    sizes, c_lo, c_hi = blockwise.boxes(comp, n, compute=engine.compute)
+    comps = np.flatnonzero((sizes[1:] > 0) & (sizes[1:] >= params.min_fibre_voxels)) + 1
+    box_lo, box_hi = c_lo[comps - 1], c_hi[comps - 1]
+    comps = comps.tolist()
+    del sizes, c_lo, c_hi
 
     # S5 a–d per component, in component order
     batches = _batches(box_lo, bounds, box_hi)
@@ -712,6 +714,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
             frag_by_comp[c] = frags
             clusters += cluster
     fragments = [f for c in comps for f in frag_by_comp[c]]
+    del results, frag_by_comp  # the command keeps only what later steps read
 
     # S5 e on the client: merge overlaps, stitch (across components, hence chunks)
     fragments, merges = features._merge_overlaps(fragments, params, d_f)
@@ -732,6 +735,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
                          label="S5 fibre chains")
     fibres = [f for batch in chained for f, _ in batch]
     midpoints = [m for batch in chained for _, m in batch]
+    del chained, ext, extended, ext_items, ends_pts, corner, fragments, chains, free
 
     # S5 h: fibre_id chunk by chunk
     skel_q, skel_k = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)]
@@ -739,6 +743,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         q = np.rint(f.skeleton).astype(np.int64)
         q = q[np.all((q >= 0) & (q < np.array(shape)), axis=1)]
         skel_q.append(q), skel_k.append(np.full(len(q), k))
+        f.skeleton = None  # kept on disk (the buckets below): ~0.5 GB per 1e9 voxels here
     skel_path = _save_buckets(os.path.join(str(scratch), "skeleton.npy"), np.vstack(skel_q),
                               np.concatenate(skel_k), bounds)
     met = engine.map(_skeleton_chunk, [(store["fibre_component"], skel_path, bounds, ch)
@@ -759,10 +764,11 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     nf = len(fibres)
     if nf:
         fid = da.from_zarr(store["fibre_id"], chunks=lab.chunks)
-        fsizes, fslices = blockwise.objects(fid, nf, compute=engine.compute)
-        have = [k for k in range(nf) if fslices[k] is not None]
-        flo = np.array([[s.start for s in fslices[k]] for k in have], int).reshape(-1, 3)
-        fhi = np.array([[s.stop for s in fslices[k]] for k in have], int).reshape(-1, 3)
+        fsizes, flo, fhi = blockwise.boxes(fid, nf, compute=engine.compute)
+        present = fsizes[1:] > 0
+        have = np.flatnonzero(present)
+        flo, fhi = flo[have], fhi[have]
+        have = have.tolist()
         fin = engine.map(_finish_task, [
             (store["fibre_id"], _Boxes.take(have, flo, fhi, b))
             for b in _batches(flo, bounds, fhi)], label="S6 fibre volumes")
@@ -772,7 +778,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
                 fibres[k].fragment_aspect_ratio = ar
                 fibres[k].bbox = bbox
         for k in range(nf):
-            if fslices[k] is None:
+            if not present[k]:
                 fibres[k].voxels = 0
                 fibres[k].fragment_aspect_ratio = math.nan
 
@@ -800,10 +806,13 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     flat = [v for v, ok in zip(tip_voxels, tip_valid, strict=True) if ok]
     ids = [np.full(len(v), t + 1) for t, (v, ok) in
            enumerate(zip(tip_voxels, tip_valid, strict=True)) if ok]
+    n_tips = len(rows)
+    del tip_res, per_fibre, rows, tip_voxels, tip_items, order
     flat = np.concatenate(flat) if flat else np.zeros(0, np.int64)
     tip_path = _save_buckets(os.path.join(str(scratch), "tips.npy"),
                              np.column_stack(np.unravel_index(flat, shape)),
                              np.concatenate(ids) if ids else np.zeros(0, np.int64), bounds)
+    del flat, ids
     _write_chunks(engine, store["tips"], shape, chunks, np.int32,
                   [(tip_path, bounds, ch, shape) for ch in tasks_chunks], _tip_mask_chunk,
                   "S7 tip mask")
@@ -822,14 +831,14 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         vlab = vlab.map_blocks(functools.partial(_lookup, remap_path), dtype=np.int32)
         nv = int(keep.sum())
     vlab = _store(engine, vlab.astype(np.int32), store["void_label"], "S8 void components")
-    vsizes, vslices = blockwise.objects(vlab, nv, compute=engine.compute)
+    vsizes, vlo, vhi = blockwise.boxes(vlab, nv, compute=engine.compute)
     contacts = _map_halo(engine, _contacts_chunk,
                          [store["void_label"], store["fibre_id"], store["tips"]],
                          params.contact_gap, lab.chunks,
                          (tip_path, bounds, shape, params.contact_gap), "S8 contacts")
     touches_fibre = np.zeros(nv, bool)
     touches_tip = np.zeros(nv, bool)
-    tip_touched = np.zeros(len(rows), bool)
+    tip_touched = np.zeros(n_tips, bool)
     for t_f, t_t, touched in contacts:
         touches_fibre[t_f - 1] = True
         touches_tip[t_t - 1] = True
@@ -849,15 +858,16 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         np.add.at(sums, s_ids, s_vals)
     faces, border, sums = faces[1:], border[1:], sums[1:]
     phase_voxels = sum(p[3] for p in parts)
+    del parts, contacts
     voxels = np.asarray(vsizes[1:nv + 1], np.int64)
     centroid = sums / np.maximum(voxels, 1)[:, None] if nv else np.zeros((0, 3))
     volume = voxels * h ** 3
     area = faces * h ** 2
     mc = np.full(nv, np.nan)
     if params.sphericity_mc and nv:
-        have = [j for j in range(nv) if vslices[j] is not None]
-        vlo = np.array([[s.start for s in vslices[j]] for j in have], int).reshape(-1, 3)
-        vhi = np.array([[s.stop for s in vslices[j]] for j in have], int).reshape(-1, 3)
+        have = np.flatnonzero(vsizes[1:nv + 1] > 0)
+        vlo, vhi = vlo[have], vhi[have]
+        have = have.tolist()
         res = engine.map(_mc_task, [
             (store["void_label"], _Boxes.take(have, vlo, vhi, b), h)
             for b in _batches(vlo, bounds, vhi)], label="S9 void surfaces")
