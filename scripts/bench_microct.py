@@ -202,9 +202,79 @@ def _fenicsvoid_command():
     return str(exe) if exe.exists() else shutil.which("fenicsvoid") or "fenicsvoid"
 
 
-def _run_cli(case_file, results, log_file):
+class _MemoryCap:
+    """A child memory cgroup that caps the run's RAM (``--memory-cap``): page cache included.
+
+    The command and every worker it starts are in it, so a volume larger than the cap shows
+    that the run holds it out of core. Needs a writable memory controller (root, or a
+    delegated cgroup): cgroup v2 (``memory.max``) or v1 (``memory.limit_in_bytes``). The
+    cgroup is removed when the run ends.
+    """
+
+    def __init__(self, limit_bytes, name):
+        import os
+
+        self.path, self.v2 = None, False
+        for line in Path("/proc/self/cgroup").read_text().splitlines():
+            _, controllers, own = line.split(":", 2)
+            if controllers == "" and Path("/sys/fs/cgroup/cgroup.controllers").exists():
+                base = Path("/sys/fs/cgroup") / own.lstrip("/")
+                if "memory" in (base / "cgroup.controllers").read_text().split():
+                    self.path, self.v2 = base / name, True
+            elif "memory" in controllers.split(",") and Path("/sys/fs/cgroup/memory").is_dir():
+                self.path = Path("/sys/fs/cgroup/memory") / own.lstrip("/") / name
+            if self.path is not None:
+                break
+        if self.path is None:
+            raise SystemExit("--memory-cap: this machine has no memory cgroup controller")
+        try:
+            self.path.mkdir()
+            limit = self.path / ("memory.max" if self.v2 else "memory.limit_in_bytes")
+            limit.write_text(str(int(limit_bytes)))
+        except OSError as err:
+            self.remove()
+            raise SystemExit(f"--memory-cap: cannot create a memory cgroup at {self.path} "
+                             f"({err}); run as root or in a delegated cgroup") from err
+        self.limit = int(limit_bytes)
+        self._procs = str(self.path / "cgroup.procs")
+        self._pid = os.getpid()
+
+    def enter(self):
+        """Move the calling process into the cgroup (``preexec_fn`` of the command)."""
+        import os
+
+        with open(self._procs, "w") as fh:
+            fh.write(str(os.getpid()))
+
+    def report(self):
+        """Peak usage (page cache included) and the number of times the cap was reached."""
+        def read(name):
+            f = self.path / name
+            return int(f.read_text().split()[0]) if f.exists() else None
+
+        if self.v2:
+            events = dict(line.split() for line in
+                          (self.path / "memory.events").read_text().splitlines())
+            return {"memory_cap_gb": self.limit / 1e9,
+                    "cgroup_peak_gb": (read("memory.peak") or 0) / 1e9 or None,
+                    "cap_reached": int(events.get("max", 0)),
+                    "oom_kills": int(events.get("oom_kill", 0))}
+        return {"memory_cap_gb": self.limit / 1e9,
+                "cgroup_peak_gb": read("memory.max_usage_in_bytes") / 1e9,
+                "cap_reached": read("memory.failcnt")}
+
+    def remove(self):
+        if self.path is not None and self.path.exists():
+            try:
+                self.path.rmdir()
+            except OSError:
+                pass
+
+
+def _run_cli(case_file, results, log_file, cap=None):
     """``fenicsvoid run``: wall time, peak tree memory, console labels with their times, and
-    the CPU seconds of the tree and of the other jobs on the machine meanwhile."""
+    the CPU seconds of the tree and of the other jobs on the machine meanwhile (in the
+    :class:`_MemoryCap` ``cap`` if given)."""
     import os
     import subprocess
     import threading
@@ -212,7 +282,8 @@ def _run_cli(case_file, results, log_file):
     busy0, load0 = _machine_busy(), os.getloadavg()[0]
     t0 = time.perf_counter()
     proc = subprocess.Popen([_fenicsvoid_command(), "run", str(case_file), "--out",
-                             str(results)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                             str(results)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            preexec_fn=cap.enter if cap else None)
     mem = _TreeMemory(proc.pid)
     labels = []
 
@@ -249,6 +320,8 @@ def _run_cli(case_file, results, log_file):
     cpu = {"tree_cpu_s": mem.cpu_s, "machine_busy_cpu_s": machine,
            "others_mean_cores": max(0.0, machine - mem.cpu_s) / wall,
            "loadavg_1min": [load0, os.getloadavg()[0]]}
+    if cap is not None:
+        cpu.update(cap.report())
     return wall, mem, labels, cpu
 
 
@@ -355,7 +428,8 @@ def _write_slices(store, folder):
     part.rename(folder)
 
 
-def _one_run(store, size, *, engine, workers, chunk, block, progress, out, slices=None):
+def _one_run(store, size, *, engine, workers, chunk, block, progress, out, slices=None,
+             cap_gb=None):
     name = f"N{size}_{'memory' if engine == 'memory' else f'W{workers}'}"
     name += "_slices" if slices else ""
     case_file = out / "cases" / f"{name}.toml"
@@ -364,7 +438,13 @@ def _one_run(store, size, *, engine, workers, chunk, block, progress, out, slice
     results.parent.mkdir(parents=True, exist_ok=True)
     case_file.write_text(_case_text(store, engine=engine, workers=workers, chunk=chunk,
                                     block=block, progress=progress, slices=slices))
-    wall, mem, labels, cpu = _run_cli(case_file, results, out / "cases" / f"{name}.log")
+    cap = _MemoryCap(cap_gb * 1e9, f"fenicsvoid-bench-{name}") if cap_gb else None
+    try:
+        wall, mem, labels, cpu = _run_cli(case_file, results, out / "cases" / f"{name}.log",
+                                          cap)
+    finally:
+        if cap is not None:
+            cap.remove()
     summary = json.loads((results / "summary.json").read_text())
     voxels = size ** 3
     row = {"size": size, "voxels": voxels, "engine": engine,
@@ -411,6 +491,10 @@ def _print_row(row):
                  f"{m['errors']['fibre_fraction']['rms']:.1e} corr "
                  + ("-" if corr is None else f"{corr:.3f}"))
     print(line, flush=True)
+    if row.get("memory_cap_gb"):
+        print(f"        memory cap {row['memory_cap_gb']:.2f} GB (page cache included): cgroup "
+              f"peak {row['cgroup_peak_gb'] or float('nan'):.2f} GB, cap reached "
+              f"{row['cap_reached']} times", flush=True)
     if stages:
         print(f"        stages (s): {stages}", flush=True)
     if row.get("substeps"):
@@ -493,7 +577,7 @@ def chunked(args):
     doc = {"settings": {"sizes": args.sizes, "workers": args.workers, "chunk": args.chunk,
                         "block": args.block or "N/8", "substeps": args.substeps,
                         "memory_engine_size": memory_size, "sample_interval_s": 0.2,
-                        "input": args.input,
+                        "input": args.input, "memory_cap_gb": args.memory_cap,
                         "cpus": len(os.sched_getaffinity(0)),
                         "physical_memory_gb": physical_memory() / 1e9},
            "generation": [], "chunked": [], "memory_engine": []}
@@ -535,7 +619,8 @@ def chunked(args):
             for w in args.workers:
                 row, summary = _one_run(store, size, engine="dask", workers=w,
                                         chunk=args.chunk, block=block,
-                                        progress=args.substeps, out=out, slices=slices)
+                                        progress=args.substeps, out=out, slices=slices,
+                                        cap_gb=args.memory_cap)
                 doc["chunked"].append(row)
                 _print_row(row)
                 save()
@@ -600,6 +685,9 @@ def main(argv=None):
     parser.add_argument("--input", choices=("zarr", "slices"), default="zarr",
                         help="--chunked: the case reads the bead's zarr store, or a folder of "
                              "TIFF slices written from it (beside the store, kept with --keep)")
+    parser.add_argument("--memory-cap", type=float, default=None, metavar="GB",
+                        help="--chunked: run each dask case in a memory cgroup of this size "
+                             "(page cache included; needs a writable memory controller)")
     parser.add_argument("--keep", action="store_true",
                         help="--chunked: keep the zarr stores (reused by a later run)")
     args = parser.parse_args(argv)
