@@ -73,6 +73,15 @@ def _assert_labels(mask, chunks, connectivity, **kw):
     assert sizes.dtype == np.int64
     np.testing.assert_array_equal(sizes, np.bincount(ref.ravel()))
     assert slices == ndimage.find_objects(ref)
+    lab2, n2, sizes2, lo, hi = blockwise.label_boxes(da.from_array(mask, chunks=chunks),
+                                                     connectivity=connectivity, **kw)
+    assert n2 == n
+    np.testing.assert_array_equal(lab2.compute(), ref)
+    np.testing.assert_array_equal(sizes2, sizes)
+    np.testing.assert_array_equal(lo, [[s.start for s in sl] for sl in slices] or
+                                  np.zeros((0, 3), int))
+    np.testing.assert_array_equal(hi, [[s.stop for s in sl] for sl in slices] or
+                                  np.zeros((0, 3), int))
     return n
 
 

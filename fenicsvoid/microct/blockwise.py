@@ -51,27 +51,27 @@ Choices the spec leaves open:
   gathering) and a few more only where many values lie within 1/16 384² of the range of each
   other; every pass recomputes the median filter. An even count takes the mean of the two
   middle values in float32, as ``np.median`` of a float32 array does.
-* **Components** (S4): one pass over the mask, then a lazy relabelling. (1) Each chunk is
-  labelled by ``scipy.ndimage.label`` with the structure of
-  :func:`fenicsvoid.microct.features.structure`, its labels made unique over the volume
-  ((local − 1)·n_chunks + chunk + 1, int64) and reduced to its six border planes and the
-  smallest global flat index of each label (its first voxel in the chunk's raster order is
-  also its first in the volume's). (2) For every two chunks one grid step apart (a face, an
-  edge or a corner: the 3, 9 or 13 steps that 6-, 18- or 26-connectivity can cross), the
-  first chunk's last plane along the step's first axis is compared with the second's first
-  plane at every offset of the structure that crosses that border; labelled neighbours give an
-  equivalence pair. Two neighbouring voxels in different chunks always cross the border along
-  that axis, so no pair is missed. Only the pairs and the minima reach the calling process,
-  where the equivalence graph (one node per chunk label) is solved by
-  ``scipy.sparse.csgraph.connected_components``. (3) ``scipy.ndimage.label`` numbers
-  components in the raster (C) order of their first voxel (checked on random volumes in the
-  tests), so a component's number is the rank of its smallest flat index. The chunks are
-  labelled again when the result is computed (the first pass's labels are not kept) and
-  mapped through a lookup table (``map_blocks``; the table is one ``dask.delayed`` argument,
-  sent once to each worker). Labels are int32 as in ``features.label_components``, int64
-  from 2³¹ components on.
-* **Objects.** :func:`objects` returns sizes of length n + 1 and n boxes, ``None`` for a label
-  with no voxel: ``np.bincount(lab.ravel(), minlength=n + 1)`` and
+* **Components** (S4): one pass over the mask, then a lazy relabelling. (1) Each chunk is labelled
+  by ``scipy.ndimage.label`` with the structure of :func:`fenicsvoid.microct.features.structure`,
+  its labels made unique over the volume ((local − 1)·n_chunks + chunk + 1, int64) and reduced to
+  its six border planes and the smallest global flat index of each label (its first voxel in the
+  chunk's raster order is also its first in the volume's), with each label's voxel count and box,
+  which :func:`label_boxes` reduces onto the components (no further pass for the objects). (2) For
+  every two chunks one grid step apart (a face, an edge or a corner: the 3, 9 or 13 steps that 6-,
+  18- or 26-connectivity can cross), the first chunk's last plane along the step's first axis is
+  compared with the second's first plane at every offset of the structure that crosses that border;
+  labelled neighbours give an equivalence pair. Two neighbouring voxels in different chunks always
+  cross the border along that axis, so no pair is missed. Only the pairs and the per-label
+  reductions reach the calling process, where the equivalence graph (one node per chunk label) is
+  solved by ``scipy.sparse.csgraph.connected_components``. (3) ``scipy.ndimage.label`` numbers
+  components in the raster (C) order of their first voxel (checked on random volumes in the tests),
+  so a component's number is the rank of its smallest flat index. The chunks are labelled again when
+  the result is computed (the first pass's labels are not kept) and mapped through a lookup table
+  (``map_blocks``; the table is one ``dask.delayed`` argument, sent once to each worker). Labels are
+  int32 as in ``features.label_components``, int64 from 2³¹ components on.
+* **Objects.** :func:`objects` (and :func:`boxes`, the same as arrays) returns sizes of length
+  n + 1 and n boxes, ``None`` for a label with no voxel: ``np.bincount(lab.ravel(),
+  minlength=n + 1)`` and
   ``ndimage.find_objects(lab, max_label=n)`` (for :func:`label`'s output, whose labels are
   exactly 1..n, the plain ``np.bincount`` and ``find_objects``).
 """
@@ -85,8 +85,8 @@ from scipy.sparse.csgraph import connected_components
 
 from fenicsvoid.microct import features, segment
 
-__all__ = ["histogram", "label", "median_denoise", "objects", "outlier_median",
-           "segment_phases"]
+__all__ = ["boxes", "histogram", "label", "label_boxes", "median_denoise", "objects",
+           "outlier_median", "segment_phases"]
 
 _SELECT_BINS = 16384
 _SELECT_LIMIT = 65536
@@ -365,36 +365,57 @@ def _block_index(block_info):
     return int(np.ravel_multi_index(info["chunk-location"], info["num-chunks"]))
 
 
-def _chunk_labels(block, structure, block_info=None):
-    """Labels of one chunk, made unique over the volume: (local − 1)·n_chunks + chunk + 1."""
-    lab, _ = ndimage.label(np.asarray(block, bool), structure=structure, output=np.int32)
-    n_chunks = int(np.prod(block_info[0]["num-chunks"]))
-    code = lab.astype(np.int64)
-    inside = lab > 0
-    code[inside] = (code[inside] - 1) * n_chunks + _block_index(block_info) + 1
-    return code
+def _local_objects(lab, k):
+    """Voxel counts, inclusive index bounds (3, k) and first flat index of labels 1..k.
+
+    ``lab`` is ``ndimage.label``'s output, whose labels are numbered in the raster order of
+    their first voxel: the first index of each label is where the running maximum of the
+    non-zero values grows. Boxes from ``ndimage.find_objects`` (one pass in C).
+    """
+    flat = lab.ravel()
+    sizes = np.bincount(flat, minlength=k + 1)[1:].astype(np.int64)
+    boxes = ndimage.find_objects(lab, max_label=k)
+    lows = np.array([[s.start for s in box] for box in boxes], np.int64).reshape(-1, 3).T
+    highs = np.array([[s.stop - 1 for s in box] for box in boxes], np.int64).reshape(-1, 3).T
+    nz = np.flatnonzero(flat)
+    values = flat[nz]
+    grows = np.r_[True, values[1:] > np.maximum.accumulate(values)[:-1]] if nz.size else \
+        np.zeros(0, bool)
+    return sizes, lows, highs, nz[grows]
 
 
-def _chunk_summary(code, block_info=None):
-    """Per chunk: smallest global flat index of each label, the six border planes, the origin.
+def _chunk_pass(block, structure, block_info=None):
+    """Pass 1 of :func:`label` on one chunk.
 
-    The minima are in label order; the planes are the first and last along P, M and N.
+    Returns the smallest global flat index, voxel count and inclusive box (global indices) of
+    each chunk label, in label order, the six border planes (first and last along P, M, N)
+    with the labels made unique over the volume, (local − 1)·n_chunks + chunk + 1, int64, and
+    the chunk's origin.
     """
     info = block_info[0]
-    flat = code.ravel()
-    nz = np.flatnonzero(flat)
-    _, first = np.unique(flat[nz], return_index=True)
-    coords = np.unravel_index(nz[first], code.shape)
+    lab, k = ndimage.label(np.asarray(block, bool), structure=structure, output=np.int32)
+    n_chunks = int(np.prod(info["num-chunks"]))
+    b = _block_index(block_info)
     origin = np.array([start for start, _ in info["array-location"]], np.int64)
-    index = tuple(c + o for c, o in zip(coords, origin, strict=True))
-    faces = [np.take(code, [end], axis=axis)
-             for axis in range(3) for end in (0, code.shape[axis] - 1)]
+    sizes, lows, highs, first = _local_objects(lab, k)
+    index = tuple(c + o for c, o in zip(np.unravel_index(first, lab.shape), origin,
+                                        strict=True))
+
+    def code(plane):
+        plane = plane.astype(np.int64)
+        return np.where(plane > 0, (plane - 1) * n_chunks + b + 1, 0)
+
+    faces = [code(np.take(lab, [end], axis=axis))
+             for axis in range(3) for end in (0, lab.shape[axis] - 1)]
     return _object_block({"minima": np.ravel_multi_index(index, info["shape"]).astype(np.int64),
+                          "sizes": sizes, "lows": lows + origin[:, None],
+                          "highs": highs + origin[:, None], "zeros": int(lab.size - sizes.sum()),
                           "faces": faces, "origin": origin})
 
 
-def _summary_minima(summary):
-    return _object_block(summary[0, 0, 0]["minima"])
+def _summary_objects(summary):
+    d = summary[0, 0, 0]
+    return _object_block({k: d[k] for k in ("minima", "sizes", "lows", "highs", "zeros")})
 
 
 def _summary_face(summary, index):
@@ -467,13 +488,29 @@ def label(mask, *, connectivity=26, compute=None):
     Raises:
         ValueError: not 3-D, or a connectivity other than 6, 18, 26.
     """
+    labels, n, _ = _label(mask, connectivity, compute, False)
+    return labels, n
+
+
+def label_boxes(mask, *, connectivity=26, compute=None):
+    """:func:`label` and, from the same pass, :func:`boxes` of the labels it returns.
+
+    Each chunk's labels bring their voxel counts and boxes to the equivalence solve, where
+    they are reduced onto the components: no pass over the labels is needed for them.
+
+    Returns:
+        ``(labels, n, sizes, lo, hi)``: as :func:`label`, then as :func:`boxes`.
+    """
+    labels, n, (sizes, lo, hi) = _label(mask, connectivity, compute, True)
+    return labels, n, sizes, lo, hi
+
+
+def _label(mask, connectivity, compute, want_boxes):
     mask = _as_dask(mask, "mask")
     structure = features.structure(connectivity)
     offsets = np.argwhere(structure) - 1
     offsets = offsets[np.any(offsets != 0, axis=1)]
-    code = mask.map_blocks(_chunk_labels, structure, dtype=np.int64,
-                           meta=np.empty((0, 0, 0), np.int64))
-    summary = _per_chunk(code, _chunk_summary)
+    summary = _per_chunk(mask, _chunk_pass, structure)
     faces = [summary.map_blocks(_summary_face, i, dtype=object, meta=np.empty((0, 0, 0), object))
              for i in range(6)]
     grid = summary.shape
@@ -488,10 +525,11 @@ def label(mask, *, connectivity=26, compute=None):
                 _step_pairs, faces[2 * axis + 1][sa], faces[2 * axis][sb], axis,
                 offsets[np.all(offsets[:, moved] == step[moved], axis=1)],
                 dtype=object, meta=np.empty((0, 0, 0), object)))
-    minima, *pairs = _compute(compute, summary.map_blocks(_summary_minima, dtype=object,
+    chunks, *pairs = _compute(compute, summary.map_blocks(_summary_objects, dtype=object,
                                                           meta=np.empty((0, 0, 0), object)),
                               *pair_arrays)
-    minima = list(np.asarray(minima).ravel())
+    chunks = list(np.asarray(chunks).ravel())
+    minima = [c["minima"] for c in chunks]
     n_chunks = len(minima)
     starts = np.concatenate([[0], np.cumsum([m.size for m in minima])]).astype(np.int64)
     total = int(starts[-1])
@@ -512,7 +550,18 @@ def label(mask, *, connectivity=26, compute=None):
     labels = mask.map_blocks(_relabel_chunk, structure, dask.delayed(starts),
                              dask.delayed(final.astype(dtype)), dtype=dtype,
                              meta=np.empty((0, 0, 0), dtype))
-    return labels, int(n)
+    found = None
+    if want_boxes:
+        sizes = np.zeros(n + 1, np.int64)
+        np.add.at(sizes, final, np.concatenate([c["sizes"] for c in chunks]))
+        sizes[0] = sum(c["zeros"] for c in chunks)
+        lo = np.full((3, n + 1), np.iinfo(np.int64).max, np.int64)
+        hi = np.full((3, n + 1), -2, np.int64)
+        for d in range(3):
+            np.minimum.at(lo[d], final, np.concatenate([c["lows"][d] for c in chunks]))
+            np.maximum.at(hi[d], final, np.concatenate([c["highs"][d] for c in chunks]))
+        found = (sizes, lo[:, 1:].T.copy(), hi[:, 1:].T + 1)
+    return labels, int(n), found
 
 
 def _chunk_objects(block, block_info=None):

@@ -691,11 +691,11 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     d_f = params.fibre_diameter_voxels(h)
 
     # S4: fibre components across chunks, their sizes and boxes
-    comp, n = blockwise.label(lab == 1, connectivity=params.connectivity,
-                              compute=engine.compute)
+    comp, n, sizes, c_lo, c_hi = blockwise.label_boxes(lab == 1,
+                                                       connectivity=params.connectivity,
+                                                       compute=engine.compute)
     comp = _store(engine, comp.astype(np.int32), store["fibre_component"],
                   "S4 fibre components")
-    sizes, c_lo, c_hi = blockwise.boxes(comp, n, compute=engine.compute)
     comps = np.flatnonzero((sizes[1:] > 0) & (sizes[1:] >= params.min_fibre_voxels)) + 1
     box_lo, box_hi = c_lo[comps - 1], c_hi[comps - 1]
     comps = comps.tolist()
@@ -818,9 +818,9 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
                   "S7 tip mask")
 
     # S8: void components (min_void_voxels), contacts
-    vlab, nv = blockwise.label(lab == 2, connectivity=params.connectivity,
-                               compute=engine.compute)
-    vsizes, _ = blockwise.objects(vlab, nv, compute=engine.compute)
+    vlab, nv, vsizes, vlo, vhi = blockwise.label_boxes(lab == 2,
+                                                       connectivity=params.connectivity,
+                                                       compute=engine.compute)
     if params.min_void_voxels > 1 and nv:
         keep = vsizes >= params.min_void_voxels
         keep[0] = False
@@ -829,9 +829,11 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         remap_path = os.path.join(str(scratch), "void_remap.npy")
         np.save(remap_path, remap)  # read by each block, not copied into every task
         vlab = vlab.map_blocks(functools.partial(_lookup, remap_path), dtype=np.int32)
+        kept = keep[1:]
+        vsizes = np.concatenate([[vsizes[0] + vsizes[1:][~kept].sum()], vsizes[1:][kept]])
+        vlo, vhi = vlo[kept], vhi[kept]
         nv = int(keep.sum())
     vlab = _store(engine, vlab.astype(np.int32), store["void_label"], "S8 void components")
-    vsizes, vlo, vhi = blockwise.boxes(vlab, nv, compute=engine.compute)
     contacts = _map_halo(engine, _contacts_chunk,
                          [store["void_label"], store["fibre_id"], store["tips"]],
                          params.contact_gap, lab.chunks,
