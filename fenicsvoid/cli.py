@@ -256,7 +256,15 @@ def _cmd_run(args):
 
 def main(argv=None):
     """Entry point of the ``fenicsvoid`` command (returns the exit status, module docstring)."""
-    parser = argparse.ArgumentParser(prog="fenicsvoid", description=__doc__.splitlines()[0])
+    from fenicsvoid import __version__, console
+
+    first, _, rest = __doc__.partition("\n")
+    parser = argparse.ArgumentParser(prog="fenicsvoid", description=console.plain(first),
+                                     epilog=console.plain(rest.strip()),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"fenicsvoid {__version__}")
+    parser.add_argument("--log", metavar="FILE",
+                        help="also write every log record (INFO and up, all packages) to FILE")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run a case file")
     p.add_argument("case", help="case file (TOML)")
@@ -286,6 +294,7 @@ def main(argv=None):
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_convert)
     args = parser.parse_args(argv)
+    console.configure(log_file=args.log)
     try:
         with scratch.handle_signals():
             status = _dispatch(args)

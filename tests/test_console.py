@@ -1,0 +1,96 @@
+# SPDX-License-Identifier: MIT
+"""The command's console: library INFO records stay off the terminal, ``--log``, ``--version``,
+``python -m fenicsvoid`` and help rendered for a terminal.
+
+Each case runs in a fresh interpreter (the logging set-up is process-wide), without the
+``OMPI_*``/``PMIX_*`` variables of a surrounding ``mpirun`` (a child is an MPI singleton).
+"""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from fenicsvoid import __version__, console
+
+# what setuptools does around each FFCx compilation: basicConfig(), root lowered to INFO
+SETUPTOOLS_LIKE = """
+import logging
+logging.basicConfig()
+logging.getLogger().setLevel(logging.INFO)
+logging.info("running build_ext")
+logging.getLogger("some.library").warning("a warning is kept")
+"""
+
+
+def _python(code, tmp_path, *args):
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")  # a fresh FFCx cache
+    return subprocess.run([sys.executable, *args, *(["-c", code] if code else [])],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+
+
+def test_without_the_handler_the_chatter_shows(tmp_path):
+    """The control: the records the console must hide do reach stderr by default."""
+    out = _python(SETUPTOOLS_LIKE, tmp_path)
+    assert "running build_ext" in out.stderr
+    assert "a warning is kept" in out.stderr
+
+
+def test_console_hides_library_info_and_keeps_warnings(tmp_path):
+    code = "from fenicsvoid import console; console.configure()\n" + SETUPTOOLS_LIKE
+    out = _python(code, tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "running build_ext" not in out.stderr + out.stdout
+    assert "some.library: WARNING: a warning is kept" in out.stderr
+    quiet = _python(code.replace("configure()", "configure(quiet=True)"), tmp_path)
+    assert quiet.stderr.strip() == ""
+
+
+def test_log_file_keeps_every_record(tmp_path):
+    code = ("from fenicsvoid import console; console.configure(log_file='run.log')\n"
+            + SETUPTOOLS_LIKE)
+    out = _python(code, tmp_path)
+    assert "running build_ext" not in out.stderr
+    text = (tmp_path / "run.log").read_text()
+    assert "root INFO: running build_ext" in text
+    assert "some.library WARNING: a warning is kept" in text
+
+
+def test_a_fresh_form_compilation_prints_nothing(tmp_path):
+    """A real FFCx JIT compilation into an empty cache, after :func:`console.configure`."""
+    pytest.importorskip("dolfinx")
+    code = """
+from fenicsvoid import console; console.configure()
+from mpi4py import MPI
+import dolfinx.fem, dolfinx.mesh, ufl
+from fenicsvoid import compat
+m = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 2, 2)
+V = compat.function_space(m, 1)
+u, v = ufl.TrialFunction(V), ufl.TestFunction(V)
+dolfinx.fem.form(ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx + 0.8125 * u * v * ufl.dx)
+print("compiled")
+"""
+    out = _python(code, tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "compiled"
+    assert any((tmp_path / "cache").rglob("*.so")), "nothing was compiled: the test proves nothing"
+    assert "build_ext" not in out.stderr and "gcc" not in out.stderr, out.stderr[:2000]
+
+
+def test_version_and_module_entry_point(tmp_path):
+    out = _python(None, tmp_path, "-m", "fenicsvoid", "--version")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"fenicsvoid {__version__}"
+    out = _python(None, tmp_path, "-m", "fenicsvoid", "--help")
+    assert out.returncode == 0
+    assert "``" not in out.stdout and ":func:" not in out.stdout
+    assert "fenicsvoid run CASE.toml [--out DIR]" in out.stdout
+    assert "Exit status of run:" in out.stdout
+
+
+def test_plain_renders_roles_and_literals():
+    assert console.plain("see :func:`~fenicsvoid.a.b` and ``x = 1``") == \
+        "see fenicsvoid.a.b and x = 1"
+    assert console.plain(":class:`fenicsvoid.cases.CaseError`") == "fenicsvoid.cases.CaseError"
