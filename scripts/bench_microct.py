@@ -30,6 +30,10 @@ largest and RMS block errors of the fraction maps and the correlation of the voi
 with the exact one), computed here from the store's truth and the run's ``maps.npz``. At the
 size nearest 250 the in-memory engine (``engine = "memory"``, the same store) runs side by side:
 time, memory, and the largest relative difference of the contract keys from the dask run.
+``--memory-cap GB`` runs each dask case in a memory cgroup of that size (the command and all its
+workers; page cache included, so a volume larger than the cap can only be held out of core) and
+records the cgroup's peak, which counts shared pages once, and how often the cap was reached;
+it needs a writable memory controller (cgroup v1 or v2: root, or a delegated cgroup).
 ``--substeps`` turns the case's progress on and times each labelled computation of S3–S10 from
 the console lines (each interval also holds the client-side work until the next label). Writes
 ``bench_microct_chunked.json`` and ``bench_microct_chunked.png`` (wall time and peak memory
@@ -37,7 +41,8 @@ against voxels, one line per W); the stores are deleted at the end unless ``--ke
 
 Usage: ``.venv/bin/python scripts/bench_microct.py [--sizes 128 250 500] [--out DIR]``, or
 ``.venv/bin/python scripts/bench_microct.py --chunked [--sizes 256 512 1000] [--workers 1 2]
-[--chunk 128] [--block B] [--substeps] [--input zarr|slices] [--keep] [--out DIR]``.
+[--chunk 128] [--block B] [--substeps] [--input zarr|slices] [--memory-cap GB] [--keep]
+[--out DIR]``.
 """
 
 import argparse
