@@ -386,8 +386,10 @@ def _read_text(path):
     try:
         raw = path.read_bytes()
     except OSError as err:
-        raise CaseError(path, "file", "a readable TOML case file",
-                        err.strerror or str(err)) from None
+        expected = "a readable TOML case file"
+        if len(path.parts) == 1 and not path.exists():
+            expected += " or the name of a bundled case (fenicsvoid cases)"
+        raise CaseError(path, "file", expected, err.strerror or str(err)) from None
     skip = len(codecs.BOM_UTF8) if raw.startswith(codecs.BOM_UTF8) else 0
     try:
         return raw[skip:].decode("utf-8")
@@ -418,11 +420,29 @@ def load_case(path):
     return parse_case(data, path)
 
 
+def bundled_folder():
+    """The folder of the case files shipped with the package (``cases/`` in the repository)."""
+    return Path(__file__).resolve().parent / "case_files"
+
+
+def find_case(argument):
+    """The case file a command names: a path, or the name of a bundled case.
+
+    A path that exists is used as it is. Otherwise a bare name (no folder), with or without
+    ``.toml``, names a bundled case (:func:`bundled_cases`). Anything else comes back as a
+    path, for :func:`load_case` to refuse.
+    """
+    path = Path(argument)
+    if path.exists() or len(path.parts) != 1:
+        return path
+    bundled = bundled_folder() / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
+    return bundled if bundled.is_file() else path
+
+
 def bundled_cases():
-    """The case files shipped in ``cases/``, as (path, scene, title), sorted by name."""
-    root = Path(__file__).resolve().parent.parent / "cases"
+    """The case files shipped with the package, as (path, scene, title), sorted by name."""
     out = []
-    for path in sorted(root.glob("*.toml")):
+    for path in sorted(bundled_folder().glob("*.toml")):
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):

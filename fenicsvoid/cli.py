@@ -1,5 +1,8 @@
 # SPDX-License-Identifier: MIT
-"""Command line: ``fenicsvoid run CASE.toml [--out DIR] [--force]``, ``cases``, ``check CASE.toml``.
+"""Command line: ``fenicsvoid run CASE [--out DIR] [--force]``, ``cases [--path]``, ``check CASE``.
+
+CASE is a TOML case file, or the name of a case shipped with fenicsvoid (``fenicsvoid cases``
+lists them; ``fenicsvoid run jeffery_shear``); a file of that name in the working folder wins.
 
 ``fenicsvoid convert VOLUME STORE.zarr`` writes a micro-CT volume of any format (``.npy``, raw,
 TIFF, a folder of TIFF slices, HDF5, zarr) into a chunked zarr store, out of core
@@ -48,6 +51,9 @@ SCENE_MODULES = {scene: cases.scene_module_name(scene) for scene in cases.SCENES
 
 
 def _cmd_cases(args):
+    if args.path:
+        print(cases.bundled_folder())
+        return 0
     rows = cases.bundled_cases()
     width = max((len(p.name) for p, _, _ in rows), default=0)
     for path, scene, title in rows:
@@ -72,7 +78,7 @@ def load_case(path):
 
 
 def _cmd_check(args):
-    case = load_case(args.case)
+    case = load_case(cases.find_case(args.case))
     print(f"{args.case}: valid {case.scene} case: {case.title}")
     return 0
 
@@ -244,11 +250,12 @@ def _cmd_run(args):
     from mpi4py import MPI
 
     scratch.import_gmsh()  # before a scene does, so that Ctrl-C stays handled (scratch.py)
-    case = load_case(args.case)
+    path = cases.find_case(args.case)
+    case = load_case(path)
     comm = MPI.COMM_WORLD
-    out = Path(args.out) if args.out else Path("results") / Path(args.case).stem
+    out = Path(args.out) if args.out else Path("results") / path.stem
     doc = run_case(case, out, comm, force=args.force,
-                   banner=f"fenicsvoid: {case.scene} — {case.title or Path(args.case).name}")
+                   banner=f"fenicsvoid: {case.scene} — {case.title or path.name}")
     if comm.rank == 0:
         print(f"fenicsvoid: done in {doc['wall_time']:.2f} s; results in {out}/", flush=True)
     return 0
@@ -267,15 +274,16 @@ def main(argv=None):
                         help="also write every log record (INFO and up, all packages) to FILE")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="run a case file")
-    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("case", help="case file (TOML), or the name of a bundled case")
     p.add_argument("--out", help="results folder (default results/<case name>)")
     p.add_argument("--force", action="store_true",
                    help="replace an earlier results folder that has no marker")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("cases", help="list the bundled case files")
+    p.add_argument("--path", action="store_true", help="print the folder that holds them")
     p.set_defaults(func=_cmd_cases)
     p = sub.add_parser("check", help="validate a case file without running it")
-    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("case", help="case file (TOML), or the name of a bundled case")
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("convert", help="write a micro-CT volume into a chunked zarr store")
     p.add_argument("volume", help=".npy, raw, .tif/.tiff, a folder of TIFF slices, .h5, .zarr")

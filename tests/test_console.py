@@ -86,7 +86,7 @@ def test_version_and_module_entry_point(tmp_path):
     out = _python(None, tmp_path, "-m", "fenicsvoid", "--help")
     assert out.returncode == 0
     assert "``" not in out.stdout and ":func:" not in out.stdout
-    assert "fenicsvoid run CASE.toml [--out DIR]" in out.stdout
+    assert "fenicsvoid run CASE [--out DIR]" in out.stdout
     assert "Exit status of run:" in out.stdout
 
 
