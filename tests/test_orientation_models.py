@@ -494,9 +494,34 @@ def test_planar_rpr_needs_beta_zero_and_shapes_are_checked():
         models.model("FT", _Quadratic(3), dim=2)
     m = models.model("FT", _Quadratic())
     with pytest.raises(ValueError, match="a: expected shape"):
-        m.rate(np.eye(3), np.zeros((3, 3)))
+        m.rate(np.eye(2) / 2, np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="a: expected shape"):
+        m.rate(np.ones(3) / 3, np.zeros((3, 3)))
     with pytest.raises(ValueError, match="L: expected"):
         m.rate(np.eye(3)[None] / 3, np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="do not broadcast"):
+        m.rate(np.broadcast_to(np.eye(3) / 3, (4, 3, 3)), np.zeros((5, 3, 3)))
     with pytest.raises(ValueError, match="E: expected"):
         m.linearise(np.eye(3)[None] / 3, np.zeros((3, 3)), np.zeros((5, 2, 3, 3)))
     assert math.isclose(m.kappa, 1.0)
+
+
+@pytest.mark.parametrize("name", ["FT", "RSC", "ARD-RSC"])
+def test_rate_broadcasts_over_leading_axes(name):
+    """One (3, 3) tensor, a grid of them, one gradient for all or one per tensor: each equals
+    the rate of the flat (N, 3, 3) list."""
+    rng = np.random.default_rng(31)
+    extra = {"ARD-RSC": {"b": (0.02, 0, 0, 0, 0), "k": 0.5}, "RSC": {"C_I": 0.01, "k": 0.3},
+             "FT": {"C_I": 0.01}}[name]
+    m = models.model(name, make_closure("IBOF"), **extra)
+    a = random_orientation(rng, 20, 3).reshape(4, 5, 3, 3)
+    L = random_gradient(rng, 5, 3)
+    got = m.rate(a, L[None])  # (4, 5) tensors, gradients along the second axis
+    flat = m.rate(a.reshape(-1, 3, 3), np.broadcast_to(L, (4, 5, 3, 3)).reshape(-1, 3, 3))
+    assert got.shape == (4, 5, 3, 3)
+    np.testing.assert_array_equal(got, flat.reshape(4, 5, 3, 3))
+    one = m.rate(a[2, 3], L[3])  # a batch of one: products summed in another order, ~1e-15
+    assert one.shape == (3, 3)
+    np.testing.assert_allclose(one, flat[13], rtol=0, atol=1e-13)
+    shared = m.rate(a, L[0])  # one gradient for every tensor
+    np.testing.assert_array_equal(shared, m.rate(a.reshape(-1, 3, 3), L[0]).reshape(4, 5, 3, 3))

@@ -344,14 +344,30 @@ class OrientationModel:
         """Orientation rate ``F = Da/Dt`` (spec 06 §2).
 
         Args:
-            a: orientation tensors, shape (N, d, d) (symmetric, unit trace).
-            L: velocity gradient, shape (N, d, d) or (d, d), 1/s.
+            a: orientation tensors, shape (..., d, d) (symmetric, unit trace): one tensor
+                (d, d), a list (N, d, d) or any grid of them.
+            L: velocity gradient, shape (..., d, d), 1/s; its leading axes broadcast against
+                ``a``'s (one (d, d) gradient for all tensors, or one per tensor).
 
         Returns:
-            F, shape (N, d, d), 1/s.
+            F, shape of the broadcast leading axes + (d, d), 1/s.
         """
-        a, flow = self._inputs(a, L)
-        return self._evaluate(_State(self, a, flow, None))[0]
+        d = self.dim
+        a = np.asarray(a, dtype=float)
+        L = np.asarray(L, dtype=float)
+        if a.ndim < 2 or a.shape[-2:] != (d, d):
+            raise ValueError(f"a: expected shape (..., {d}, {d}), found {a.shape}")
+        if L.ndim < 2 or L.shape[-2:] != (d, d):
+            raise ValueError(f"L: expected shape (..., {d}, {d}), found {L.shape}")
+        try:
+            lead = np.broadcast_shapes(a.shape[:-2], L.shape[:-2])
+        except ValueError:
+            raise ValueError(f"L: leading axes {L.shape[:-2]} do not broadcast against a's "
+                             f"{a.shape[:-2]}") from None
+        flat_a = np.broadcast_to(a, (*lead, d, d)).reshape(-1, d, d)
+        flat_L = L if L.ndim == 2 else np.broadcast_to(L, (*lead, d, d)).reshape(-1, d, d)
+        a_, flow = self._inputs(flat_a, flat_L)
+        return self._evaluate(_State(self, a_, flow, None))[0].reshape(*lead, d, d)
 
     def linearise(self, a, L, E):
         """F(a) and the exact directional derivative dF[E] (spec 06 §2).
