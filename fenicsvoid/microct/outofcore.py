@@ -178,8 +178,15 @@ class _Boxes:
 
     @classmethod
     def take(cls, ids, lo, hi, rows):
-        """The objects ``rows`` of the arrays ``ids``, ``lo``, ``hi``."""
-        return cls(np.asarray(ids, np.int64)[rows], np.asarray(lo)[rows], np.asarray(hi)[rows])
+        """The objects ``rows`` of the arrays ``ids``, ``lo``, ``hi``.
+
+        Arrays, not lists: converting a list of all objects for every batch made the
+        submission quadratic in the number of objects (4.7M voids at 2000³).
+        """
+        for name, arr in (("ids", ids), ("lo", lo), ("hi", hi)):
+            if not isinstance(arr, np.ndarray):
+                raise TypeError(f"_Boxes.take: {name} must be an array, not {type(arr)}")
+        return cls(ids[rows].astype(np.int64, copy=False), lo[rows], hi[rows])
 
     def __iter__(self):
         return zip(self.ids.tolist(), zip(self.lo, self.hi, strict=True), strict=True)
@@ -698,7 +705,6 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
                   "S4 fibre components")
     comps = np.flatnonzero((sizes[1:] > 0) & (sizes[1:] >= params.min_fibre_voxels)) + 1
     box_lo, box_hi = c_lo[comps - 1], c_hi[comps - 1]
-    comps = comps.tolist()
     del sizes, c_lo, c_hi
 
     # S5 a–d per component, in component order
@@ -713,7 +719,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         for c, frags, cluster in batch:
             frag_by_comp[c] = frags
             clusters += cluster
-    fragments = [f for c in comps for f in frag_by_comp[c]]
+    fragments = [f for c in comps.tolist() for f in frag_by_comp[c]]
     del results, frag_by_comp  # the command keeps only what later steps read
 
     # S5 e on the client: merge overlaps, stitch (across components, hence chunks)
@@ -768,7 +774,6 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         present = fsizes[1:] > 0
         have = np.flatnonzero(present)
         flo, fhi = flo[have], fhi[have]
-        have = have.tolist()
         fin = engine.map(_finish_task, [
             (store["fibre_id"], _Boxes.take(have, flo, fhi, b))
             for b in _batches(flo, bounds, fhi)], label="S6 fibre volumes")
@@ -869,7 +874,6 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     if params.sphericity_mc and nv:
         have = np.flatnonzero(vsizes[1:nv + 1] > 0)
         vlo, vhi = vlo[have], vhi[have]
-        have = have.tolist()
         res = engine.map(_mc_task, [
             (store["void_label"], _Boxes.take(have, vlo, vhi, b), h)
             for b in _batches(vlo, bounds, vhi)], label="S9 void surfaces")
