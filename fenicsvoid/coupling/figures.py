@@ -33,6 +33,7 @@ the nodes: the corner singularities (spec 07 §1.7) would otherwise set it and w
 import numpy as np
 
 from fenicsvoid.coupling import pressure_bounds as pb
+from fenicsvoid.figures import new_figure
 
 __all__ = ["margin_map_figure", "pressure_bounds_figure", "streamlines_figure",
            "write_figures"]
@@ -48,16 +49,6 @@ MARGIN_PERCENTILE = 99.5
 
 DPI = 120
 """Resolution of the written PNG files."""
-
-
-def _figure(ax, figsize):
-    """The Figure of ``ax``, or a new Figure with one Axes."""
-    from matplotlib.figure import Figure
-
-    if ax is not None:
-        return ax.figure, ax
-    fig = Figure(figsize=figsize)
-    return fig, fig.add_subplot()
 
 
 def _corners(ax, corners, scale=1e3):
@@ -81,7 +72,7 @@ def streamlines_figure(lines, *, ax=None, corners=None):
     from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize
 
-    fig, ax = _figure(ax, (7, 6))
+    fig, ax = new_figure(ax, (7, 6))
     lines = list(lines)
     if not lines:
         raise ValueError("lines: expected at least one streamline, found none")

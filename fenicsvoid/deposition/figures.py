@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""Figures of the deposition scene (matplotlib, Agg, rank 0).
+"""Figures of the deposition scene (matplotlib, rank 0).
 
 * ``velocity.png``: |u| with streamlines (matplotlib ``streamplot`` on a sampled grid);
 * ``shear_rate.png``: γ̇ (log colour scale: the lips are singular, spec 07 §1.7);
@@ -9,19 +9,20 @@
   computed curve is the case's rheology). The computed Newtonian-vs-shear-thinning comparison
   is drawn by ``scripts/bench_deposition.py``.
 
-Lengths are shown in mm, speeds in mm/s.
+Lengths are shown in mm, speeds in mm/s. The figures are :class:`matplotlib.figure.Figure`
+objects made without pyplot (:mod:`fenicsvoid.figures`): each function takes optional Axes,
+returns its Figure(s) and writes PNG files when given a folder or path.
 """
 
 import numpy as np
 
+from fenicsvoid.figures import finish, new_axes, new_figure, save
 
-def _pyplot():
-    import matplotlib
+DPI = 130
+"""Resolution of the written PNG files."""
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+FIELD_FILES = ("velocity.png", "shear_rate.png", "pressure.png")
+"""The files of :func:`field_figures`, in the order of its figures."""
 
 
 def _outline(ax, data):
@@ -29,12 +30,23 @@ def _outline(ax, data):
         ax.plot(pts[:, 0], pts[:, 1], "w-", lw=0.8)
 
 
-def field_figures(data, folder):
-    """Write velocity.png, shear_rate.png and pressure.png into a results folder."""
+def field_figures(data, folder=None, *, axes=None):
+    """|u| with streamlines, γ̇ (log scale) and p over the flow, one figure each.
+
+    Args:
+        data: the scene's figure data (``x``, ``tri``, ``u``, ``rate``, ``p``, ``grid``,
+            ``surfaces``, ``nozzle``, ``model``).
+        folder: a :class:`fenicsvoid.output.ResultsFolder` (anything with ``file(name)``) to
+            write :data:`FIELD_FILES` into; None: not written.
+        axes: three Axes, (velocity, shear rate, pressure); default one new figure each. Each
+            file holds the figure of its Axes.
+
+    Returns:
+        The three Figures, in the order of :data:`FIELD_FILES` (the figure of each Axes).
+    """
     from matplotlib import colors
     from matplotlib.tri import Triangulation
 
-    plt = _pyplot()
     X, T = data["x"], data["tri"]
     tri = Triangulation(X[:, 0], X[:, 1], T)
     speed = np.linalg.norm(data["u"], axis=1)
@@ -42,11 +54,13 @@ def field_figures(data, folder):
     nz = data["nozzle"]
     window = (-nz["capillary_width"], nz["capillary_width"] / 2 + nz["bead_length"], 0.0,
               nz["gap"] + nz["capillary_length"])
-    items = [("velocity.png", speed, "|u| (mm/s)", None),
-             ("shear_rate.png", np.maximum(data["rate"], 1e-3), r"$\dot\gamma$ (1/s)", "log"),
-             ("pressure.png", data["p"] * 1e-6, "p (MPa)", None)]
-    for name, values, label, scale in items:
-        fig, ax = plt.subplots(figsize=(11, 4.2))
+    items = [(speed, "|u| (mm/s)", None),
+             (np.maximum(data["rate"], 1e-3), r"$\dot\gamma$ (1/s)", "log"),
+             (data["p"] * 1e-6, "p (MPa)", None)]
+    given = [None] * len(items) if axes is None else new_axes(axes, (len(items),))[1]
+    figs = []
+    for name, (values, label, scale), ax in zip(FIELD_FILES, items, given, strict=True):
+        fig, ax = new_figure(ax, (11, 4.2))
         norm = colors.LogNorm(vmin=max(values.min(), 1e-2), vmax=values.max()) \
             if scale == "log" else None
         cs = ax.tripcolor(tri, values, shading="gouraud", cmap="viridis", norm=norm)
@@ -63,25 +77,30 @@ def field_figures(data, folder):
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("y (mm)")
         ax.set_title(f"{label} — {data['model']}")
-        fig.tight_layout()
-        fig.savefig(folder.file(name), dpi=130)
-        plt.close(fig)
+        finish(fig, axes is None)
+        figs.append(save(fig, None if folder is None else folder.file(name), DPI))
+    return figs
 
 
-def profile_figure(data, path, *, others=()):
+def profile_figure(data, path=None, *, others=(), axes=None):
     """Axial velocity across nozzle sections (computed) with developed reference profiles.
 
     Args:
         data: the scene's figure data (``sections``, ``nozzle``, ``inlet_speed``, ``model``).
-        path: PNG file.
+        path: PNG file (None: not written).
         others: extra (label, sections) pairs to overlay (e.g. a Newtonian run).
+        axes: one Axes per section, in the order of ``data["sections"]``; default a new
+            figure, one column each.
+
+    Returns:
+        The Figure.
     """
     from fenicsvoid.deposition import stokes
 
-    plt = _pyplot()
     nz = data["nozzle"]
     Q = data["inlet_speed"] * nz["inlet_width"]
-    fig, axes = plt.subplots(1, len(data["sections"]), figsize=(13, 3.6), sharey=False)
+    owned = axes is None
+    fig, axes = new_axes(axes, (1, len(data["sections"])), (13, 3.6), sharey=False)
     for ax, (name, (x, v)) in zip(axes, data["sections"].items(), strict=True):
         ax.plot(x, v, "C0-", label=f"FE {data['model']}")
         for k, (label, sec) in enumerate(others):
@@ -94,9 +113,8 @@ def profile_figure(data, path, *, others=()):
                     label=f"developed n = {n:g}")
         ax.set_title(name)
         ax.set_xlabel("x (mm)")
+        ax.set_ylabel("−v (mm/s)")
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("−v (mm/s)")
     axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    finish(fig, owned)
+    return save(fig, path, DPI)

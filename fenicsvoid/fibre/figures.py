@@ -1,32 +1,33 @@
 # SPDX-License-Identifier: MIT
 """Figures of the fibre scene: histories against Jeffery, pressure around the particle.
 
-The 2D field and the 3D surface pressure are drawn with matplotlib (Agg) on rank 0.
+The 2D field and the 3D surface pressure are drawn with matplotlib on rank 0, on
+:class:`matplotlib.figure.Figure` objects made without pyplot (:mod:`fenicsvoid.figures`):
+each function takes optional Axes, returns the Figure and writes a PNG when given a path.
 """
 
 import numpy as np
 
+from fenicsvoid.figures import finish, new_axes, new_figure, save
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+DPI = 130
+"""Resolution of the written PNG files."""
 
 
-def history_figure(history, path, *, stall_angle=None):
+def history_figure(history, path=None, *, stall_angle=None, axes=None):
     """Angles, φ̇ and normalised surface-pressure extremes against time, with Jeffery's values.
 
     Args:
         history: the scene's history columns.
-        path: PNG file to write.
+        path: PNG file to write (None: not written).
         stall_angle: φ_s (rad), drawn dashed when the particle stalls.
+        axes: three Axes, (angles, φ̇, pressures); default a new figure.
+
+    Returns:
+        The Figure.
     """
-    plt = _pyplot()
+    fig, (ax1, ax2, ax3) = new_axes(axes, (3, 1), (7.5, 8.5), sharex=True)
     t = np.asarray(history["t"])
-    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(7.5, 8.5), sharex=True)
     for key, label in (("phi", r"$\phi$"), ("theta", r"$\theta$"), ("psi", r"$\psi$")):
         ax1.plot(t, history[key], label=label)
     if stall_angle is not None:
@@ -43,37 +44,39 @@ def history_figure(history, path, *, stall_angle=None):
     ax3.plot(t, history["pbar_max"], label="surface max")
     if "jeffery_pbar_tip" in history:
         ax3.plot(t, history["jeffery_pbar_tip"], "k--", lw=0.8, label="Jeffery tip")
-    ax3.set_xlabel("t (s)")
     ax3.set_ylabel(r"$(p - p_0)/(\mu_{ref} \dot\gamma_c)$")
     ax3.legend(loc="best", ncol=3)
     for ax in (ax1, ax2, ax3):
+        ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
-    fig.suptitle("FEA orbit and surface pressure")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    finish(fig, axes is None, title="FEA orbit and surface pressure")
+    return save(fig, path, DPI)
 
 
-def pressure_figure(data, path):
+def pressure_figure(data, path=None, *, ax=None):
     """Pressure around the particle (2D) or on its surface (3D) at the instant of the minimum.
 
     Args:
         data: dict with ``field`` (2D: points (N, 2) m, p (N,) Pa) or ``surface`` (3D: points
             (N, 3) m, p (N,) Pa), ``scale`` (Pa), ``axes`` (a, b) m and ``t`` (s).
-        path: PNG file to write.
+        path: PNG file to write (None: not written).
+        ax: Axes to draw in (default: a new figure).
+
+    Returns:
+        The Figure.
     """
-    plt = _pyplot()
+    import matplotlib.tri as mtri
+
+    owned = ax is None
+    fig, ax = new_figure(ax, (8, 4.5))
     a, b = data["axes"]
     if "field" in data:
         x, p = data["field"]
         keep = np.max(np.abs(x), axis=1) < 2.0 * a
         x, p = x[keep], p[keep] / data["scale"]
-        import matplotlib.tri as mtri
-
         tri = mtri.Triangulation(x[:, 0], x[:, 1])
         cx, cy = x[tri.triangles].mean(axis=1).T
         tri.set_mask((cx / a) ** 2 + (cy / b) ** 2 < 1.0)
-        fig, ax = plt.subplots(figsize=(8, 4.5))
         lim = np.percentile(np.abs(p), 99.5)
         cs = ax.tricontourf(tri, p, levels=41, cmap="coolwarm", vmin=-lim, vmax=lim)
         s = np.linspace(0, 2 * np.pi, 400)
@@ -86,8 +89,6 @@ def pressure_figure(data, path):
         ax.set_ylabel("x2 (m)")
     else:
         # the surface unrolled: axial position against the azimuth about the particle axis
-        import matplotlib.tri as mtri
-
         x, p = data["surface"]
         s1 = x[:, 0] / a
         radius = np.hypot(x[:, 1], x[:, 2])
@@ -101,7 +102,6 @@ def pressure_figure(data, path):
         # triangulated on the unrolled surface (arc length r·azimuth), drawn against the angle
         unrolled = mtri.Triangulation(s1 * a, radius * np.radians(azimuth))
         tri = mtri.Triangulation(s1, azimuth, unrolled.triangles)
-        fig, ax = plt.subplots(figsize=(8, 4.5))
         lim = np.abs(p).max()
         cs = ax.tricontourf(tri, p, levels=41, cmap="coolwarm", vmin=-lim, vmax=lim)
         ax.set_xlim(-1.0, 1.0)
@@ -110,6 +110,5 @@ def pressure_figure(data, path):
         ax.set_ylabel("azimuth about x1 from x2 (deg)")
         fig.colorbar(cs, ax=ax, label=r"$(p - p_0)/(\mu_{ref}\dot\gamma_c)$")
     ax.set_title(f"pressure at t = {data['t']:.3g} s (surface minimum)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    finish(fig, owned)
+    return save(fig, path, DPI)

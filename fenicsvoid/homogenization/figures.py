@@ -1,119 +1,137 @@
 # SPDX-License-Identifier: MIT
 """Figures of the ``rve`` scene: microstructure, a stress slice, FEA vs Mori–Tanaka bars.
 
-The 3D microstructure is drawn by pyvista in a child process (:mod:`fenicsvoid.viz`: VTK and
-dolfinx do not share a process safely); when that fails the figure is three orthogonal
-mid-plane slices drawn with matplotlib, and its title says so.
+The 3D microstructure written to a file is drawn by pyvista in a child process
+(:mod:`fenicsvoid.viz`: VTK and dolfinx do not share a process safely); when that fails, and
+always on caller Axes or without a file, the figure is three orthogonal mid-plane slices drawn
+with matplotlib, and its title says so. The matplotlib figures are
+:class:`matplotlib.figure.Figure` objects made without pyplot (:mod:`fenicsvoid.figures`): each
+function takes optional Axes, returns the Figure and writes a PNG when given a path.
 """
 
 import sys
 
 import numpy as np
 
+from fenicsvoid.figures import finish, new_axes, new_figure, save
+
 _COLOURS = {"matrix": "#d9d9d9", "fibre": "#1f4e9c", "void": "#d62728"}
 
+DPI = 120
+"""Resolution of the written PNG files."""
 
-def microstructure_figure(phases, names, path):
+
+def microstructure_figure(phases, names, path=None, *, axes=None):
     """The labelled RVE: pyvista voxels (fibres, voids) or matplotlib mid-slices.
+
+    Pyvista is tried only for a file without caller Axes; otherwise (or when it fails) the
+    three mid-plane slices are drawn with matplotlib.
 
     Args:
         phases: phase indices (nx, ny, nz).
         names: phase name of each index.
-        path: PNG file.
+        path: PNG file (None: not written).
+        axes: three Axes for the slices normal to x, y and z; default a new figure.
 
     Returns:
-        "pyvista" or "matplotlib" (what drew it).
+        The Figure of the slices, or None when pyvista drew the picture into ``path``.
     """
     from fenicsvoid import viz
 
-    arrays = {"phases": np.asarray(phases, np.uint8), "names": np.array(names)}
-    if viz.run_in_child("fenicsvoid.homogenization.figures", arrays, path):
-        return "pyvista"
-    _slices(phases, names, path)
-    return "matplotlib"
+    note = ""
+    if axes is None and path is not None:
+        arrays = {"phases": np.asarray(phases, np.uint8), "names": np.array(names)}
+        if viz.run_in_child("fenicsvoid.homogenization.figures", arrays, path):
+            return None
+        note = " — matplotlib fallback (pyvista unavailable)"
+    return _slices(phases, names, path, note=note, axes=axes)
 
 
-def _slices(phases, names, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
+def _slices(phases, names, path=None, *, note="", axes=None):
+    """Three mid-plane slices of the phases (``axes``: three, or None for a new figure)."""
     from matplotlib.colors import ListedColormap
 
+    phases = np.asarray(phases)
+    fig, panels = new_axes(axes, (1, 3), (12, 4.2))
     cmap = ListedColormap([_COLOURS.get(n, "k") for n in names])
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
-    for k, (ax, label) in enumerate(zip(axes, ("x", "y", "z"), strict=True)):
+    for k, (ax, label) in enumerate(zip(panels, "xyz", strict=True)):
         sl = np.take(phases, phases.shape[k] // 2, axis=k)
         ax.imshow(sl.T, origin="lower", cmap=cmap, vmin=-0.5, vmax=len(names) - 0.5,
                   interpolation="nearest")
+        u, v = (c for c in "xyz" if c != label)
         ax.set_title(f"mid-plane normal to {label}")
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle("RVE phases (" + ", ".join(f"{n}: {c}" for n, c in
-                                             zip(names, ("grey", "blue", "red"), strict=False))
-                 + ") — matplotlib fallback (pyvista unavailable)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        ax.set_xlabel(f"{u} (voxels)")
+        ax.set_ylabel(f"{v} (voxels)")
+    finish(fig, axes is None,
+           title="RVE phases (" + ", ".join(f"{n}: {c}" for n, c in
+                                            zip(names, ("grey", "blue", "red"), strict=False))
+           + ")" + note)
+    if axes is None:  # again: the square images move the x labels (one pass clips them)
+        fig.tight_layout()
+    return save(fig, path, DPI)
 
 
-def stress_slice_figure(von_mises, phases, path, *, axis=2):
+def stress_slice_figure(von_mises, phases, path=None, *, axis=2, ax=None):
     """Von Mises stress of load case 11 on the mid-plane normal to ``axis``, with phase outlines.
 
     Args:
         von_mises: cell-averaged von Mises stress per voxel (nx, ny, nz), Pa.
         phases: phase indices (nx, ny, nz).
-        path: PNG file.
+        path: PNG file (None: not written).
         axis: slice normal.
+        ax: Axes to draw in (default: a new figure).
+
+    Returns:
+        The Figure.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
+    owned = ax is None
+    fig, ax = new_figure(ax, (6, 5))
     k = phases.shape[axis] // 2
     s = np.take(von_mises, k, axis=axis) / 1e6
     p = np.take(phases, k, axis=axis)
-    fig, ax = plt.subplots(figsize=(6, 5))
     im = ax.imshow(s.T, origin="lower", cmap="inferno", interpolation="nearest")
     if p.min() != p.max():  # phase outlines (none on a single-phase slice)
         ax.contour(p.T, levels=np.arange(p.min(), p.max()) + 0.5, colors="w", linewidths=0.6)
     fig.colorbar(im, ax=ax, label="von Mises stress, MPa (load case 11, ε = 0.25)")
+    u, v = (c for i, c in enumerate("xyz") if i != axis)
+    ax.set_xlabel(f"{u} (voxels)")
+    ax.set_ylabel(f"{v} (voxels)")
     ax.set_title(f"stress slice, plane {'xyz'[axis]} = {k} voxels")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish(fig, owned)
+    return save(fig, path, DPI)
 
 
-def comparison_figure(fe, mt, path):
+def comparison_figure(fe, mt, path=None, *, ax=None):
     """Bar chart of matrix-normalised FE and Mori–Tanaka results (Table 4.3/4.6/4.9/4.12 style).
 
     Args:
         fe: the FE ``normalised`` dict of the summary.
         mt: the Mori–Tanaka ``normalised`` dict.
-        path: PNG file.
+        path: PNG file (None: not written).
+        ax: Axes to draw in (default: a new figure).
+
+    Returns:
+        The Figure.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
+    owned = ax is None
+    fig, ax = new_figure(ax, (10, 4))
     labels = ["C11", "C22", "C33", "C44", "C55", "C66", "C12", "C13", "C23", "E_eff",
               "α_eff", "κ_eff"]
     fe_v = list(fe["C_eff"]) + [fe["E_eff"], fe["alpha_eff"], fe["kappa_eff"]]
     mt_v = list(mt["C_eff"]) + [mt["E_eff"], mt["alpha_eff"], mt["kappa_eff"]]
     x = np.arange(len(labels))
-    fig, ax = plt.subplots(figsize=(10, 4))
     ax.bar(x - 0.2, fe_v, 0.4, label="FE (periodic RVE)")
     ax.bar(x + 0.2, mt_v, 0.4, label="Mori–Tanaka")
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_xticks(x)
     ax.set_xticklabels(labels)
+    ax.set_xlabel("effective property")
     ax.set_ylabel("normalised by the matrix")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish(fig, owned)
+    return save(fig, path, DPI)
 
 
 def _draw(data, path):

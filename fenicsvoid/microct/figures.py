@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""Figures of the microct scene (matplotlib, Agg): slices with the segmentation, histograms.
+"""Figures of the microct scene (matplotlib): slices with the segmentation, histograms.
 
 * :func:`slices_figure`: the three mid-planes (x–y, x–z, y–z) of the grey volume (or of the
   labels) with fibres and the three void classes overlaid (Fig. 3.7 style), in µm.
@@ -8,38 +8,42 @@
   the per-segment p_z² (Fig. 3.17).
 * :func:`phases_3d_fallback`: a matplotlib 3D scatter of fibre and void surface voxels, used when
   pyvista cannot render (:mod:`fenicsvoid.microct.render`).
+
+The figures are :class:`matplotlib.figure.Figure` objects made without pyplot
+(:mod:`fenicsvoid.figures`): each function takes optional Axes, returns the Figure and writes a
+PNG when given a path. :func:`slices_figure` calls its Axes ``panels``: its ``axes`` is the
+array-axes mapping of :mod:`fenicsvoid.microct.io`.
 """
 
 import numpy as np
 
+from fenicsvoid.figures import finish, new_axes, new_figure, save
 from fenicsvoid.microct import metrics
 from fenicsvoid.microct.io import to_xyz
 from fenicsvoid.microct.render import CLASS_COLOURS
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def slices_figure(background, categories, path, *, spacing, axes, title=""):
+def slices_figure(background, categories, path=None, *, spacing, axes, title="", panels=None):
     """Three orthogonal mid-slices with the segmentation overlaid.
 
     Args:
         background: grey values or labels (P, M, N).
         categories: uint8 (P, M, N) from ``Characterisation.category_volume()``.
-        path: PNG file.
+        path: PNG file (None: not written).
         spacing: voxel size, m.
         axes: array-axes mapping.
-        title: figure title.
+        title: figure title (a new figure only).
+        panels: three matplotlib Axes, (x–y, x–z, y–z planes); default a new figure. The class
+            legend is then drawn in the last one instead of below the panels.
+
+    Returns:
+        The Figure.
     """
     from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Rectangle
 
-    plt = _plt()
+    owned = panels is None
+    fig, axs = new_axes(panels, (1, 3), (15, 5.4))
     g = to_xyz(np.asarray(background, float), axes)
     c = to_xyz(categories, axes)
     cmap = ListedColormap([(0, 0, 0, 0)] + [CLASS_COLOURS[k][1] for k in (1, 2, 3, 4)])
@@ -48,7 +52,6 @@ def slices_figure(background, categories, path, *, spacing, axes, title=""):
     views = [("x–y plane (z mid)", g[:, :, Z // 2].T, c[:, :, Z // 2].T, X, Y, "x", "y"),
              ("x–z plane (y mid)", g[:, Y // 2, :].T, c[:, Y // 2, :].T, X, Z, "x", "z"),
              ("y–z plane (x mid)", g[X // 2, :, :].T, c[X // 2, :, :].T, Y, Z, "y", "z")]
-    fig, axs = plt.subplots(1, 3, figsize=(15, 5.4))
     for ax, (name, img, cat, nu, nv, lu, lv) in zip(axs, views, strict=True):
         ext = (0, nu * h, 0, nv * h)
         ax.imshow(img, cmap="gray", origin="lower", extent=ext)
@@ -57,13 +60,14 @@ def slices_figure(background, categories, path, *, spacing, axes, title=""):
         ax.set_title(name)
         ax.set_xlabel(f"{lu} (µm)")
         ax.set_ylabel(f"{lv} (µm)")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=CLASS_COLOURS[k][1]) for k in (1, 2, 3, 4)]
-    fig.legend(handles, [CLASS_COLOURS[k][0] for k in (1, 2, 3, 4)], loc="lower center",
-               ncol=4)
-    fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    handles = [Rectangle((0, 0), 1, 1, color=CLASS_COLOURS[k][1]) for k in (1, 2, 3, 4)]
+    names = [CLASS_COLOURS[k][0] for k in (1, 2, 3, 4)]
+    if owned:
+        fig.legend(handles, names, loc="lower center", ncol=4)
+    else:
+        axs[-1].legend(handles, names, fontsize=7)
+    finish(fig, owned, title=title, rect=(0, 0.06, 1, 0.95))
+    return save(fig, path, 110)
 
 
 def _hist_with_fits(ax, values, fits, xlabel, families):
@@ -72,6 +76,7 @@ def _hist_with_fits(ax, values, fits, xlabel, families):
     if x.size == 0:
         ax.text(0.5, 0.5, "no data", ha="center", transform=ax.transAxes)
         ax.set_xlabel(xlabel)
+        ax.set_ylabel("density")
         return
     counts, edges = metrics.fd_histogram(x)
     ax.hist(x, bins=edges, density=True, color="0.75", edgecolor="0.4")
@@ -89,20 +94,27 @@ def _hist_with_fits(ax, values, fits, xlabel, families):
         ax.legend(fontsize=7)
 
 
-def histograms_figure(tables, results, path, *, title=""):
+def histograms_figure(tables, results, path=None, *, title="", axes=None):
     """Histograms of void size, sphericity, fibre aspect ratio and p_z², with fits.
 
     Args:
         tables: ``Characterisation.tables`` (or pooled tables).
         results: the metrics of those tables.
-        path: PNG file.
-        title: figure title.
+        path: PNG file (None: not written).
+        title: figure title (a new figure only).
+        axes: six Axes, (d_vf, d_vm, Φ_vf, aspect ratio, p_z², orientation tensor) (a 2 × 3
+            array in row-major order will do); default a new figure.
+
+    Returns:
+        The Figure.
     """
-    plt = _plt()
     v = tables["voids"]
     cat = v["category"]
     d_um = v["equivalent_diameter"] * 1e6
-    fig, axs = plt.subplots(2, 3, figsize=(15, 8.5))
+    owned = axes is None
+    fig, flat = new_axes(axes, (2, 3), (15, 8.5))
+    axs = np.empty((2, 3), dtype=object)
+    axs.ravel()[:] = flat
     _hist_with_fits(axs[0, 0], d_um[cat > 0], results["d_vf_fits"],
                     "d_vf: voids touching fibre, equivalent diameter (µm)",
                     metrics.FITS)
@@ -125,6 +137,7 @@ def histograms_figure(tables, results, path, *, title=""):
         ax.hist(p[:, 2] ** 2, bins=np.linspace(0, 1, 21), weights=tables["segments"]["length"],
                 color="0.7", edgecolor="0.3")
     ax.set_xlabel("p_z² per segment (length-weighted)")
+    ax.set_ylabel("segment length (m)")
     ax = axs[1, 2]
     a = np.asarray(results["orientation_tensor"], float)
     ax.imshow(a, vmin=-0.5, vmax=1, cmap="RdBu_r")
@@ -133,28 +146,31 @@ def histograms_figure(tables, results, path, *, title=""):
             ax.text(j, i, f"{a[i, j]:.3f}", ha="center", va="center")
     ax.set_xticks(range(3), ["x", "y", "z"])
     ax.set_yticks(range(3), ["x", "y", "z"])
+    ax.set_xlabel("j")
+    ax.set_ylabel("i")
     ax.set_title("orientation tensor a_ij")
-    fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    finish(fig, owned, title=title, rect=(0, 0, 1, 0.96))
+    return save(fig, path, 100)
 
 
-def phases_3d_fallback(categories_xyz, path, *, spacing, title="", max_points=60_000):
+def phases_3d_fallback(categories_xyz, path=None, *, spacing, title="", max_points=60_000,
+                       ax=None):
     """Matplotlib 3D scatter of fibre and void boundary voxels (pyvista fallback).
 
     Args:
         categories_xyz: uint8 (X, Y, Z) category volume.
-        path: PNG file.
+        path: PNG file (None: not written).
         spacing: voxel size, m.
-        title: figure title.
+        title: axes title.
         max_points: points drawn per class at most (evenly subsampled).
+        ax: Axes with ``projection="3d"`` to draw in (default: a new figure).
+
+    Returns:
+        The Figure.
     """
     from scipy import ndimage
 
-    plt = _plt()
-    fig = plt.figure(figsize=(9, 8))
-    ax = fig.add_subplot(projection="3d")
+    fig, ax = new_figure(ax, (9, 8), projection="3d")
     h = spacing * 1e6
     for value, (label, colour) in CLASS_COLOURS.items():
         mask = categories_xyz == value
@@ -171,5 +187,4 @@ def phases_3d_fallback(categories_xyz, path, *, spacing, title="", max_points=60
     ax.set_zlabel("z (µm)")
     ax.legend(markerscale=10, fontsize=8)
     ax.set_title(title)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    return save(fig, path, 100)

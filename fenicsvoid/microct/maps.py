@@ -871,33 +871,36 @@ def section_maps(maps):
     return _nodes(maps, 0), _nodes(maps, 1), pooled
 
 
-def maps_figure(maps, path=None, *, rois=None, roi_size=None, title=""):
+def maps_figure(maps, path=None, *, rois=None, roi_size=None, title="", axes=None):
     """Six maps over the bead section (x horizontal, y vertical), pooled along z.
 
     Panels: ϑ_v, ϑ_f, a_zz, ϑ_vt, void diameter (µm) and sphericity, in mm with equal aspect;
-    ROIs drawn as squares labelled with their names.
+    ROIs drawn as squares labelled with their names. Drawn on a
+    :class:`matplotlib.figure.Figure` made without pyplot (:mod:`fenicsvoid.figures`).
 
     Args:
         maps: :class:`BlockMaps`.
         path: image file to write (None: not saved).
         rois: dict name → corner (p, m, n), e.g. from :func:`pick_rois`.
         roi_size: ROI side, voxels (needed with ``rois``).
-        title: figure title.
+        title: figure title (a new figure only).
+        axes: six Axes in the order of the panels (a 2 × 3 array in row-major order will do);
+            default a new figure.
 
     Returns:
-        ``matplotlib.figure.Figure``.
+        The ``matplotlib.figure.Figure``.
     """
-    from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
+
+    from fenicsvoid.figures import finish, new_axes, save
 
     if rois and roi_size is None:
         raise ValueError("roi_size: expected the ROI side in voxels with rois, found None")
     x, y, values = section_maps(maps)
     xm, ym = x * 1e3, y * 1e3
     axis_of, sign = parse_axes(maps.axes)
-    fig = Figure(figsize=(15, 9.2))
-    axs = fig.subplots(2, 3)
-    for ax, (name, label, unit, scale) in zip(axs.ravel(), _PANELS, strict=True):
+    fig, axs = new_axes(axes, (2, 3), (15, 9.2))
+    for ax, (name, label, unit, scale) in zip(axs, _PANELS, strict=True):
         ax.set_aspect("equal")
         ax.set_xlim(xm[0], xm[-1])
         ax.set_ylim(ym[0], ym[-1])
@@ -920,11 +923,9 @@ def maps_figure(maps, path=None, *, rois=None, roi_size=None, title=""):
             ax.add_patch(Rectangle(lo, side, side, fill=False, edgecolor="red", linewidth=1.5))
             ax.text(lo[0] + side / 2, lo[1] + side / 2, roi, color="red", ha="center",
                     va="center", fontsize=11, fontweight="bold")
-    fig.suptitle(title or f"block maps ({maps.block}³ voxels, averaged along z)")
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
-    return fig
+    finish(fig, axes is None,
+           title=title or f"block maps ({maps.block}³ voxels, averaged along z)")
+    return save(fig, path, 110)
 
 
 # ----------------------------------------------------------------------------- noise

@@ -316,12 +316,22 @@ def write(folder, data, figures):
             _noise_figure(data["representative"], folder.file("representative_size.png"))
 
 
-def _noise_figure(rs, path):
-    """Noise of the fraction maps against the block side (log-log), the tolerance, the choice."""
-    from matplotlib.figure import Figure
+def _noise_figure(rs, path=None, *, ax=None):
+    """Noise of the fraction maps against the block side (log-log), the tolerance, the choice.
 
-    fig = Figure(figsize=(5.5, 4.0), layout="constrained")
-    ax = fig.add_subplot()
+    Drawn on a :class:`matplotlib.figure.Figure` made without pyplot (:mod:`fenicsvoid.figures`).
+
+    Args:
+        rs: :class:`fenicsvoid.microct.maps.RepresentativeSize`.
+        path: PNG file (None: not written).
+        ax: Axes to draw in (default: a new figure).
+
+    Returns:
+        The Figure.
+    """
+    from fenicsvoid.figures import new_figure, save
+
+    fig, ax = new_figure(ax, (5.5, 4.0), layout="constrained")
     side = np.array(rs.sizes, float)
     for name, label in (("void_fraction", "void fraction ϑ_v"),
                         ("fibre_fraction", "fibre fraction ϑ_f")):
@@ -334,4 +344,4 @@ def _noise_figure(rs, path):
     ax.set_xlabel("block side (voxels)")
     ax.set_ylabel("block-to-block noise (relative)")
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
+    return save(fig, path, 120)

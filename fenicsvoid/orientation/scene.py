@@ -221,22 +221,26 @@ def _transient(model, L, a0, a_newton, tm, dim):
     return hist, info
 
 
-def history_figure(history, path, *, title=""):
+def history_figure(history, path=None, *, title="", ax=None):
     """a_ij(t) of the transient (solid) approaching the Newton steady values (dashed).
+
+    Drawn on a :class:`matplotlib.figure.Figure` made without pyplot (:mod:`fenicsvoid.figures`).
 
     Args:
         history: the scene's history columns (t, a11 … a33) and ``_newton`` (3, 3).
-        path: PNG file to write.
-        title: figure title.
+        path: PNG file to write (None: not written).
+        title: axes title.
+        ax: Axes to draw in (default: a new figure).
+
+    Returns:
+        The Figure.
     """
-    import matplotlib
+    from fenicsvoid.figures import finish, new_figure, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    owned = ax is None
+    fig, ax = new_figure(ax, (7.5, 4.8))
     t = np.asarray(history["t"])
     an = history["_newton"]
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for n, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
         key = f"a{i + 1}{j + 1}"
         color = f"C{n}"
@@ -249,9 +253,8 @@ def history_figure(history, path, *, title=""):
     ax.set_title(title or "transient (solid) and Newton steady state (dashed)")
     ax.legend(loc="best", ncol=3)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish(fig, owned)
+    return save(fig, path, 120)
 
 
 def _write(folder, result):
