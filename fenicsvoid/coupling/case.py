@@ -34,6 +34,9 @@ from fenicsvoid.deposition.case import (
     check_macro_flow,
 )
 
+__all__ = ["BYTES_PER_SAMPLE", "BYTES_PER_SAMPLE_ANGLE", "DEFAULT_CRITICAL_PRESSURE", "MAX_SAMPLES",
+           "TABLES", "MultiscaleTable", "check", "history_bytes"]
+
 MAX_SAMPLES = 20000
 """Samples per streamline at most (``max_samples`` of
 :func:`fenicsvoid.coupling.streamlines.streamlines`, the cap the scene runs with)."""

@@ -29,6 +29,9 @@ import math
 from fenicsvoid.case_tables import FibreFluidTable, OutputTable, require_melt_law
 from fenicsvoid.cases import CaseError, Invalid, field, library_error
 
+__all__ = ["LEVEL_TOLERANCE", "MM", "TABLES", "DepositionFreeSurfaceTable",
+           "DepositionGeometryTable", "DepositionSolverTable", "check", "check_macro_flow"]
+
 MM = 1e-3
 """The deposition geometry and mesh are built in mm (:mod:`fenicsvoid.deposition.geometry`)."""
 

@@ -34,6 +34,8 @@ from mpi4py import MPI
 
 import numpy as np
 
+__all__ = ["CAP", "TipFit"]
+
 CAP = 0.5
 """Default cap: surface vertices with |n_⊥| < 0.5 (normal within 30° of the tip axis)."""
 

@@ -27,6 +27,10 @@ from fenicsvoid.case_tables import OutputTable, check_memory, count_text
 from fenicsvoid.cases import CaseError, Invalid, describe, field, library_error
 from fenicsvoid.orientation import closures
 
+__all__ = ["BYTES_PER_DOF", "TABLES", "RveGeneratorTable", "RveMaterialsTable",
+           "RveMicrostructureTable", "RvePhaseTable", "RveSolverTable", "check", "fe_memory",
+           "load_rve_labels"]
+
 BYTES_PER_DOF = 4700
 """Peak resident memory per displacement DOF of the FE homogenization, summed over the ranks
 (:data:`fenicsvoid.homogenization.periodic.UNSMOOTHED_MIN_DOFS`: 4.7 kB at 96³ with smoothed

@@ -35,6 +35,9 @@ from fenicsvoid.homogenization.tensors import (
     stiffness_voigt_to_tensor,
 )
 
+__all__ = ["depolarization_spheroid", "eshelby_quadrature", "eshelby_sphere", "eshelby_spheroid",
+           "hill_polarization", "shape_factors"]
+
 _SERIES_U = 0.5
 """Use the series for ``|u| < _SERIES_U``; 60 terms reach ``0.5^60 ≈ 1e-18``."""
 _SERIES_TERMS = 60

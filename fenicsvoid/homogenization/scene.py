@@ -43,6 +43,8 @@ from fenicsvoid.homogenization.conduction import solve_conduction
 from fenicsvoid.homogenization.elasticity import ElasticPhase, soft_void, solve_mechanics
 from fenicsvoid.homogenization.voxel_mesh import voxel_mesh
 
+__all__ = ["run"]
+
 CONTRACT = ("C_eff", "engineering_constants", "cte", "conductivity", "density",
             "specific_heat", "mori_tanaka", "volume_fractions", "dofs")
 """The summary keys issue 7 fixes."""

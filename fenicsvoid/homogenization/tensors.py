@@ -27,6 +27,17 @@ Choices the spec leaves open [impl]:
 
 import numpy as np
 
+__all__ = ["VOIGT_INDEX", "VOIGT_PAIRS", "compliance_tensor_to_voigt", "compliance_voigt_to_mandel",
+           "compliance_voigt_to_tensor", "ddot42", "ddot44", "engineering_constants", "identity2",
+           "identity4_sym", "inv4", "isotropic_conductivity", "isotropic_moduli",
+           "isotropic_stiffness", "isotropic_stiffness_kg", "isotropic_stiffness_lame",
+           "mandel_to_compliance_voigt", "mandel_to_tensor2", "mandel_to_tensor4",
+           "mandel_to_voigt", "projector_deviatoric", "projector_volumetric", "rotate_stiffness",
+           "rotate_tensor2", "rotate_tensor4", "stiffness_tensor_to_voigt",
+           "stiffness_voigt_to_tensor", "strain_voigt_to_tensor", "stress_voigt_to_tensor",
+           "tensor2_to_mandel", "tensor4_to_mandel", "tensor_to_strain_voigt",
+           "tensor_to_stress_voigt", "transversely_isotropic_stiffness", "voigt_to_mandel"]
+
 VOIGT_PAIRS = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
 """Index pairs of the Voigt order 11, 22, 33, 23, 13, 12 (eq. 4.17)."""
 

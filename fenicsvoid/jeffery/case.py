@@ -39,6 +39,9 @@ from fenicsvoid.case_tables import (
 )
 from fenicsvoid.cases import CaseError, Invalid, field, library_error
 
+__all__ = ["BYTES_PER_STEP", "DEFAULT_STRAIN_PER_STEP", "MAX_STEPS", "QUADRATURE_STRAIN", "TABLES",
+           "JefferyTable", "check", "plan", "probe_orbit"]
+
 MAX_STEPS = 1_000_000
 """Output instants (or closed-form quadrature sub-intervals) an orbit may have: ≈ 1.4 GB at
 :data:`BYTES_PER_STEP`, and 10⁴ strain units at the default step (260 simple-shear periods of

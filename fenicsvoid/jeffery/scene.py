@@ -44,6 +44,8 @@ from fenicsvoid import kinematics, output
 from fenicsvoid.jeffery import orbits, pressure
 from fenicsvoid.jeffery.optimise import analytic_minimum, exact_minimum
 
+__all__ = ["run"]
+
 UNITS = {
     "period": "s", "half_period": "s", "stall_angle": "rad", "stall_time": "s",
     "onset_angle": "rad", "regime": "", "stable_direction": "", "flow_type_number": "",

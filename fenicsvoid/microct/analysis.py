@@ -38,6 +38,9 @@ from fenicsvoid.microct import features, metrics
 from fenicsvoid.microct.io import check_spacing, index_to_physical, parse_axes
 from fenicsvoid.microct.parameters import PipelineParameters
 
+__all__ = ["Characterisation", "characterise", "characteristic_block", "deviations", "fibre_tables",
+           "metrics_from_tables", "partition", "pool", "sub_volumes"]
+
 
 @dataclasses.dataclass
 class Characterisation:

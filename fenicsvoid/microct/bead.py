@@ -130,6 +130,10 @@ from scipy import special
 
 from fenicsvoid.microct import io, synthetic
 
+__all__ = ["BeadScaleParameters", "BeadTables", "BlockTruth", "bead_tables", "block_truth",
+           "chunk_labels", "chunk_regions", "clipped_orientation", "place_fibres", "place_voids",
+           "rasterise_chunk", "read_truth", "section_coordinates", "target_fields", "write_bead"]
+
 _GREY_STREAM = 0x67726579
 """Entropy word that separates the grey-noise streams from the placement streams."""
 

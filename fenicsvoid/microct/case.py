@@ -33,6 +33,11 @@ from fenicsvoid.microct import bead as microct_bead
 from fenicsvoid.microct import parameters as microct_parameters
 from fenicsvoid.microct import synthetic as microct_synthetic
 
+__all__ = ["ENGINES", "MEMORY_BYTES_PER_VOXEL", "SYNTHETIC_BYTES_PER_VOXEL", "TABLES",
+           "MicroctBeadTable", "MicroctComputeTable", "MicroctMapsTable",
+           "MicroctSegmentationTable", "MicroctSyntheticTable", "MicroctVolumeTable", "check",
+           "check_compute", "check_synthetic", "check_volume", "engine", "volume_path"]
+
 SYNTHETIC_BYTES_PER_VOXEL = 80
 """Peak bytes per voxel of a synthetic bead run (generation, S1–S10 and the sub-volumes:
 tracemalloc 79 B at 64³ and 58 B at 128³; resident memory grows by 56 B per voxel from 64³ to

@@ -83,6 +83,13 @@ from scipy.spatial import cKDTree
 from fenicsvoid import compat
 from fenicsvoid.microct.parameters import PipelineParameters
 
+__all__ = ["CATEGORIES", "Fibre", "FibreSet", "Fragment", "Tips", "VoidClasses",
+           "assign_fibre_voxels", "axis_points", "chain_fibres", "classify_voids", "detect_fibres",
+           "dilate", "end_tip", "fibre_chains", "fibres_of_components", "finish_fibres",
+           "free_ends", "label_components", "nearest_skeleton_fibre", "principal_axis",
+           "skeleton_by_component", "spectral_segments", "split_at_branches", "straight_segments",
+           "structure", "tip_box", "tip_regions", "whole_tip"]
+
 _CUBE = np.ones((3, 3, 3), bool)
 
 

@@ -25,6 +25,8 @@ import numpy as np
 
 from fenicsvoid.microct.io import from_xyz, to_xyz
 
+__all__ = ["LABELS", "read_handover", "write_handover"]
+
 LABELS = {0: "matrix", 1: "fibre", 2: "void"}
 """The label map of the hand-over (spec 03 §2, issue 7)."""
 

@@ -90,6 +90,11 @@ import numpy as np
 
 from fenicsvoid.microct.parameters import THRESHOLD_METHODS
 
+__all__ = ["CHUNK_BYTES", "FORMATS", "GREY_DTYPES", "LABEL_VALUES", "MIN_SIDE", "PHYSICAL",
+           "STORED_SLAB_BYTES", "THREE_CLASS_METHODS", "VolumeInfo", "VolumeStats", "check_rois",
+           "check_spacing", "from_xyz", "index_to_physical", "parse_axes", "probe_volume",
+           "read_npy", "read_raw", "read_tiff", "read_volume", "rotation", "scan_volume", "to_xyz"]
+
 PHYSICAL = ("x", "y", "z")
 """The physical frame of spec 03 §2: z print direction, y normal to the bed, x bead width."""
 

@@ -93,6 +93,8 @@ import numpy as np
 from fenicsvoid import __version__
 from fenicsvoid.microct import io
 
+__all__ = ["MARKER", "TARGET_BYTES", "choose_chunks", "convert_to_zarr", "open_volume"]
+
 TARGET_BYTES = 64 << 20
 """Default chunk size of :func:`choose_chunks`, bytes (an upper bound, not a target hit)."""
 

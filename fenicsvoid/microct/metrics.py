@@ -36,6 +36,12 @@ from scipy import ndimage, stats
 from fenicsvoid.microct.io import check_spacing
 from fenicsvoid.orientation.eigen import fast_smallest_eigenvector
 
+__all__ = ["FITS", "PHASES", "best_fit", "component_table", "cropped_gaussian",
+           "equivalent_diameter", "face_counts", "fd_histogram", "fit_distribution",
+           "marching_cubes_area", "orientation_tensors", "pdf", "phase_fractions",
+           "principal_direction", "sphericity", "structure_orientation_sum",
+           "structure_tensor_orientation"]
+
 PHASES = {"matrix": 0, "fibre": 1, "void": 2}
 """Phase name → label (spec 03 §2)."""
 

@@ -15,6 +15,10 @@ voxel size is a property of the scan); ``stitch_gap``, ``stitch_offset`` and
 import dataclasses
 import math
 
+__all__ = ["DENOISE", "FIBRE_INTENSITY", "NAMED_ORIENTATIONS", "SEGMENT_SPLITS",
+           "THRESHOLD_METHODS", "TIP_REGIONS", "BeadParameters", "PipelineParameters",
+           "check_orientation_tensor"]
+
 DENOISE = ("none", "outlier_median", "median")
 """S1 options: off (default, the scan was filtered in reconstruction, l. 723), the outlier
 median of spec 03 §3, or a plain 3×3×3 median."""

@@ -16,6 +16,8 @@ import numpy as np
 
 from fenicsvoid import viz
 
+__all__ = ["CLASS_COLOURS", "render_phases"]
+
 CLASS_COLOURS = {1: ("fibre", "lightgrey"), 2: ("void at tip", "royalblue"),
                  3: ("void on fibre, not tip", "darkorange"), 4: ("void in matrix", "crimson")}
 """Category volume value → (legend, colour)."""

@@ -42,6 +42,8 @@ import numpy as np
 from fenicsvoid import output
 from fenicsvoid.microct import analysis, io, segment, synthetic
 
+__all__ = ["run"]
+
 CONTRACT = ("volume_fractions", "void_count", "void_equivalent_diameter_mean",
             "void_sphericity_mean", "fraction_void_volume_at_fibre_tips", "orientation_tensor",
             "fibre_count", "fibre_aspect_ratio_mean")

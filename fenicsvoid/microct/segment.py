@@ -72,6 +72,10 @@ from scipy import ndimage, optimize, stats
 
 from fenicsvoid.microct.parameters import THRESHOLD_METHODS
 
+__all__ = ["FIBRE", "MATRIX", "METHODS", "VOID", "Segmentation", "classify", "gaussian_peak",
+           "histogram", "kmeans_centres", "median_denoise", "min_error_thresholds",
+           "outlier_median", "phase_evidence", "segment_phases", "thresholds_from_histogram"]
+
 VOID, MATRIX, FIBRE = 2, 0, 1
 """Phase labels of spec 03 §2."""
 

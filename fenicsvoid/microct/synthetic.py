@@ -46,6 +46,10 @@ from fenicsvoid.microct import features
 from fenicsvoid.microct.io import index_to_physical, rotation
 from fenicsvoid.microct.parameters import BeadParameters, check_orientation_tensor
 
+__all__ = ["FIBRE_LEVELS", "SyntheticBead", "ball", "box", "clip_segment", "cylinder_voxels",
+           "fibre_volume", "place_fibres", "render_grey", "sample_directions", "segment_distances",
+           "spheroid_voxels", "synthetic_bead", "truth_fibres"]
+
 _PLACEMENT_TRIES = 2000
 """Random draws (position, direction, length) per fibre before the placement gives up."""
 

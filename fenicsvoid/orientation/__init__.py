@@ -16,4 +16,65 @@ Spec 06 (steady-state orientation tensor by Newton–Raphson). Modules:
 
 Tensors are numpy arrays ``(..., 3, 3)`` (or ``(..., 2, 2)`` for planar closures) that broadcast
 over leading axes.
+
+The public functions, classes and constants of the package's modules are also available at package
+level, imported on first use (e.g. ``fenicsvoid.orientation.model``).
 """
+
+import importlib
+
+# Submodule → the public names it exports here: the union of the ``__all__`` of the submodules
+# other than scene, case and figures (PEP 562 lazy re-export: importing the package imports
+# no submodule, hence none of dolfinx, petsc4py, gmsh, dask or matplotlib).
+# Name collision: FD_STEP is models.FD_STEP (the step of the models' central-difference
+# fallback, 1e-7); closures.FD_STEP (1e-6, the closures' fallback) stays
+# ``fenicsvoid.orientation.closures.FD_STEP``.
+_MODULES = {
+    "closures": ("ALIASES", "AMBIGUOUS", "CLOSURES", "CODE_IDS", "SYMMETRY_TOL", "TRACE_TOL",
+        "BetaFormClosure", "Closure", "ClosureContraction", "ClosureDerivative",
+        "DegenerateSpectrumWarning", "IBOFClosure", "OrthotropicClosure", "closure"),
+    "eigen": ("FAST_EIGH_GAP", "GAP_TOL", "EigenDerivative", "eigen_derivatives", "eigenvalue_gap",
+        "fast_eigh", "fast_eigvalsh", "fast_smallest_eigenvector", "inverse_gaps", "sorted_eigh"),
+    "interaction": ("R_E_CH7", "EmbeddedClosure", "bay_interaction_coefficient", "steady_angle",
+        "steady_angle_fit"),
+    "models": ("ARD", "ARDRSC", "COMMON_PARAMETERS", "DIFFUSIONS", "FD_STEP", "GAP_TOLERANCE",
+        "MODELS", "MRD", "NEM", "RPR", "RSC", "SRF", "Diffusion", "Dz", "Flow", "FolgarTucker",
+        "IsotropicARD", "Jeffery", "Linearisation", "OrientationModel", "PhelpsTucker",
+        "PrincipalARD", "Spectrum", "WangPhelpsTucker", "jeffery_vector_jacobian",
+        "jeffery_vector_rate", "model", "model_parameters", "shape_factor_from_aspect_ratio",
+        "spectrum"),
+    "newton": ("GUESSES", "PAPER_AXES", "PHYSICAL_TOLERANCE", "SINGULAR_CONDITION", "STATUSES",
+        "SteadyState", "basis", "batched_solve", "from_paper_frame", "from_unknowns",
+        "jeffery_blend_guess", "jeffery_direction", "jeffery_vector_steady", "off_degeneracy",
+        "steady_state", "table_6_16_guess", "to_paper_frame", "to_unknowns"),
+    "reduced": ("ReducedFT", "ReducedRSC"),
+    "transient": ("Transient", "integrate", "long_time_state", "rk4"),
+}
+_EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
+"""Public name → the submodule (of this package) that defines it."""
+
+_SUBMODULES = ("case", "closures", "eigen", "interaction", "models", "newton", "reduced", "scene",
+               "transient")
+"""Submodules, also imported on first attribute access (``fenicsvoid.orientation.closures``)."""
+
+__all__ = sorted(_EXPORTS)
+
+if len(_EXPORTS) != sum(map(len, _MODULES.values())):  # never shadow silently
+    raise ImportError(f"{__name__}: a public name is listed under two submodules")
+
+
+def __getattr__(name):
+    """A public name or a submodule, imported on first use (PEP 562)."""
+    module = _EXPORTS.get(name)
+    if module is not None:
+        value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    """The public names, the submodules and the module's globals, sorted."""
+    return sorted({*__all__, *_SUBMODULES, *globals()})

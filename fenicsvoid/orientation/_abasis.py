@@ -38,6 +38,8 @@ import numpy as np
 from fenicsvoid.orientation import _closure_tables as _tables
 from fenicsvoid.orientation import closures as _cl
 
+__all__ = ["BLOCK", "contract_rows", "evaluate", "supports"]
+
 #: Points per block of the component-wise evaluation (speed only; a power of two ≥ 256).
 BLOCK = 4096
 

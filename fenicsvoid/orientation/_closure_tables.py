@@ -24,6 +24,10 @@ Every value was checked against the dissertation's Appendix C.2 text (identical 
 
 import numpy as np
 
+__all__ = ["EBF_LIN", "EBF_QDR", "FFLAR4_T", "IBOF_T", "LAR32_DEN_T", "LAR32_NUM_T", "LAR4_T",
+           "NAT1", "NAT2", "ORF", "ORS", "ORTHOTROPIC", "ORW", "ORW3_T", "VST_BINOMIAL_ROWS",
+           "VST_T", "VST_TERMS", "WTZ_DEN_T", "WTZ_NUM_T", "binomial_terms"]
+
 
 def _table(*rows):
     """Return the rows as a read-only float array."""

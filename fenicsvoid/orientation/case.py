@@ -30,6 +30,10 @@ import numpy as np
 from fenicsvoid.case_tables import FlowTable, OutputTable, bytes_text, count_text
 from fenicsvoid.cases import CaseError, Invalid, field, keyed_error
 
+__all__ = ["BYTES_PER_STEP", "MAX_TRANSIENT_STEPS", "ORIENTATION_MODEL_KEYS", "TABLES",
+           "OrientationFlowTable", "OrientationTable", "OrientationTimeTable", "check",
+           "load_gradient_file"]
+
 MAX_TRANSIENT_STEPS = 1_000_000
 """Fixed RK4 steps a transient may take: ≈ 0.5 GB of history at :data:`BYTES_PER_STEP`, and
 already hours of model evaluations (17 ms a step for FT + IBOF in 3D)."""

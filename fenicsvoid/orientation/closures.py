@@ -171,6 +171,10 @@ import numpy as np
 from fenicsvoid.orientation import _closure_tables as _tables
 from fenicsvoid.orientation.eigen import GAP_TOL, eigenvalue_gap, inverse_gaps, sorted_eigh
 
+__all__ = ["ALIASES", "AMBIGUOUS", "CLOSURES", "CODE_IDS", "FD_STEP", "SYMMETRY_TOL", "TRACE_TOL",
+           "BetaFormClosure", "Closure", "ClosureContraction", "ClosureDerivative",
+           "DegenerateSpectrumWarning", "IBOFClosure", "OrthotropicClosure", "closure"]
+
 #: Largest accepted ``max|a − aᵀ|`` (absolute; entries of a are O(1)).
 SYMMETRY_TOL = 1e-10
 #: Largest accepted ``|tr a − 1|``.

@@ -36,6 +36,9 @@ from fenicsvoid.orientation import closures as _closures
 from fenicsvoid.orientation import models as _models
 from fenicsvoid.orientation.newton import steady_state
 
+__all__ = ["R_E_CH7", "EmbeddedClosure", "bay_interaction_coefficient", "steady_angle",
+           "steady_angle_fit"]
+
 R_E_CH7 = 6.0
 """Aspect ratio of the Chapter 7 material point (spec 07 §3)."""
 

@@ -69,6 +69,12 @@ import numpy as np
 
 from fenicsvoid.orientation import eigen
 
+__all__ = ["COMMON_PARAMETERS", "DIFFUSIONS", "FD_STEP", "GAP_TOLERANCE", "MODELS", "ARD", "ARDRSC",
+           "Diffusion", "Dz", "Flow", "FolgarTucker", "IsotropicARD", "Jeffery", "Linearisation",
+           "MRD", "NEM", "OrientationModel", "PhelpsTucker", "PrincipalARD", "RPR", "RSC", "SRF",
+           "Spectrum", "WangPhelpsTucker", "jeffery_vector_jacobian", "jeffery_vector_rate",
+           "model", "model_parameters", "shape_factor_from_aspect_ratio", "spectrum"]
+
 GAP_TOLERANCE = 1e-9
 """Eigenvalue gap below which eigen-derivatives are replaced by central differences (spec 06 §4)."""
 

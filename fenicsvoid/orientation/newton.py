@@ -73,6 +73,11 @@ from fenicsvoid.orientation import eigen
 from fenicsvoid.orientation.models import OrientationModel, spectrum
 from fenicsvoid.orientation.reduced import ReducedFT
 
+__all__ = ["GUESSES", "PAPER_AXES", "PHYSICAL_TOLERANCE", "SINGULAR_CONDITION", "STATUSES",
+           "SteadyState", "basis", "batched_solve", "from_paper_frame", "from_unknowns",
+           "jeffery_blend_guess", "jeffery_direction", "jeffery_vector_steady", "off_degeneracy",
+           "steady_state", "table_6_16_guess", "to_paper_frame", "to_unknowns"]
+
 PHYSICAL_TOLERANCE = 1e-8
 """Eigenvalues of a converged a must lie in [−tol, 1 + tol] (spec 06 §6 item 3)."""
 

@@ -41,6 +41,8 @@ import numpy as np
 from fenicsvoid.orientation import _abasis, eigen
 from fenicsvoid.orientation.models import FD_STEP, RSC, SRF, FolgarTucker, Jeffery, OrientationModel
 
+__all__ = ["ReducedFT", "ReducedRSC"]
+
 
 def _indices(dim):
     return ((0, 0, 0, 1, 1), (0, 1, 2, 1, 2)) if dim == 3 else ((0, 0), (0, 1))

@@ -30,6 +30,8 @@ from scipy import integrate as _integrate
 from fenicsvoid.orientation.models import OrientationModel
 from fenicsvoid.orientation.newton import _flow_scale, from_unknowns, to_unknowns
 
+__all__ = ["Transient", "integrate", "long_time_state", "rk4"]
+
 
 @dataclasses.dataclass
 class Transient:
