@@ -90,6 +90,10 @@ import numpy as np
 from fenicsvoid.microct import features, metrics
 from fenicsvoid.microct.io import check_spacing, parse_axes, to_xyz
 
+__all__ = ["BlockMaps", "NOISE_MAPS", "ROI_NAMES", "RepresentativeSize", "UNITS", "block_maps",
+           "fibre_midpoints", "load_maps", "map_noise", "maps_figure", "pick_rois", "pooled_values",
+           "representative_size", "roi_values", "section_maps", "tables_for_maps", "write_xdmf"]
+
 _SLAB_VOXELS = 1 << 20
 """Voxels per slab when a numpy volume is counted (bounded temporary memory)."""
 
