@@ -257,6 +257,10 @@ def _cmd_run(args):
     doc = run_case(case, out, comm, force=args.force,
                    banner=f"fenicsvoid: {case.scene} — {case.title or path.name}")
     if comm.rank == 0:
+        from fenicsvoid import console
+
+        for line in console.headline_lines(doc):
+            print(f"fenicsvoid:   {line}", flush=True)
         print(f"fenicsvoid: done in {doc['wall_time']:.2f} s; results in {out}/", flush=True)
     return 0
 

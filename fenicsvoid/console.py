@@ -14,7 +14,7 @@ import logging
 import re
 import sys
 
-__all__ = ["configure", "plain"]
+__all__ = ["HEADLINES", "configure", "headline_lines", "plain"]
 
 _HANDLER_NAME = "fenicsvoid-console"
 
@@ -57,3 +57,62 @@ def plain(text):
     """Render a docstring's reST for a terminal: no ``literal`` marks or roles."""
     text = _ROLE.sub(lambda m: m.group(1), text)
     return text.replace("``", "")
+
+
+HEADLINES = {
+    "jeffery": ("period", "stall_angle", "p_tip_min", "p_surface_min", "p_opt_min"),
+    "fibre": ("period", "p_tip_min", "p_min_extrapolated", "tip_pressure_relative_error",
+              "dofs"),
+    "orientation": ("eigenvalues", "angle_in_plane", "converged", "n_converged", "a_mean"),
+    "rve": ("magnitudes", "density", "dofs"),
+    "microct": ("volume_fractions", "void_count", "fraction_void_volume_at_fibre_tips",
+                "fibre_count", "fibre_aspect_ratio_mean"),
+    "deposition": ("bead_height", "swell_ratio", "pressure_drop", "mass_balance_error"),
+    "multiscale": ("global_p_fibre_min", "critical_pressure", "global_margin_min",
+                   "risk_fraction"),
+}
+"""Scene → the summary.json keys a run prints at its end, with their units (those it has)."""
+
+
+def _format(value):
+    """A summary value on one line: 4 significant digits, short lists and flat dicts."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int | float):
+        return f"{value:.4g}"
+    if isinstance(value, str):
+        return value
+    if isinstance(value, dict):
+        parts = [f"{k} {_format(v)}" for k, v in value.items()
+                 if v is not None and not isinstance(v, dict | list)]
+        return ", ".join(parts) if parts else None
+    if isinstance(value, list | tuple):
+        flat = [v for v in value if isinstance(v, int | float) and not isinstance(v, bool)]
+        if value and len(flat) == len(value) and len(flat) <= 6:
+            return "[" + ", ".join(f"{v:.4g}" for v in flat) + "]"
+    return None
+
+
+def headline_lines(summary):
+    """The lines a run prints at its end: its scene's :data:`HEADLINES` keys with units.
+
+    Keys missing from the summary or None (e.g. no stall) are left out, as are values too
+    large for a line (matrices: see ``summary.json``).
+
+    Args:
+        summary: the ``summary.json`` document.
+
+    Returns:
+        list of ``"key = value unit"`` strings.
+    """
+    units = summary.get("units", {})
+    lines = []
+    for key in HEADLINES.get(summary.get("scene"), ()):
+        if summary.get(key) is None:
+            continue
+        text = _format(summary[key])
+        if text is None:
+            continue
+        unit = units.get(key, "")
+        lines.append(f"{key} = {text}" + (f" {unit}" if unit and unit != "-" else ""))
+    return lines

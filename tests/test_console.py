@@ -94,3 +94,32 @@ def test_plain_renders_roles_and_literals():
     assert console.plain("see :func:`~fenicsvoid.a.b` and ``x = 1``") == \
         "see fenicsvoid.a.b and x = 1"
     assert console.plain(":class:`fenicsvoid.cases.CaseError`") == "fenicsvoid.cases.CaseError"
+
+
+def test_headline_lines_format_units_and_leave_out_what_does_not_fit():
+    summary = {"scene": "deposition", "bead_height": 0.00123456, "swell_ratio": 1.2,
+               "pressure_drop": None, "mass_balance_error": 3e-5,
+               "units": {"bead_height": "m", "swell_ratio": "", "mass_balance_error": ""}}
+    assert console.headline_lines(summary) == ["bead_height = 0.001235 m", "swell_ratio = 1.2",
+                                               "mass_balance_error = 3e-05"]
+    micro = {"scene": "microct", "volume_fractions": {"matrix": 0.8, "fibre": 0.15,
+                                                      "void": 0.05},
+             "void_count": 12, "orientation_tensor": [[1, 0, 0], [0, 0, 0], [0, 0, 0]],
+             "units": {"void_count": ""}}
+    assert console.headline_lines(micro) == [
+        "volume_fractions = matrix 0.8, fibre 0.15, void 0.05", "void_count = 12"]
+    assert console.headline_lines({"scene": "nosuch", "x": 1}) == []
+
+
+def test_every_scene_has_headlines_that_it_reports():
+    """Each scene's headline keys are keys its package declares (a typo would print nothing)."""
+    from pathlib import Path
+
+    from fenicsvoid import cases
+
+    assert set(console.HEADLINES) == set(cases.SCENES)
+    root = Path(console.__file__).parent
+    for scene, package in cases.SCENES.items():
+        source = "\n".join(p.read_text() for p in (root / package.split(".")[1]).glob("*.py"))
+        for key in console.HEADLINES[scene]:
+            assert f'"{key}"' in source, f"{scene}: {key} is not a key of {package}"

@@ -80,7 +80,9 @@ def test_installed_command_lists_and_runs_a_case_by_name(installed):
     for path, _, _ in cases.bundled_cases():
         assert path.name in listing
     _run([exe, "check", "jeffery_shear"], cwd=work)
-    _run([exe, "run", "orientation_ft_shear"], cwd=work)
+    out = _run([exe, "run", "orientation_ft_shear"], cwd=work).stdout
+    assert "fenicsvoid:   converged = yes" in out  # the headline results close the run
+    assert "angle_in_plane = " in out and " rad" in out
     summary = json.loads((work / "results" / "orientation_ft_shear" / "summary.json").read_text())
     assert summary["scene"] == "orientation"
     a = summary["a_steady"]  # a steady orientation tensor: unit trace
