@@ -12,7 +12,7 @@ APT_PACKAGES := python3-dolfinx-real python3-dolfinx-mpc python3-petsc4py-real p
   python3-gmsh python3-meshio python3-skimage python3-scipy python3-matplotlib python3-tifffile \
   python3-pytest python3-hypothesis python3-dask python3-distributed python3-zarr python3-h5py \
   python3-venv python3-pip python3-setuptools python3-wheel openmpi-bin \
-  libopenblas0-pthread libgl1 libxrender1 libosmesa6 xvfb xauth
+  libopenblas0-pthread libgl1 libxrender1 libosmesa6 xvfb xauth python3-sphinx
 # Installed from Debian where the release has it (Debian 13); otherwise pip brings it.
 APT_OPTIONAL := python3-pyvista
 PIP := $(VPY) -m pip --disable-pip-version-check
@@ -24,7 +24,7 @@ export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
 export MPLBACKEND := Agg
 
-.PHONY: install demo test bench lint clean system-packages
+.PHONY: install demo test bench lint clean system-packages docs
 
 install: $(STAMP)
 
@@ -79,5 +79,9 @@ bench-%: install
 lint: install
 	$(VPY) -m pip install -q ruff && $(VPY) -m ruff check fenicsvoid tests scripts
 
+# API reference from the docstrings, warnings as errors: docs/_build/html/index.html
+docs: install
+	$(VPY) -m sphinx -b html -W --keep-going -j 1 docs docs/_build/html
+
 clean:
-	rm -rf results .pytest_cache
+	rm -rf results .pytest_cache docs/_build docs/generated

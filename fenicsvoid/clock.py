@@ -5,7 +5,7 @@ On a virtual machine the hypervisor may run other guests on this machine's cores
 those cores were runnable but not given to us is *steal* (the 8th field of the ``cpu`` line of
 ``/proc/stat``, in clock ticks). Under load it can be a fifth to a half of the wall time, so a
 wall time alone is not reproducible; the CPU time of each process is, and the steal says how much
-of the wall time the machine, not the code, took. ``Clock`` records all three:
+of the wall time the machine, not the code, took. ``Clock`` records all three::
 
     clock = Clock(comm)
     ...work...

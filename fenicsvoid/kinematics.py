@@ -119,7 +119,7 @@ def deviatoric(L):
 
 
 PLANAR_TOLERANCE = 1e-10
-"""Relative size (to max |L_ij|) below which an X1 component of L counts as zero (as the trace
+"""Relative size (to ``max |L_ij|``) below which an X1 component of L counts as zero (as the trace
 tolerance of a custom L in the case files)."""
 
 

@@ -22,7 +22,7 @@ circle, spec 05 F1) stalls only for m ≲ 2.65 and gives θ_s(2) = 0.129 rad whe
 0.264. With ``R = m a / 2`` (d_f = m a) it reproduces Eq. 7.7: θ_s = 0.2392 / 0.2004 / 0.1639 /
 0.1293 / 0.0946 / 0.0541 rad at m = 2.5 / 3 / 3.5 / 4 / 4.5 / 5 against 0.2353 / 0.2031 / 0.1671
 / 0.1272 / 0.0835 / 0.0359 (within 2 % for m ≤ 4; the dissertation's transient criterion
-|θ'| ≤ 1e-3 gives 0.0626 at m = 5, closer to the fit, which is a quadratic through points that
+``|θ'| ≤ 1e-3`` gives 0.0626 at m = 5, closer to the fit, which is a quadratic through points that
 probably carry that bias), and no stall beyond m ≈ 5.4 (Eq. 7.9(0) = 5.35). So the
 dissertation's m is ``2R/a``: :data:`RADIUS_PER_DOMAIN_FACTOR` = 0.5 converts it to the FEA
 radius factor R/a. This is an erratum to spec 07 §2.4/§5 item 10 (m = R/a there).
@@ -55,7 +55,7 @@ RADIUS_PER_DOMAIN_FACTOR = 0.5
 """R/a of the FEA domain per unit of the dissertation's domain factor m (module docstring)."""
 
 STALL_TOLERANCE = 1e-3
-"""Stall criterion |θ'| ≤ 1e-3 s⁻¹ of the dissertation (L4338)."""
+"""Stall criterion ``|θ'| ≤ 1e-3`` s⁻¹ of the dissertation (L4338)."""
 
 _SHEAR = np.array([[0.0, 1.0], [0.0, 0.0]])  # u_x = γ̇ y, γ̇ = 1 1/s
 
@@ -99,7 +99,7 @@ def stall_angle(fea, *, method="root", shear_rate=1.0, tolerance=STALL_TOLERANCE
         method: ``"root"`` (stable zero of θ'(θ)) or ``"transient"`` (RK4 from π/2 until
             ``|θ'| ≤ tolerance``).
         shear_rate: γ̇, 1/s.
-        tolerance: stall criterion on |θ'| (1/s), transient only.
+        tolerance: stall criterion on ``|θ'|`` (1/s), transient only.
         t_max: transient horizon (s), default 3 Jeffery periods.
 
     Returns:

@@ -191,7 +191,7 @@ def tip_error(comm, law=None, *, table=None, aspect_ratio=6.0, semi_major=42e-6,
     Returns:
         dict: ``chi`` (rad), ``rate`` (1/s, None when Newtonian), ``p_min`` (the three rung
         values per μ(γ̇)γ̇), ``order`` (None when not asymptotic), ``relative_error`` (estimated
-        |p_min − p∞|/|p∞| of the given mesh), ``extrapolated_relative_error``, ``dofs``,
+        ``|p_min − p∞|/|p∞|`` of the given mesh), ``extrapolated_relative_error``, ``dofs``,
         ``asymptotic``, ``table_p_min`` (the table's node value the first rung repeats; None
         without a table), ``time`` (s).
     """

@@ -26,7 +26,7 @@ so. ``result.results["corner_points"]`` (the singular points, m), where present,
 Choices: figures are :class:`matplotlib.figure.Figure` objects made without pyplot (no
 backend is chosen here, no global figure state; the CLI sets the backend for interactive use).
 Each figure function takes optional Axes and returns the Figure. The colour range of the map is
-symmetric (0 is white, the two signs are comparable), ± the 99.5th percentile of |margin| over
+symmetric (0 is white, the two signs are comparable), ± the 99.5th percentile of ``|margin|`` over
 the nodes: the corner singularities (spec 07 §1.7) would otherwise set it and wash out the rest.
 """
 
@@ -191,7 +191,7 @@ def margin_map_figure(histories, critical_pressure, *, capillary_width, gap=None
 
     Each streamline is drawn as segments coloured by the smaller of its end nodes' margins, the
     margin at a node being the minimum over the initial angles (the worst fibre). The colour
-    range is ±:data:`MARGIN_PERCENTILE` of |margin| over all nodes, centred at 0; the few nodes
+    range is ±:data:`MARGIN_PERCENTILE` of ``|margin|`` over all nodes, centred at 0; the few nodes
     beyond (the corner disks of spec 07 §1.7) saturate, shown by the colour bar's extensions.
     The gap panel exaggerates y by :data:`ZOOM_STRETCH`.
 

@@ -15,7 +15,7 @@ scenes (``v3 = γ̇ X2``) is the macro flow ``u_y = γ̇ x``.
 **Time stepping** (:func:`rk4_angles`): classical RK4 on the angles of all initial orientations
 at once, with the step equal to ``stride`` sampling intervals of the streamline, and L(t) at the
 stage times from a cubic spline through the streamline samples (exact for constant L; spec 07
-§5 item 7: Δt ≤ 0.02/|L|max is the sampling step). Both fidelities use this driver, so their
+§5 item 7: ``Δt ≤ 0.02/|L|max`` is the sampling step). Both fidelities use this driver, so their
 difference is the model only.
 
 **Angles**: the default initial set is θ0 ∈ [−π/2, π/2] in steps of π/12 (13 angles, spec 07
@@ -153,7 +153,7 @@ class FibreHistory:
         x: (M, 2) fibre centre = streamline point, m. p_stream: (M,) p_ψ, Pa.
         theta, theta_rate: (A, M) global angle (CCW from x, continuous), rad and rad/s.
         p_min, p_max, p_tip: (A, M) Pa. x_min, x_max: (A, M, 2) local surface points, m.
-        min_at_tip, max_at_tip: (A, M) bool (|x1| ≥ 0.95 a, spec 07 §2.6 "at the tips").
+        min_at_tip, max_at_tip: (A, M) bool (``|x1| ≥ 0.95 a``, spec 07 §2.6 "at the tips").
         semi_axes: (a, b), m. info: model details (dofs, times, ...).
     """
 

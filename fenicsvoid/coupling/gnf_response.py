@@ -28,7 +28,7 @@ linearly in log γ̇, clamped to the table's rate range (outside it the hats of 
 are used: exact for a pure power law). The *surface field* is interpolated and its extremes
 taken afterwards, so a minimum that moves along the surface with χ is followed (interpolating
 the minimum itself would smooth its kinks). A monotone (PCHIP) interpolant was tried first: it
-flattens every node value at its extrema in χ and left 2e-3 of max |p| at n = 1 with 33 nodes.
+flattens every node value at its extrema in χ and left 2e-3 of max ``|p|`` at n = 1 with 33 nodes.
 
 At n = 1 the table reproduces the superposition of :class:`fenicsvoid.fibre.stokes.Superposition`
 up to the interpolation in χ (tests/test_coupling_gnf_response.py measures it); for n < 1 it is

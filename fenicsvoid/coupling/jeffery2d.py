@@ -15,7 +15,7 @@ Choices the spec leaves open:
 * Viscosity: a number (Newtonian, Pa·s) or a viscosity law (:mod:`fenicsvoid.rheology`), then
   ``μ(γ̇_ψ(t))`` at the node (the Newtonian Jeffery pressure with the local macro viscosity — a
   quasi-Newtonian estimate; the FEA path is the shear-thinning model).
-* Tip region: |x1| ≥ 0.95 a (:data:`fenicsvoid.coupling.frames.TIP_FRACTION`).
+* Tip region: ``|x1| ≥ 0.95 a`` (:data:`fenicsvoid.coupling.frames.TIP_FRACTION`).
 """
 
 import numpy as np

@@ -16,7 +16,7 @@ Works on any object with the macro-flow interface (``comm``, ``evaluate``, ``zon
    tableau of :class:`scipy.integrate.RK45`, with its 4th-order dense output), written here for
    all streamlines at once so that each stage is ONE collective ``flow.evaluate`` of the stage
    points of every active streamline. Every rank integrates with identical data, so every rank
-   makes the same calls in the same order. Defaults rtol = 1e-8, atol = 1e-6·|Γ1| (§2.2 uses D).
+   makes the same calls in the same order. Defaults rtol = 1e-8, atol = ``1e-6·|Γ1|`` (§2.2 uses D).
    Step control: RMS error norm, factor ``0.9 err^(−1/5)`` clipped to [0.2, 10].
 3. **Stopping**: at ``x ≥ exit_x`` (the crossing located on the dense output by bisection; the
    streamline ends exactly on ``x = exit_x``), at ``t_max``, or when the flow leaves the domain.
@@ -25,7 +25,7 @@ Works on any object with the macro-flow interface (``comm``, ``evaluate``, ``zon
    shortened to 0.999 of the predicted time to the exit, and once the remaining distance is
    below atol the path is closed by an Euler step onto ``x = exit_x`` (error ≤ atol). Statuses:
    ``"exit"``, ``"t_max"``, ``"left_domain"`` (h below 1e-12 of the initial step while stages
-   are outside and not near the exit), ``"stalled"`` (|u| = 0, e.g. a wall point),
+   are outside and not near the exit), ``"stalled"`` (``|u| = 0``, e.g. a wall point),
    ``"max_steps"``. ``strict=True`` raises for anything but exit/t_max.
 4. **Sampling** (§2.2–2.3): uniform times ``t_k = k T/n`` with ``n = ceil(T/Δt_out)``,
    ``Δt_out = min(dt_out, 0.02/max‖L‖_F)`` (‖L‖_F over all accepted stages ≥ the spectral norm),
@@ -33,7 +33,8 @@ Works on any object with the macro-flow interface (``comm``, ``evaluate``, ``zon
    millions). The positions come from the dense output, then u, L, p from one collective
    evaluation of all samples of all streamlines. L is made trace-free (§2.3); γ̇ = sqrt(2D:D);
    flow-type ξ = (γ̇ − ω)/(γ̇ + ω), ω = sqrt(2W:W) (spec 07 §5 item 12, B.16), NaN where
-   L = 0 (undefined); arc length by the trapezoidal rule on |u(t_k)| (exact for |u| constant).
+   L = 0 (undefined); arc length by the trapezoidal rule on ``|u(t_k)|`` (exact for ``|u|``
+   constant).
 5. **Zones** (§2.3): Zone 1 = first downward crossing of ``y = capillary_entrance_y``; Zone 2 =
    the next downward crossing of ``y = nozzle_exit_y``; Zone 3 = first sample after Zone 2 with
    ``|u − V_s e_x| < 0.01 V_s``. Crossing times by bisection on the dense output; a level
@@ -236,10 +237,10 @@ def trace(flow, points, *, rtol=1e-8, atol=None, t_max=math.inf, max_steps=10000
         flow: macro flow.
         points: (M, 2) start points, m (identical on every rank).
         rtol: relative tolerance.
-        atol: absolute tolerance (m), default 1e-6·|Γ1|.
+        atol: absolute tolerance (m), default ``1e-6·|Γ1|``.
         t_max: stop time (s) (default: until the exit).
         max_steps: accepted steps per streamline before giving up.
-        initial_step: first step (s), default 1e-3·|Γ1|/|u(X0)|.
+        initial_step: first step (s), default ``1e-3·|Γ1|/|u(X0)|``.
 
     Returns:
         list of M :class:`Trajectory`.
@@ -518,7 +519,7 @@ def streamlines(flow, n=22, *, centreline=True, rtol=1e-8, atol=None, t_max=math
         n: number of flux seeds (22 in the dissertation).
         centreline: add ψc.
         rtol: relative integration tolerance.
-        atol: absolute integration tolerance (m; default 1e-6·|Γ1|).
+        atol: absolute integration tolerance (m; default ``1e-6·|Γ1|``).
         t_max: stop time (s).
         dt_out: sampling step (s), default 0.02/max‖L‖_F.
         max_samples: cap on the samples per streamline.

@@ -36,7 +36,7 @@ MM = 1e-3
 """The deposition geometry and mesh are built in mm (:mod:`fenicsvoid.deposition.geometry`)."""
 
 LEVEL_TOLERANCE = 1e-9
-"""Relative |h_b − H_g| of a level flow (the FS0 test of ``problems.deposition_flow``)."""
+"""Relative ``|h_b − H_g|`` of a level flow (the FS0 test of ``problems.deposition_flow``)."""
 
 _SIZE_KEYS = {"bulk": "h_bulk", "corner": "h_corner", "surface": "h_surface", "growth": "growth",
               "contact": "h_contact"}

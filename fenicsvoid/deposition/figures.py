@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: MIT
 """Figures of the deposition scene (matplotlib, rank 0).
 
-* ``velocity.png``: |u| with streamlines (matplotlib ``streamplot`` on a sampled grid);
+* ``velocity.png``: ``|u|`` with streamlines (matplotlib ``streamplot`` on a sampled grid);
 * ``shear_rate.png``: γ̇ (log colour scale: the lips are singular, spec 07 §1.7);
 * ``pressure.png``: p;
 * ``velocity_profiles.png``: the axial velocity across nozzle sections, with the developed
@@ -31,7 +31,7 @@ def _outline(ax, data):
 
 
 def field_figures(data, folder=None, *, axes=None):
-    """|u| with streamlines, γ̇ (log scale) and p over the flow, one figure each.
+    """``|u|`` with streamlines, γ̇ (log scale) and p over the flow, one figure each.
 
     Args:
         data: the scene's figure data (``x``, ``tri``, ``u``, ``rate``, ``p``, ``grid``,

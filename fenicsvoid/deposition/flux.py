@@ -18,12 +18,12 @@ Two measures of how well a computed free surface holds mass and the kinematic co
     exactly, and whatever leaks through the left free surface (the contact point's leak,
     spec §1.4) shows here.
 
-  The error of a section is |flux − expected| / Q. The line integrals are composite
+  The error of a section is ``|flux − expected| / Q``. The line integrals are composite
   Gauss–Legendre rules (4 points on each of ``segments`` equal pieces) of the P2 velocity,
   which is smooth inside a cell but not across cell edges: the pieces that straddle an edge
   are the only quadrature error (measured on a 2.3e4-dof FS0 mesh: doubling the pieces from
   200 changes the flux ratios by ≤ 3.3e-7).
-* :func:`kinematic_outside` — the vertex-wise max |u·n|/|u| of the free-surface sides outside
+* :func:`kinematic_outside` — the vertex-wise max ``|u·n|/|u|`` of the free-surface sides outside
   disks of a radius (default D/50) around the lips and the contact point (spec §1.4's
   criterion, spec §1.7's singular points left out), with the surface normals of
   :meth:`fenicsvoid.deposition.free_surface.Surface.normals`.
@@ -112,7 +112,7 @@ def section_fluxes(flow, nozzle, surfaces, inlet_flux, *, counts=(8, 12, 6), seg
 
 
 def kinematic_outside(flow, fmesh, surfaces, radius):
-    """Vertex-wise max |u·n|/|u| of the free-surface sides outside disks around the corners.
+    """Vertex-wise max ``|u·n|/|u|`` of the free-surface sides outside disks around the corners.
 
     Collective.
 

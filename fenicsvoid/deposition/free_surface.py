@@ -50,7 +50,7 @@ Choices the spec leaves open:
   the singular points, do not hide them). The normal at a vertex is that of the quadratic
   through it and its two neighbours: the chord through the neighbours is only first order on
   the graded surface spacing and alone put ≈ 1 % into the residual of the left side.
-  The spec's criterion (§1.4: max |u·n|/|u| < 1e-3) is compared outside the disks
+  The spec's criterion (§1.4: ``max |u·n|/|u| < 1e-3``) is compared outside the disks
   (``converged_residual_outside``); the RMS over all vertices is ``converged_residual``.
   Measured (deposition, Newtonian, slip patch of 2 cells; ``scripts/bench_deposition.py``,
   MeshSizes scaled by f, β = 0.7, move tolerance 1e-4 D): max outside the disks 2.78e-3 /
@@ -82,13 +82,13 @@ Choices the spec leaves open:
   pressure drop 618.1 / 617.7 / 617.2 kPa, contact x −1.406 / −1.413 / −1.434 mm. The leak
   falls with the patch and with h_contact; it does not vanish because the patch is shorter
   than the region where the substrate drags the surface. Free vertices of the left side whose
-  |v| < 0.05 |u| (surface nearly parallel to the horizontal spine) move with their upper
+  ``|v| < 0.05 |u|`` (surface nearly parallel to the horizontal spine) move with their upper
   neighbour.
 * The top side's end on Γ5 is free; its height must come out ≈ h_b (reported).
 
 Contact line, measured (issue 16; :mod:`fenicsvoid.deposition.flux` measures the flux through
 cross-sections of the nozzle, the bead and the front region against Q, and the vertex-wise
-max |u·n|/|u| outside D/50 of the lips and the contact point). With the 2-cell free-slip
+max ``|u·n|/|u|`` outside D/50 of the lips and the contact point). With the 2-cell free-slip
 patch the melt enters through the last facet of the left side: on the bundled cases' mesh
 (57.5k dofs, Newtonian, β = 0.7) the front region gains, and every bead section carries,
 4.1e-3 of Q too much (≈ V_s × the height of the last free vertex: the contact vertex moves at
@@ -127,13 +127,13 @@ patch 2 cells, D/300, 0.7        4.1e-3 / 4.0e-3 / 3.9e-5  1.2049  −1.422  620
 The power law n = 0.45 (same mesh, ℓ_s = D/30, β 0.35): with contact cells D/900 3.2e-4 /
 2.9e-4 / 6.3e-5 (h_exit 1.2004, x_c −1.709, Δp 838.1 kPa), with D/2640 (h_corner/26)
 1.0e-4 / 6.0e-5 / 7.1e-5 (h_exit 1.2001, x_c −1.698, Δp 837.2 kPa, 74 s on 2 ranks): the
-shear-thinning melt reaches the contact faster (|u| ≈ 60 mm/s at the last free vertex against
+shear-thinning melt reaches the contact faster (``|u|`` ≈ 60 mm/s at the last free vertex against
 ≈ 30 for the Newtonian one) and needs the finer contact cells. The iteration is fragile in
 the contact cell size: the Newtonian flow on D/2640 contact cells did not converge in 80
 iterations at β = 0.35 (moves ≈ 1e-2 D), nor on the bench's f = 2 rung (h_surface D/40) with
 D/2700 cells; the bench uses h_corner/9 (``scripts/bench_deposition.py``). The bundled cases'
 mesh with the contact at D/2640 and h_surface D/120 (Newtonian, ℓ_s = D/30, 1e-5 D): lips D/1585,
-β 0.35: 36 iterations, max |u·n|/|u| outside D/50 1.17e-3, sections ≤ 4.0e-5 of Q; lips D/2264,
+β 0.35: 36 iterations, max ``|u·n|/|u|`` outside D/50 1.17e-3, sections ≤ 4.0e-5 of Q; lips D/2264,
 β 0.35: 73 iterations, 1.01e-3, 4.0e-5; lips D/3170, β 0.25: 32 iterations, 9.8e-4, 3.6e-5
 (Δp 603.9 / 603.7 / 603.6 kPa, contact x −1.6454 / −1.6448 / −1.6442 mm) — the bundled
 Newtonian cases' settings.
@@ -151,18 +151,18 @@ limit of the slip condition itself is tested on the FS0 shape
 
 Sections that end at the left lip carry a further ≈ 3e-4 of Q on this mesh (3.3e-4 with the last
 row; the FS0 shape, where u·n = 0 is imposed, has it too: Taylor–Hood's local divergence at the
-stick–slip point). The vertex-wise max |u·n|/|u| outside D/50 is 1.3–2.4e-2 with any contact
+stick–slip point). The vertex-wise max ``|u·n|/|u|`` outside D/50 is 1.3–2.4e-2 with any contact
 model, at the third and fourth vertices from the left lip: the lip singularity, which the
 contact model does not touch (outside D/20: 1.3–2.2e-3). Both are the lips' resolution: with the
 slip formulation (ℓ_s = D/30, h_contact D/900, flux integration, β 0.35, 1e-5 D) and only the
-lips refined, h_corner D/400 / D/800 / D/1600 give max |u·n|/|u| outside D/50 of 1.9e-3 / 1.4e-3
+lips refined, h_corner D/400 / D/800 / D/1600 give max ``|u·n|/|u|`` outside D/50 of 1.9e-3 / 1.4e-3
 / 1.2e-3 and lip-section flux errors 1.1e-4 / 8.3e-5 / 6.5e-5 (the pressure drop 605.0 / 604.3 /
 603.9 kPa against 607.5 at D/100: the lip singularity's share), the largest residual then sits
 0.18 mm down the left side, set by the D/80 surface facets. On the bench's ``fine`` rung
 (``scripts/bench_deposition.py``: the bundled cases' bulk mesh, h_surface D/120, h_contact
 D/2640; h_corner D/1600 Newtonian, D/3170 power law; 71.7k / 72.8k dofs, 24 / 80 s on 2 ranks)
 every cross-section holds the inlet flux within 4.0e-5 (Newtonian) and 9.8e-5 (power law) of Q,
-the bead height is 1.20002 / 1.20011 mm, and max |u·n|/|u| outside D/50 is 1.18e-3 (Newtonian:
+the bead height is 1.20002 / 1.20011 mm, and max ``|u·n|/|u|`` outside D/50 is 1.18e-3 (Newtonian:
 at the left lip, 0.087 mm away) and 9.5e-4 (power law). The Newtonian iteration on the D/3170
 lips did not converge in 80 steps.
 Tried and dropped: a secant on the contact x driven by the left side's flux (with the contact
@@ -464,9 +464,9 @@ def iterate(flow, *, length_scale, relaxation=0.5, tolerance=1e-3, move_toleranc
         flow: :class:`fenicsvoid.deposition.stokes.StokesFlow` with Γ3 traction-free.
         length_scale: D (deposition) or H (die swell), mm: unit of the move tolerances.
         relaxation: β ∈ (0, 1].
-        tolerance: compared, at the fixed point, with the length-weighted RMS of u·n/|u| over
+        tolerance: compared, at the fixed point, with the length-weighted RMS of ``u·n/|u|`` over
             all free vertices (``History.converged_residual``) and with the spec's measure, the
-            vertex-wise max |u·n|/|u|, outside the corner disks
+            vertex-wise max ``|u·n|/|u|``, outside the corner disks
             (``History.converged_residual_outside``; module docstring).
         move_tolerance: on the largest vertex move, in units of ``length_scale``.
         max_step: cap on one vertex move, in units of ``length_scale``.

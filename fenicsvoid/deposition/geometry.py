@@ -130,7 +130,7 @@ class NozzleGeometry:
         """FS0 shape: left side (n_left+1, 2) lip → substrate, top side (n_top+1, 2) lip → Γ5.
 
         Left: the vertical line x = −D/2. Top: y = h_b; if h_b ≠ H_g a quarter ellipse from the
-        lip to h_b over 2 |h_b − H_g| + D/2, then flat (spec §1.4 FS0).
+        lip to h_b over ``2 |h_b − H_g| + D/2``, then flat (spec §1.4 FS0).
         """
         r = 0.5 * self.capillary_width
         y = np.linspace(self.gap, 0.0, n_left + 1)

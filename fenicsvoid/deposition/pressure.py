@@ -21,15 +21,15 @@ first three (0.093 + 0.031 + 0.238 ≈ 0.36 MPa, Newtonian 817 Pa·s, preset L).
 The FE pressure at a section end is the width average of p over the nozzle's cross-section at
 that height (the lips' plane for the exit). Measured (Newtonian 817 Pa·s, preset L), kPa:
 
-=================  ===========  ==================  ====================
+=================  ===========  ===================  ===================
 section            lubrication  FE, FS0, 23.7k dofs  FE, FS1, 48.6k dofs
-=================  ===========  ==================  ====================
-inlet              92.6         89.4                89.4
-contraction        31.4         39.8                39.9
-capillary          237.9        262.9               265.5
-gap (exit plane)   —            240.7               222.8
-total              362.0        632.8               617.7
-=================  ===========  ==================  ====================
+=================  ===========  ===================  ===================
+inlet              92.6         89.4                 89.4
+contraction        31.4         39.8                 39.9
+capillary          237.9        262.9                265.5
+gap (exit plane)   —            240.7                222.8
+total              362.0        632.8                617.7
+=================  ===========  ===================  ===================
 
 Explanation of 0.62 MPa against the spec's 0.36 MPa: the lubrication sum stops at the nozzle
 exit and assumes p = 0 there, but the exit-plane pressure is ≈ 0.22–0.24 MPa — the pressure that

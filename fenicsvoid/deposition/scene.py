@@ -21,18 +21,18 @@ Choices the spec leaves open:
   lubrication estimates next to them (:mod:`fenicsvoid.deposition.pressure`).
 * ``kinematic_residual_outside_corners`` (RMS) and ``kinematic_residual_max_outside_corners``:
   the kinematic residual without the vertices within ``[free_surface] exclude_radius`` (D/20)
-  of the lips and the contact point (spec 07 §1.7); the spec's tolerance (max |u·n|/|u| <
+  of the lips and the contact point (spec 07 §1.7); the spec's tolerance (max ``|u·n|/|u|`` <
   1e-3, §1.4) applies to the max: ``kinematic_residual_outside_corners_below_tolerance``.
 * ``contact_slip_length``: the Navier-slip patch on Γ4 next to the contact point (spec 07
   §1.4; ``[free_surface] contact_slip_cells``, default 2 contact cells, free slip), with
   ``contact_model = "patch"``; ``navier_slip_length`` the slip length ℓ_s on the whole of Γ4
   with ``contact_model = "navier"`` (0 otherwise), ``contact_model`` and ``surface_stream``.
 * ``section_flux_error_max`` (and per kind ``_nozzle``, ``_bead``, ``_front``, ``_front_lip``):
-  the largest |∫u·n − expected|/Q over cross-sections of the nozzle, the bead and the region
+  the largest ``|∫u·n − expected|/Q`` over cross-sections of the nozzle, the bead and the region
   ahead of the nozzle (:func:`fenicsvoid.deposition.flux.section_fluxes`);
-  ``kinematic_residual_max_outside_d50``: max |u·n|/|u| at the surface vertices outside D/50
+  ``kinematic_residual_max_outside_d50``: max ``|u·n|/|u|`` at the surface vertices outside D/50
   of the lips and the contact point (issue 16's target 1e-3).
-* ``mass_balance_error`` = |V_s·h_exit − U_in·W_in| / (U_in·W_in) with h_exit the computed
+* ``mass_balance_error`` = ``|V_s·h_exit − U_in·W_in| / (U_in·W_in)`` with h_exit the computed
   height at Γ5 (0 for FS0 by construction); ``free_surface_leak`` = ∫_Γ3 u·n ds / Q is the flux
   through the free surface (it is concentrated at the contact point, spec §1.4).
 * ``max_shear_rate`` = max of γ̇ = sqrt(2 D:D) at the mesh vertices: it is the lip

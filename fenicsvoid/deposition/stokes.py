@@ -69,7 +69,7 @@ def power_law_poiseuille(s, mean, half_width, n):
 
 
 def power_law_pressure_gradient(mean, half_width, n, consistency):
-    """Pressure gradient |dp/dx| = m ((2n+1) U/n)^n / h^(n+1) of power-law Poiseuille (V2)."""
+    """Pressure gradient ``|dp/dx|`` = m ((2n+1) U/n)^n / h^(n+1) of power-law Poiseuille (V2)."""
     return consistency * ((2 * n + 1) * mean / n) ** n / half_width ** (n + 1)
 
 
@@ -113,7 +113,7 @@ def _developed_shear_rate(law, mean, half_width, samples):
 
 
 def developed_pressure_gradient(law, mean, half_width, samples=401):
-    """Pressure gradient |dp/dx| of fully developed planar Poiseuille flow with mean ``mean``.
+    """Pressure gradient ``|dp/dx|`` of fully developed planar Poiseuille flow with mean ``mean``.
 
     Newtonian 3μU/h², power law :func:`power_law_pressure_gradient` (V1, V2); any other law
     from the wall-stress balance of :func:`developed_profile` (the same G that profile uses).
@@ -125,7 +125,7 @@ def developed_pressure_gradient(law, mean, half_width, samples=401):
         samples: points of the numerical profile (general laws).
 
     Returns:
-        |dp/dx| in Pa per length unit of ``half_width``.
+        ``|dp/dx|`` in Pa per length unit of ``half_width``.
     """
     from fenicsvoid import rheology
 
@@ -150,7 +150,7 @@ def developed_profile(law, mean, half_width, samples=401):
         samples: points of the numerical profile.
 
     Returns:
-        A function s ↦ u(s) (numpy, |s| ≤ h).
+        A function s ↦ u(s) (numpy, ``|s| ≤ h``).
     """
     from fenicsvoid import rheology
 

@@ -116,8 +116,8 @@ class Richardson:
         ratio: refinement ratio between rungs.
         order: observed order, None when not claimed (``asymptotic`` False).
         extrapolated: v∞ (the finest value when not asymptotic).
-        error: estimated error of ``values[0]``, |v0 − v∞|.
-        extrapolated_error: estimated error of ``extrapolated`` (|v2 − v∞|, or the largest
+        error: estimated error of ``values[0]``, ``|v0 − v∞|``.
+        extrapolated_error: estimated error of ``extrapolated`` (``|v2 − v∞|``, or the largest
             spread of the rungs to v2 when not asymptotic).
         asymptotic: the differences keep their sign and the order is in :data:`ORDER_RANGE`.
     """

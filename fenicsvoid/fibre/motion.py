@@ -108,7 +108,7 @@ def integrate(rate, start, *, dt, t_end, stall_tolerance, stop_at_period=False,
         start: φ0 (2D, float) or Z0 (3D, (3, 3)).
         dt: step (> 0).
         t_end: final time; the run may stop earlier (below).
-        stall_tolerance: stall criterion on |φ̇| (> 0).
+        stall_tolerance: stall criterion on ``|φ̇|`` (> 0).
         stop_at_period: stop once the full period is found.
         stop_at_stall: stop once the stall time is found.
         phi0: the φ of the start's Euler angles (3D branch), default from Z0.

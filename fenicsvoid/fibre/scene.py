@@ -30,7 +30,7 @@ Choices the spec leaves open:
   variant (:data:`fenicsvoid.fibre.stokes.FROZEN_LU_OPTIONS`) in 3D, unless ``[solver.snes]``
   is given.
 * Default step Δt = 0.1/γ̇_c; ``t_end = 0`` runs one full period (tumbling) or until the stall
-  (``stall_tolerance`` on |φ̇|), at most three times the longer of Jeffery's period or stall
+  (``stall_tolerance`` on ``|φ̇|``), at most three times the longer of Jeffery's period or stall
   time for this flow and start and the simple-shear period 2π(r_e + 1/r_e)/γ̇_c (the rate of
   strain of SBA or STA is mostly extension, so their period is several of the latter).
 * ``p_tip_*`` are over both tips (±a e1) and all steps; pressures are absolute

@@ -855,7 +855,7 @@ class NonlinearStokes:
         law: a :class:`ScaledLaw`.
         options: PETSc options of the SNES (prefix ``fenicsvoid_fibre_snes_``), over
             :data:`FROZEN_LU_OPTIONS` and the project's Newton defaults.
-        torque_tolerance: outer-Newton tolerance on |Q| (non-dimensional, units μ_ref γ̇_c b^d).
+        torque_tolerance: outer-Newton tolerance on ``|Q|`` (non-dimensional, units μ_ref γ̇_c b^d).
         max_outer: outer Newton iterations before failing.
         continuation_step: step in n of the continuation from n = 1.
     """

@@ -6,7 +6,7 @@ the pole moves it by several per cent from mesh to mesh (spec 05 §10; measured 
 R = 10a: −6.0/−3.6 % at the two tips with h_tip = b/64, +1.0/+23 % at b/32). On an ellipsoid in
 a linear flow Jeffery's surface pressure is exactly a quadratic form in the unit outward normal,
 ``p − p0 = 4μ Σ_j Ч_j0 Λ_jj − (8μ/(a1 a2 a3)) n·Λ_s·n`` (spec 05 §3.3; 2D: ``μ(c − nᵀQn)``,
-§3.6). Near the tip n = n1 e1 + n_⊥ (tip frame), and with n1² = 1 − |n_⊥|² that form is spanned
+§3.6). Near the tip n = n1 e1 + n_⊥ (tip frame), and with ``n1² = 1 − |n_⊥|²`` that form is spanned
 by ``{1, n1 n2, n1 n3, n2², n2 n3, n3²}`` (2D: ``{1, n1 n2, n2²}``), whose constant is the tip
 value. :class:`TipFit` fits the owned P1 surface values on the cap ``|n_⊥| < cap`` of each tip
 to that basis (global normal equations) and evaluates it at the tip: a linear functional of the
@@ -24,7 +24,7 @@ r_e = 6, h_tip = b/128 (174k DOFs)          +0.04 % / −0.4 %   −0.1 % / −0
 r_e = 2, h_tip = b/20, h_s = 0.3b, g = 0.5  +15.4 % / −15.1 %  +2.1 % / +4.0 %
 ==========================================  =================  =================
 
-The cap |n_⊥| < 0.5 (normal within 30° of the axis; 14–80 vertices on these meshes) is the
+The cap ``|n_⊥| < 0.5`` (normal within 30° of the axis; 14–80 vertices on these meshes) is the
 tip region the tip refinement covers; larger caps reach coarser cells (cap 0.9 at r_e = 2:
 +4.1/+4.5 %; at r_e = 6, b/32: +0.7/+3.0 %), smaller ones average too few vertices (cap 0.3 at
 b/32: +2.8/+23 %, the pole vertex dominating).
@@ -37,7 +37,7 @@ import numpy as np
 __all__ = ["CAP", "TipFit"]
 
 CAP = 0.5
-"""Default cap: surface vertices with |n_⊥| < 0.5 (normal within 30° of the tip axis)."""
+"""Default cap: surface vertices with ``|n_⊥| < 0.5`` (normal within 30° of the tip axis)."""
 
 
 def _basis(n):
@@ -56,7 +56,7 @@ class TipFit:
             ``Σ x_j²/a_j² = 1`` (e.g. ``StokesProblem.surface_x``).
         semi_axes: (a, b) or (a, b, b), the tips at ±a e1.
         comm: the mesh communicator.
-        cap: largest |n_⊥| of a fitted vertex (0 < cap ≤ 1).
+        cap: largest ``|n_⊥|`` of a fitted vertex (0 < cap ≤ 1).
 
     Attributes:
         counts: global number of fitted vertices per tip (2,).

@@ -207,8 +207,8 @@ class RveMaterialsTable:
 class RveSolverTable:
     """``[solver]`` of the rve scene (spec 04 §2.4, §2.13, §7).
 
-    ``rtol``: CG tolerance of the block CG over the load cases (1e-4 holds |ΔC_ij| ≤ 1e-6
-    |C_ij|: the moduli's error is quadratic in it, :func:`fenicsvoid.homogenization.periodic.
+    ``rtol``: CG tolerance of the block CG over the load cases (1e-4 holds ``|ΔC_ij|`` ≤ 1e-6
+    ``|C_ij|``: the moduli's error is quadratic in it, :func:`fenicsvoid.homogenization.periodic.
     block_cg`).
     """
 

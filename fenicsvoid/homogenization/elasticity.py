@@ -8,7 +8,7 @@ Spec 04 §2.3–2.8. The displacement is split ``u = ε̂·x + ũ`` with ũ peri
 
 with ε̂ = ε·e_j (Voigt, engineering shear; eq. 4.4 symmetrised, E5) and ΔT = 0 in the six
 mechanical cases, ε̂ = 0 and ΔT = 65 K in the expansion case (eqs. 4.22–4.25). The volume averages
-σ̂ = (1/|Ω|)∫σ dΩ and ε̂ = (1/|Ω|)∫ε dΩ (eq. 4.6) are taken over all cells including voids;
+``σ̂ = (1/|Ω|)∫σ dΩ`` and ``ε̂ = (1/|Ω|)∫ε dΩ`` (eq. 4.6) are taken over all cells including voids;
 σ̂ is linear in ũ, so it is one dot product per component with a vector assembled once
 (:class:`.periodic.LinearAverages`), not a volume integral per case. One matrix serves all seven
 right-hand sides (§2.13).
@@ -20,7 +20,7 @@ Choices the spec leaves open:
   indicators and M_p = ``voigt_to_mandel(C_p)`` held in ``fem.Constant`` (one compiled kernel per
   number of phases, whatever the materials). Results are returned in Voigt.
 * **Voids** are a soft phase (option A of §2.4: E_v = r E_m, ν_v = ν_m, α_v = α_m); the caller
-  builds that phase (:func:`soft_void`). Averages divide by the full |Ω|.
+  builds that phase (:func:`soft_void`). Averages divide by the full ``|Ω|``.
 * **Solver.** LU (MUMPS) for small RVEs, else CG + GAMG with the six rigid-body modes as the
   near-null space (§7). **CG tolerance, one CG per case: rtol = 1e-6** (block CG: 1e-4, next
   item): the averaged stress is a linear
@@ -33,7 +33,7 @@ Choices the spec leaves open:
   1e-8. At 24³ (same RVE, 2 ranks; largest change of the nine orthotropic entries, each
   against itself, and of α_eff): rtol 1e-6 → 5.8e-8, α 1.0e-7 (28 iterations); 3e-6 → 7.6e-8,
   3.2e-7 (26); 1e-5 → 2.5e-7, 1.7e-6 (24); 3e-5 → 1.1e-6, 6.5e-6 (21); 1e-4 → 7.7e-6, 1.9e-5
-  (17.5). So rtol 1e-5 would still hold |ΔC_ij|/|C_ij| < 1e-6 for 14 % fewer iterations.
+  (17.5). So rtol 1e-5 would still hold ``|ΔC_ij|/|C_ij| < 1e-6`` for 14 % fewer iterations.
   Tests that need "exact" use LU or rtol ≤ 1e-10 (spec V1).
 * **Block CG over the seven right-hand sides** (default ``block=True``; :func:`.periodic.block_cg`):
   all seven loads are assembled first and solved together with the same GAMG preconditioner

@@ -14,10 +14,11 @@ Choices the spec leaves open (each is a parameter, recorded in the ``rve`` summa
   re-enters through the opposite one. Fibres are added until the voxel-counted fibre fraction
   reaches the target (the last fibre overshoots it by at most its own volume), or the attempts
   run out (then a RuntimeError says how far it got — no silent shortfall).
-* **Orientation.** Directions are drawn from an angular central Gaussian p = Bg/|Bg|, g ~ N(0, I),
-  whose covariance is fixed-point-iterated in the eigenframe of the target a_ij until the
-  Monte-Carlo second moment of the sample matches it (to ~1e-3); a_ij of the placed fibres is
-  reported (length-weighted, eq. 3.5), since a finite sample and overlap rejection bias it.
+* **Orientation.** Directions are drawn from an angular central Gaussian ``p = Bg/|Bg|``,
+  g ~ N(0, I), whose covariance is fixed-point-iterated in the eigenframe of the target a_ij
+  until the Monte-Carlo second moment of the sample matches it (to ~1e-3); a_ij of the placed
+  fibres is reported (length-weighted, eq. 3.5), since a finite sample and overlap rejection
+  bias it.
 * **Aspect ratio.** ``aspect_ratio_shape = 0`` gives every fibre ``aspect_ratio``; > 0 draws from
   the Weibull of eq. 4.59 with shape and scale (E8: shape 1.65, scale 22.72 for ROI-II), truncated
   to [1, ``max_length``/d]. ``max_length`` defaults to the smallest RVE edge: a longer fibre can

@@ -57,7 +57,7 @@ class VoxelMesh:
 
     @property
     def volume(self):
-        """|Ω| in mesh units³."""
+        """``|Ω|`` in mesh units³."""
         return float(np.prod(self.lengths))
 
 

@@ -438,7 +438,7 @@ def _kk(aspect_ratio, D):
 
 
 def stalls(aspect_ratio, D):
-    """Stall criterion (5.81) with |D|: ``k² ≤ 0`` ⇔ ``|D| ≥ sqrt(1 − κ²)/|κ|``.
+    """Stall criterion (5.81) with ``|D|``: ``k² ≤ 0`` ⇔ ``|D| ≥ sqrt(1 − κ²)/|κ|``.
 
     Args:
         aspect_ratio: r_e, shape (...).
@@ -803,7 +803,7 @@ class FlowRegime:
     eigenvalues: np.ndarray
     """Eigenvalues of M, shape (d,), complex, 1/s, sorted by decreasing real part."""
     fixed_points: np.ndarray
-    """Real unit eigenvectors of M (fixed lines ±p), shape (K, 3); sign: largest |entry| > 0."""
+    """Real unit eigenvectors of M (fixed lines ±p), shape (K, 3); sign: largest ``|entry|`` > 0."""
     stable_direction: np.ndarray | None
     """Eigenvector of the largest real eigenvalue, shape (3,), if it stalls there; None if it
     tumbles, rests, or the largest eigenvalue is repeated (a plane of neutral fixed points)."""
@@ -872,7 +872,7 @@ def stall_orientation_newton(L, aspect_ratio, angles_guess, *, tol=1e-13, max_it
 
     Solves ``R(φ, θ) = (e_θ·Mp, e_φ·Mp) = 0`` (the tangential components of ṗ; ``(θ̇, sin θ φ̇)``)
     with the exact Jacobian, ``e_θ = ∂p/∂θ``, ``e_φ = (0, −sin φ, cos φ)``. B.20's "Σρ_j = 1" is
-    the normalisation |p| = 1, built in here.
+    the normalisation ``|p| = 1``, built in here.
 
     Args:
         L: velocity gradient, shape (3, 3), 1/s.
@@ -1084,18 +1084,18 @@ def stall_time(L, aspect_ratio, angles0=(0.0, -0.5 * np.pi, 0.0), *,
                tolerance=DEFAULT_STALL_TOLERANCE, t_max=None, planar=False):
     """First time with ``|φ̇| < tolerance`` (spec 05 §2.3), by DOP853 event location.
 
-    r_e = 6, γ̇/ε̇ = 1, default start: SUA 4.012 s, PST 10.129 s (|φ̇| < 1e-4 1/s).
+    r_e = 6, γ̇/ε̇ = 1, default start: SUA 4.012 s, PST 10.129 s (``|φ̇| < 1e-4`` 1/s).
 
     Args:
         L: velocity gradient, shape (3, 3), 1/s.
         aspect_ratio: r_e.
         angles0: (φ0, θ0[, ψ0]), rad.
-        tolerance: the stall criterion on |φ̇| (1/s), > 0.
+        tolerance: the stall criterion on ``|φ̇|`` (1/s), > 0.
         t_max: search horizon (s); default from the eigenvalue gap of M.
         planar: use the in-plane deviator (2D).
 
     Returns:
-        t_s (s), 0.0 if |φ̇(0)| is already below the tolerance, or None if not reached by t_max.
+        t_s (s), 0.0 if ``|φ̇(0)|`` is already below the tolerance, or None if not reached by t_max.
 
     Raises:
         ValueError: for a non-positive tolerance or t_max.
@@ -1293,7 +1293,7 @@ class Orbit:
     stall_time: float | None
     """First time with ``|φ̇| < stall_tolerance`` (s); None unless it stalls (or not reached)."""
     stall_tolerance: float
-    """The stall criterion on |φ̇| (1/s)."""
+    """The stall criterion on ``|φ̇|`` (1/s)."""
     onset_angle: float | None
     """Stall angle at the onset k = 0 (rad) for the shear + extension family with D ≠ 0."""
     stable_direction: np.ndarray | None
@@ -1332,7 +1332,7 @@ def orbit(L, aspect_ratio=None, angles0=(0.0, -0.5 * np.pi, 0.0), t_end=None, *,
             ``"ivp"``.
         planar: the 2D ellipse of (B.15) in the (X2, X3) plane, driven by the in-plane deviator
             of L; θ0 must be ±π/2 and ψ stays ψ0.
-        stall_tolerance: stall criterion on |φ̇| (1/s), > 0.
+        stall_tolerance: stall criterion on ``|φ̇|`` (1/s), > 0.
 
     Returns:
         :class:`Orbit`.

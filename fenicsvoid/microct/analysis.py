@@ -341,7 +341,7 @@ def deviations(sub, roi):
         roi: metrics of the ROI.
 
     Returns:
-        dict ``d_fibre``, ``d_void`` (relative), ``d_p`` (1 − |p̂·p̂_ROI|), ``d_phi`` (rad).
+        dict ``d_fibre``, ``d_void`` (relative), ``d_p`` (``1 − |p̂·p̂_ROI|``), ``d_phi`` (rad).
     """
     fs, fr = sub["volume_fractions"], roi["volume_fractions"]
     dp = 1.0 - abs(float(np.dot(sub["principal_direction"], roi["principal_direction"])))
@@ -353,11 +353,11 @@ def deviations(sub, roi):
 
 
 def characteristic_block(rows, *, tie_tolerance=0.005):
-    """The characteristic sub-volume (§8.8): least |δϑ_f|, then least δp among near-ties.
+    """The characteristic sub-volume (§8.8): least ``|δϑ_f|``, then least δp among near-ties.
 
     Args:
         rows: list of dicts with ``d_fibre`` and ``d_p``.
-        tie_tolerance: |δϑ_f| within this of the least counts as a tie.
+        tie_tolerance: ``|δϑ_f|`` within this of the least counts as a tie.
 
     Returns:
         Index into ``rows`` (None if no row has finite δϑ_f).

@@ -38,7 +38,7 @@ Choices the spec leaves open:
   with ``mode="nearest"`` on the chunk plus halo, halo trimmed. Each voxel's median sees the
   same 27 values as on the whole volume with scipy's ``"nearest"`` extension, so it is equal.
 * **Automatic τ** (S1, τ = 3·1.4826·MAD(v − med)) needs two global medians: of the float32
-  residual r = v − med (as ``segment.outlier_median`` stores it) and of |r − median(r)|. Both
+  residual r = v − med (as ``segment.outlier_median`` stores it) and of ``|r − median(r)|``. Both
   are exact. For integer grey values of magnitude ≤ 2²⁴ and a range of at most 2¹⁷ − 1 (uint8,
   uint16) r is an integer in [min − max, max − min], exact in float32: one pass counts every
   integer value (``dask.array.histogram`` with half-integer edges), and both medians, the
@@ -306,7 +306,7 @@ def _deviation(block, centre):
 
 
 def outlier_median(volume, *, tau=0.0, compute=None):
-    """Outlier median filter (S1) of a chunked volume: v → med₃ₓ₃ₓ₃(v) where |v − med| > τ.
+    """Outlier median filter (S1) of a chunked volume: v → med₃ₓ₃ₓ₃(v) where ``|v − med| > τ``.
 
     Args:
         volume: grey values (P, M, N), a dask array (or an array-like, wrapped).

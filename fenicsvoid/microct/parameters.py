@@ -82,7 +82,7 @@ class PipelineParameters:
             structure-tensor orientation cross-check (§4.6, not the dissertation's);
             ``structure_rho = 0`` turns it off.
         rve_divisions: §8.7 sub-volume partitions m (m³ cubes each).
-        tie_tolerance: §8.8 relative tie tolerance on |δϑ_f| for the characteristic RVE.
+        tie_tolerance: §8.8 relative tie tolerance on ``|δϑ_f|`` for the characteristic RVE.
     """
 
     denoise: str = "none"

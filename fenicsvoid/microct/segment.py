@@ -58,8 +58,8 @@ Choices the spec leaves open:
   optimum of the same objective on the same histogram.
 * **Slabs.** Min/max, histogram and classification run over slabs of ``chunk`` planes, so a
   memory-mapped volume is never loaded whole; the output labels are uint8 (1 byte/voxel).
-* **Outlier median** (S1): v is replaced by med₃ₓ₃ₓ₃(v) where |v − med| > τ, τ defaulting to
-  3·1.4826·MAD(v − med) (the MAD over the whole volume, from the histogram of |v − med| when
+* **Outlier median** (S1): v is replaced by med₃ₓ₃ₓ₃(v) where ``|v − med| > τ``, τ defaulting to
+  3·1.4826·MAD(v − med) (the MAD over the whole volume, from the histogram of ``|v − med|`` when
   the volume is processed in slabs). The 3×3×3 median is computed slab by slab with a one-plane
   halo, ``mode="nearest"`` at the faces.
 """
@@ -121,7 +121,7 @@ def median_denoise(volume, *, chunk=_CHUNK):
 
 
 def outlier_median(volume, *, tau=0.0, chunk=_CHUNK):
-    """Outlier median filter (S1): replace v by its 3×3×3 median where |v − med| > τ.
+    """Outlier median filter (S1): replace v by its 3×3×3 median where ``|v − med| > τ``.
 
     Args:
         volume: grey values (P, M, N).

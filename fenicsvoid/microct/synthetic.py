@@ -11,7 +11,7 @@ least ``gap`` voxels from every fibre.
 
 Choices the spec leaves open:
 
-* **Direction law.** The angular central Gaussian p = B^½g/|B^½g| (g standard normal) in the
+* **Direction law.** The angular central Gaussian ``p = B^½g/|B^½g|`` (g standard normal) in the
   target tensor's principal frame, with B diagonal and fitted by a fixed-point iteration on a
   fixed-seed sample so that E[p_i²] equals the target eigenvalues. It reproduces isotropic
   (B = I), planar and aligned (zero eigenvalues) laws exactly; for other targets it matches

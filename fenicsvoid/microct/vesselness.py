@@ -13,11 +13,11 @@ The formula is that of the installed scikit-image, whose versions differ (both i
 12 ships 0.19, Debian 13 0.25):
 
 * **0.19**: Hessian by finite differences of the Gaussian-smoothed image, scaled by σ²;
-  eigenvalues sorted by magnitude, λ1 ≤ λ2 ≤ λ3 in |·|; R_A = (λ2/λ3)², R_B = λ1²/|λ2λ3|,
+  eigenvalues sorted by magnitude, λ1 ≤ λ2 ≤ λ3 in ``|·|``; R_A = (λ2/λ3)², ``R_B = λ1²/|λ2λ3|``,
   S² = Σλ² (a zero denominator replaced by 1e-10); V = (1 − e^{−R_A/2α²}) e^{−R_B/2β²}
   (1 − e^{−S²/2γ²}) with α = β = 0.5, γ = 15, and V = 0 where max(λ2, λ3) > 0 (bright ridges).
 * **≥ 0.20**: Hessian by Gaussian-derivative filters of the negated image (bright ridges are
-  made dark), unscaled; λ2, λ3 clipped below at 1e-10; R_A = λ2/λ3, R_B = |λ1|/√(λ2λ3),
+  made dark), unscaled; λ2, λ3 clipped below at 1e-10; R_A = λ2/λ3, ``R_B = |λ1|/√(λ2λ3)``,
   S = √Σλ²; V = (1 − e^{−R_A²/2α²}) e^{−R_B²/2β²} (1 − e^{−S²/2γ²}) with γ = max S / 2 over the
   whole image at the first scale.
 

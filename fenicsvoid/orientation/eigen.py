@@ -34,7 +34,7 @@ import numpy as np
 __all__ = ["FAST_EIGH_GAP", "GAP_TOL", "EigenDerivative", "eigen_derivatives", "eigenvalue_gap",
            "fast_eigh", "fast_eigvalsh", "fast_smallest_eigenvector", "inverse_gaps", "sorted_eigh"]
 
-#: Eigenvalue gap below which a pair counts as repeated (spec §4, "|λ_k − λ_l| < ~1e-9").
+#: Eigenvalue gap below which a pair counts as repeated (spec §4, "``|λ_k − λ_l| < ~1e-9``").
 GAP_TOL = 1e-9
 
 
