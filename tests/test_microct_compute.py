@@ -93,3 +93,27 @@ def test_local_workers_start_with_the_allocator_settings():
         assert list(profiling.values()) == [(0, False)] * 2
         assert started == 0
         assert {k: os.environ.get(k) for k in before} == before
+
+
+def _held_on_worker(i):
+    """How many task results this worker holds while task i runs (after a pause)."""
+    import time
+
+    import distributed
+    import numpy as np
+
+    time.sleep(0.05)  # the client has time to collect and release the earlier results
+    return len(distributed.get_worker().data), np.full(1000, i)
+
+
+def test_map_releases_each_result_once_collected(tmp_path):
+    """Engine.map gathers results as tasks finish and releases them from the workers: a worker
+    does not hold every earlier result until the whole map ends (at 2000³ the fragment results
+    grew the workers to 2.8 GB). With the old gather-at-the-end, task k saw k results held."""
+    pytest.importorskip("distributed")
+    n = 40
+    with compute.Engine(workers=2, local_directory=str(tmp_path)) as engine:
+        out = engine.map(_held_on_worker, range(n), label="")
+    held = [h for h, _ in out]
+    assert [int(v[0]) for _, v in out] == list(range(n))  # results in item order
+    assert max(held) <= 4, held

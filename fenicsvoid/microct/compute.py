@@ -251,7 +251,13 @@ class Engine:
         return da.from_zarr(str(path), chunks=darr.chunks)
 
     def map(self, func, items, *, label=""):
-        """``[func(item) for item in items]`` on the workers (in order)."""
+        """``[func(item) for item in items]`` on the workers (in order).
+
+        Results are collected as the tasks finish, and each is released from its worker once
+        collected. A worker then holds only the results not yet collected, not every result of
+        the map until its last task ends. At 2000³ the fragment results grew the workers to
+        2.8 GB that way.
+        """
         items = list(items)
         if not items:
             return []
@@ -260,11 +266,22 @@ class Engine:
 
             tasks = [dask.delayed(func, pure=False)(it) for it in items]
             return list(self.compute(*tasks, label=label))
+        import distributed
+
         futures = self.client.map(func, items, pure=False)
-        if self.progress:
-            _say(label)
-            _follow(futures, label)
-        return self.client.gather(futures)
+        position = {f.key: i for i, f in enumerate(futures)}
+        results = [None] * len(futures)
+        progress = _Progress(len(futures), label) if self.progress else None
+        pending = distributed.as_completed(futures, with_results=True)
+        del futures  # as_completed holds each future until it is yielded
+        for future, result in pending:
+            results[position[future.key]] = result
+            future.release()  # the worker drops its copy now, not when the whole map ends
+            if progress:
+                progress.step()
+        if progress:
+            progress.close()
+        return results
 
 
 _LOG_EVERY = 10.0
@@ -297,6 +314,33 @@ class _Throttled:
 
 def _console():
     return sys.stdout if sys.stdout.isatty() else _Throttled(sys.stdout)
+
+
+class _Progress:
+    """Tasks done of a :meth:`Engine.map`: a line redrawn on a terminal, one per 10 s otherwise."""
+
+    def __init__(self, n, label):
+        self.n, self.label, self.done = n, label, 0
+        self.start = self.last = time.monotonic()
+        self.tty = sys.stdout.isatty()
+        _say(label)
+
+    def step(self):
+        self.done += 1
+        now = time.monotonic()
+        if self.tty:
+            if now - self.last >= 0.1 or self.done == self.n:
+                self.last = now
+                print(f"\r{self.label}: {self.done}/{self.n} tasks, {now - self.start:.0f} s",
+                      end="", flush=True)
+        elif now - self.last >= _LOG_EVERY and self.done < self.n:
+            self.last = now
+            print(f"fenicsvoid: {self.label}: {self.done}/{self.n} tasks, "
+                  f"{now - self.start:.0f} s", flush=True)
+
+    def close(self):
+        if self.tty:
+            print(flush=True)
 
 
 def _follow(futures, label):
