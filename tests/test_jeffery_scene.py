@@ -105,6 +105,9 @@ def test_failed_write_keeps_previous_results(tmp_path, monkeypatch):
     monkeypatch.setattr(scene, "_write", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         _run(tmp_path, {**data, "time": {"t_end": 2.0, "dt": 0.1}})
+    # every rank raises once rank 0 has broadcast the failure; rank 0 then removes the scratch
+    # folder on its way out: the other ranks look once it has (a loaded machine lost this race)
+    MPI.COMM_WORLD.barrier()
     assert (out / "summary.json").read_text() == before
     assert sorted(p.name for p in out.parent.iterdir()) == ["case"]
 
