@@ -9,7 +9,7 @@ The public functions, classes and constants of the package's modules are also av
 level, imported on first use (e.g. ``fenicsvoid.jeffery.orbit``).
 """
 
-import importlib
+from fenicsvoid._exports import lazy_exports
 
 # Submodule → the public names it exports here: the union of the ``__all__`` of the submodules
 # other than scene, case and figures (PEP 562 lazy re-export: importing the package imports
@@ -37,31 +37,8 @@ _MODULES = {
     "velocity": ("SURFACE_RTOL", "TRACE_RTOL", "VelocityCoefficients", "disturbance_velocity",
         "velocity_coefficients"),
 }
-_EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
-"""Public name → the submodule (of this package) that defines it."""
-
 _SUBMODULES = ("case", "figures", "integrals", "optimise", "orbits", "pressure", "scene",
                "velocity")
 """Submodules, also imported on first attribute access (``fenicsvoid.jeffery.integrals``)."""
 
-__all__ = sorted(_EXPORTS)
-
-if len(_EXPORTS) != sum(map(len, _MODULES.values())):  # never shadow silently
-    raise ImportError(f"{__name__}: a public name is listed under two submodules")
-
-
-def __getattr__(name):
-    """A public name or a submodule, imported on first use (PEP 562)."""
-    module = _EXPORTS.get(name)
-    if module is not None:
-        value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-        globals()[name] = value
-        return value
-    if name in _SUBMODULES:
-        return importlib.import_module(f"{__name__}.{name}")
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    """The public names, the submodules and the module's globals, sorted."""
-    return sorted({*__all__, *_SUBMODULES, *globals()})
+__all__, _EXPORTS, __getattr__, __dir__ = lazy_exports(__name__, _MODULES, _SUBMODULES)
