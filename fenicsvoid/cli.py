@@ -306,7 +306,11 @@ def main(argv=None):
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_convert)
     args = parser.parse_args(argv)
-    console.configure(log_file=args.log)
+    try:
+        console.configure(log_file=args.log)
+    except OSError as err:  # before any computation: one line, as for a refused --out
+        _say(f"error: --log {args.log}: {err.strerror or err}")
+        return 2
     try:
         with scratch.handle_signals():
             status = _dispatch(args)

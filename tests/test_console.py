@@ -123,3 +123,11 @@ def test_every_scene_has_headlines_that_it_reports():
         source = "\n".join(p.read_text() for p in (root / package.split(".")[1]).glob("*.py"))
         for key in console.HEADLINES[scene]:
             assert f'"{key}"' in source, f"{scene}: {key} is not a key of {package}"
+
+
+def test_an_unwritable_log_file_is_one_line_and_exit_2(tmp_path):
+    out = _python(None, tmp_path, "-m", "fenicsvoid", "--log", str(tmp_path / "no" / "x.log"),
+                  "cases")
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        f"fenicsvoid: error: --log {tmp_path / 'no' / 'x.log'}: No such file or directory"]
