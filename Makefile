@@ -12,7 +12,7 @@ APT_PACKAGES := python3-dolfinx-real python3-dolfinx-mpc python3-petsc4py-real p
   python3-gmsh python3-meshio python3-skimage python3-scipy python3-matplotlib python3-tifffile \
   python3-pytest python3-hypothesis python3-dask python3-distributed python3-zarr python3-h5py \
   python3-venv python3-pip python3-setuptools python3-wheel openmpi-bin \
-  libopenblas0-pthread libgl1 libxrender1 libosmesa6 xvfb xauth python3-sphinx
+  python3-rich libopenblas0-pthread libgl1 libxrender1 libosmesa6 xvfb xauth python3-sphinx
 # Installed from Debian where the release has it (Debian 13); otherwise pip brings it.
 APT_OPTIONAL := python3-pyvista
 PIP := $(VPY) -m pip --disable-pip-version-check

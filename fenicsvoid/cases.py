@@ -399,6 +399,20 @@ def _read_text(path):
                         f"UTF-8 at byte offset {offset} (save the file as UTF-8)") from None
 
 
+def read_document(path):
+    """The TOML document of a case file, as a dict (not validated).
+
+    Raises:
+        CaseError: unreadable file, not UTF-8, or invalid TOML.
+    """
+    path = Path(path)
+    text = _read_text(path)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError(path, "TOML syntax", "valid TOML", str(err)) from None
+
+
 def load_case(path):
     """Read and validate a case file.
 
@@ -411,13 +425,7 @@ def load_case(path):
     Raises:
         CaseError: unreadable file, not UTF-8, invalid TOML, or an invalid case.
     """
-    path = Path(path)
-    text = _read_text(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise CaseError(path, "TOML syntax", "valid TOML", str(err)) from None
-    return parse_case(data, path)
+    return parse_case(read_document(path), Path(path))
 
 
 def bundled_folder():

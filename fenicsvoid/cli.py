@@ -4,6 +4,12 @@
 CASE is a TOML case file, or the name of a case shipped with fenicsvoid (``fenicsvoid cases``
 lists them; ``fenicsvoid run jeffery_shear``); a file of that name in the working folder wins.
 
+``--set KEY=VALUE`` (``run`` and ``check``, repeatable) sets a key of the case for this run
+before it is checked: ``--set orientation.C_I=0.001``. Several values, ``--set
+orientation.C_I=0.001,0.01,0.1``, run an ensemble: one member per combination of the values,
+spread over MPI sub-communicators, each member a results folder inside ``--out`` beside the
+table ``ensemble.csv`` (:mod:`fenicsvoid.sweep`).
+
 ``fenicsvoid convert VOLUME STORE.zarr`` writes a micro-CT volume of any format (``.npy``, raw,
 TIFF, a folder of TIFF slices, HDF5, zarr) into a chunked zarr store, out of core
 (:func:`fenicsvoid.microct.lazy.convert_to_zarr`), so that the next runs start from it: exit 0,
@@ -44,7 +50,7 @@ import sys
 import time
 from pathlib import Path
 
-from fenicsvoid import cases, scratch
+from fenicsvoid import cases, progress, scratch
 
 SCENE_MODULES = {scene: cases.scene_module_name(scene) for scene in cases.SCENES}
 """Scene name → module exposing ``run(case, comm) -> Result`` (from :data:`cases.SCENES`)."""
@@ -61,25 +67,67 @@ def _cmd_cases(args):
     return 0
 
 
-def load_case(path):
+def load_case(path, values=None):
     """Read and check a case file on rank 0 and hand the case to every rank.
 
     The checks may read more than the case file (a micro-CT volume is streamed once,
     :mod:`fenicsvoid.microct.case`): one rank does it. Under ``mpirun`` every rank gets the
     same :class:`fenicsvoid.cases.Case` or raises the same :class:`fenicsvoid.cases.CaseError`.
+
+    Args:
+        path: the case file.
+        values: optional ``{dotted key: value}`` set before the check (``--set``,
+            :mod:`fenicsvoid.sweep`).
     """
     from mpi4py import MPI
+
+    from fenicsvoid import sweep
 
     def unreadable(exc):
         return cases.CaseError(path, "file", "a case file and input files that can be read",
                                f"{exc.filename}: {exc.strerror}")
 
-    return _on_root(MPI.COMM_WORLD, lambda: cases.load_case(path), os_error=unreadable)
+    return _on_root(MPI.COMM_WORLD, lambda: sweep.case_with(path, values or {}),
+                    os_error=unreadable)
+
+
+def _settings(args, path):
+    """The ``--set`` arguments: (keys with one value, the ensemble's members or None).
+
+    Raises:
+        CaseError: a ``--set`` that cannot be read (exit status 2, before any computation).
+    """
+    from fenicsvoid import sweep
+
+    settings = []
+    for text in args.settings:
+        try:
+            settings.append(sweep.parse_setting(text))
+        except ValueError as err:
+            raise cases.CaseError(path, f"--set {text}", "KEY=VALUE or KEY=V1,V2,... with "
+                                  "TOML values", str(err)) from None
+    keys = [s.key for s in settings]
+    twice = sorted({k for k in keys if keys.count(k) > 1})
+    if twice:
+        raise cases.CaseError(path, "--set", "each key once", f"{', '.join(twice)} more than "
+                              "once (give its values together: KEY=V1,V2)")
+    fixed = {s.key: s.values[0] for s in settings if len(s.values) == 1}
+    several = [s for s in settings if len(s.values) > 1]
+    grid = sweep.members(several) if several else None
+    return fixed, grid
 
 
 def _cmd_check(args):
-    case = load_case(cases.find_case(args.case))
-    print(f"{args.case}: valid {case.scene} case: {case.title}")
+    path = cases.find_case(args.case)
+    fixed, grid = _settings(args, path)
+    if grid is None:
+        case = load_case(path, fixed)
+        print(f"{args.case}: valid {case.scene} case: {case.title}")
+        return 0
+    for values in grid:
+        case = load_case(path, {**fixed, **values})
+    print(f"{args.case}: valid {case.scene} case: {case.title}; {len(grid)} ensemble members "
+          "valid")
     return 0
 
 
@@ -160,7 +208,7 @@ def _on_root(comm, work, *, os_error):
     raise PeerFailure(f"rank 0 failed: {value}")
 
 
-def run_case(case, out, comm, *, force=False, banner=None):
+def run_case(case, out, comm, *, force=False, banner=None, quiet=False, settings=None):
     """Run a validated case and write its results folder (rank 0 writes).
 
     The destination is checked and the scratch folder created beside it before the scene runs;
@@ -175,6 +223,9 @@ def run_case(case, out, comm, *, force=False, banner=None):
         comm: MPI communicator the scene runs on.
         force: replace an earlier results folder that has no marker.
         banner: a line printed (rank 0) once the destination is accepted.
+        quiet: no banner.
+        settings: the ``--set`` keys this case was made with (``{key: value}``), recorded in
+            ``summary.json`` as ``set``.
 
     Returns:
         The summary dict (on every rank).
@@ -209,17 +260,21 @@ def run_case(case, out, comm, *, force=False, banner=None):
             path, created = _on_root(comm, prepare, os_error=unwritable)
             path = Path(path)
             computing = True  # until every rank has left the scene: the allreduce below
-        if banner is not None and comm.rank == 0:
+        if banner is not None and comm.rank == 0 and not quiet:
             print(banner, flush=True)
         scene = importlib.import_module(SCENE_MODULES[case.scene])
         start = time.perf_counter()
         # scenes that write files collectively (fields) keep them in the run's scratch folder
         extra = {"scratch": path} if "scratch" in inspect.signature(scene.run).parameters else {}
-        result = scene.run(case, comm, **extra)
+        with progress.recording() as stages:
+            result = scene.run(case, comm, **extra)
         wall = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
         computing = False
+        stages = comm.bcast(stages, root=0)  # rank 0's clock on every rank (one summary)
         doc = output.summary(case, result.results, result.units, wall_time=wall,
-                             notes=result.notes)
+                             notes=result.notes, stage_times=stages)
+        if settings:
+            doc["set"] = dict(settings)
 
         def write():
             with output.ResultsFolder(out, scratch=path, scene=case.scene,
@@ -251,17 +306,35 @@ def _cmd_run(args):
 
     scratch.import_gmsh()  # before a scene does, so that Ctrl-C stays handled (scratch.py)
     path = cases.find_case(args.case)
-    case = load_case(path)
+    fixed, grid = _settings(args, path)
     comm = MPI.COMM_WORLD
     out = Path(args.out) if args.out else Path("results") / path.stem
-    doc = run_case(case, out, comm, force=args.force,
+    if grid is not None:
+        return _run_ensemble(args, path, fixed, grid, out, comm)
+    case = load_case(path, fixed)
+    doc = run_case(case, out, comm, force=args.force, quiet=args.quiet, settings=fixed,
                    banner=f"fenicsvoid: {case.scene} — {case.title or path.name}")
-    if comm.rank == 0:
+    if comm.rank == 0 and not args.quiet:
         from fenicsvoid import console
 
         for line in console.headline_lines(doc):
             print(f"fenicsvoid:   {line}", flush=True)
         print(f"fenicsvoid: done in {doc['wall_time']:.2f} s; results in {out}/", flush=True)
+    return 0
+
+
+def _run_ensemble(args, path, fixed, grid, out, comm):
+    from fenicsvoid import sweep
+
+    table, failed = sweep.run_ensemble(path, fixed, grid, out, comm, force=args.force,
+                                       quiet=args.quiet)
+    if comm.rank == 0 and not args.quiet:
+        print(f"fenicsvoid: {len(table) - failed} of {len(table)} members done; table in "
+              f"{out}/ensemble.csv", flush=True)
+    if failed:
+        _say(f"run failed: {failed} of {len(table)} ensemble members failed (their reasons "
+             f"in {out}/ensemble.csv)")
+        return 3
     return 0
 
 
@@ -274,22 +347,43 @@ def main(argv=None):
                                      epilog=console.plain(rest.strip()),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"fenicsvoid {__version__}")
-    parser.add_argument("--log", metavar="FILE",
-                        help="also write every log record (INFO and up, all packages) to FILE")
+    # -v/-q/--log before or after the command: the command's copies leave the namespace alone
+    # unless given (SUPPRESS), so that a top-level -v is not reset by the subcommand
+    common = argparse.ArgumentParser(add_help=False)
+    for where, unset in ((parser, False), (common, True)):
+        where.add_argument("--log", metavar="FILE",
+                           default=argparse.SUPPRESS if unset else None,
+                           help="also write every log record (INFO and up, all packages) to "
+                                "FILE")
+        where.add_argument("-v", "--verbose", action="count",
+                           default=argparse.SUPPRESS if unset else 0,
+                           help="more output: -v fenicsvoid's debug lines, -vv other "
+                                "packages' INFO lines too")
+        where.add_argument("-q", "--quiet", action="store_true",
+                           default=argparse.SUPPRESS if unset else False,
+                           help="warnings and errors only: no progress, no results lines")
+    set_help = ("set a case key for this run (dotted: orientation.C_I=0.01; TOML values); "
+                "several values (KEY=V1,V2,...) run an ensemble, one member per combination")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("run", help="run a case file")
+    p = sub.add_parser("run", help="run a case file", parents=[common])
     p.add_argument("case", help="case file (TOML), or the name of a bundled case")
     p.add_argument("--out", help="results folder (default results/<case name>)")
     p.add_argument("--force", action="store_true",
                    help="replace an earlier results folder that has no marker")
+    p.add_argument("--set", action="append", default=[], dest="settings",
+                   metavar="KEY=VALUE", help=set_help)
     p.set_defaults(func=_cmd_run)
-    p = sub.add_parser("cases", help="list the bundled case files")
+    p = sub.add_parser("cases", help="list the bundled case files", parents=[common])
     p.add_argument("--path", action="store_true", help="print the folder that holds them")
     p.set_defaults(func=_cmd_cases)
-    p = sub.add_parser("check", help="validate a case file without running it")
+    p = sub.add_parser("check", help="validate a case file without running it",
+                       parents=[common])
     p.add_argument("case", help="case file (TOML), or the name of a bundled case")
+    p.add_argument("--set", action="append", default=[], dest="settings",
+                   metavar="KEY=VALUE", help=set_help)
     p.set_defaults(func=_cmd_check)
-    p = sub.add_parser("convert", help="write a micro-CT volume into a chunked zarr store")
+    p = sub.add_parser("convert", help="write a micro-CT volume into a chunked zarr store",
+                       parents=[common])
     p.add_argument("volume", help=".npy, raw, .tif/.tiff, a folder of TIFF slices, .h5, .zarr")
     p.add_argument("store", help="the zarr store to create (a new folder ending in .zarr)")
     p.add_argument("--shape", type=int, nargs=3, metavar=("P", "M", "N"),
@@ -303,11 +397,10 @@ def main(argv=None):
     p.add_argument("--chunks", type=int, nargs="+", metavar="C",
                    help="chunk side, or three sides (default: 256³-voxel-class cubes)")
     p.add_argument("--voxel-size", type=float, default=0.0, help="voxel size in m (stored)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_convert)
     args = parser.parse_args(argv)
     try:
-        console.configure(log_file=args.log)
+        console.configure(quiet=args.quiet, verbose=args.verbose, log_file=args.log)
     except OSError as err:  # before any computation: one line, as for a refused --out
         _say(f"error: --log {args.log}: {err.strerror or err}")
         return 2

@@ -392,7 +392,7 @@ class ResultsFolder:
             writer.writerows([f"{v:.12g}" for v in row] for row in data)
 
 
-def summary(case, results, units, *, wall_time, notes=()):
+def summary(case, results, units, *, wall_time, notes=(), stage_times=None):
     """Assemble the ``summary.json`` document.
 
     Results sit at the top level under the names each scene's issue fixes (the public
@@ -404,6 +404,9 @@ def summary(case, results, units, *, wall_time, notes=()):
         units: result name → unit string ("" for dimensionless); every result needs one.
         wall_time: seconds for the run.
         notes: remarks on how the case was read or solved.
+        stage_times: optional :class:`fenicsvoid.progress.StageTimes` of the run: written as
+            ``stage_times`` (stage → s, rank 0's clock, in the order the stages began) and
+            ``stage_counts`` (how often each was entered).
 
     Returns:
         The summary as a JSON-ready dict.
@@ -418,6 +421,9 @@ def summary(case, results, units, *, wall_time, notes=()):
     doc.update(_plain(results))
     doc["units"] = {k: units[k] for k in results}
     doc["wall_time"] = float(wall_time)
+    if stage_times is not None:
+        doc["stage_times"] = {k: float(v) for k, v in stage_times.times.items()}
+        doc["stage_counts"] = dict(stage_times.counts)
     doc["notes"] = list(notes)
     doc["versions"] = package_versions()
     doc["case"] = _plain(case.as_dict(), infinite_as_string=True)

@@ -57,6 +57,12 @@ def test_fixed_shape_run(tmp_path):
     assert doc["bead_height"] == pytest.approx(1.2e-3, rel=1e-12)
     if MPI.COMM_WORLD.rank == 0:
         assert (out / "fields.xdmf").is_file()
+    # the stages of the run, with rank 0's times (the same document on every rank)
+    assert list(doc["stage_times"]) == ["mesh and Stokes problem",
+                                        "Stokes solve on the fixed surface", "results"]
+    assert sum(doc["stage_times"].values()) <= doc["wall_time"]
+    assert MPI.COMM_WORLD.allgather(doc["stage_times"]) == [doc["stage_times"]] * (
+        MPI.COMM_WORLD.size)
 
 
 def test_computed_free_surface_run(tmp_path):

@@ -1074,7 +1074,8 @@ def _above_underflow(value):
 
 
 def _run_valid_case(scene, data, root):
-    """Run a drawn case on every rank; every rank asserts on the problems of all (docstring)."""
+    """Run a drawn case (-q: a failure is one line) on every rank; every rank asserts on the
+    problems of all (docstring)."""
     doc = _above_underflow(data.draw(VALID[scene], label="case"))
     text = _dumps(doc)
     if text in RUN:  # passed before (every rank draws the same: no rank runs it alone)
@@ -1087,7 +1088,7 @@ def _run_valid_case(scene, data, root):
         path.write_text(text, encoding="utf-8")
     COMM.barrier()
     try:
-        status, _, err = _cli(["run", str(path), "--out", str(out)])
+        status, _, err = _cli(["run", str(path), "--out", str(out), "-q"])
     except Exception:  # a bug (exit status 1): judged below, on every rank
         status, err = 1, traceback.format_exc()
     problems = _run_problems(status, err, folder, out)

@@ -197,7 +197,10 @@ def test_unwritable_parent_is_refused_before_computing(work, capsys, scene_calls
 
 def _run_ok(argv, capsys):
     status, stdout, err = _main(argv, capsys)
-    assert status == 0 and err == [], err
+    # stderr: the progress lines of the stages only (rank 0), no warning, no error
+    progress_line = re.compile(r"fenicsvoid: [^:]+(?: …|: \d+\.\d s)$")
+    assert status == 0 and all(progress_line.match(ln) for ln in err), err
+    assert err == [] or COMM.rank == 0, err
     return stdout
 
 

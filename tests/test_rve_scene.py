@@ -62,6 +62,11 @@ def test_laminate_case_summary(laminate_case):
     for key in CONTRACT:
         assert key in doc and key in doc["units"]
     assert set(doc["engineering_constants"]) == ENGINEERING
+    # the run's stages (progress lines and summary.json), nested ones named outer / inner
+    assert list(doc["stage_times"]) == ["microstructure", "voxel mesh of 3 × 3 × 6 voxels",
+                                        "elasticity: six strains and ΔT",
+                                        "conduction: three gradients", "Mori–Tanaka"]
+    assert sum(doc["stage_times"].values()) <= doc["wall_time"]
     for key in ("C_eff", "engineering_constants", "cte", "conductivity", "density",
                 "specific_heat"):
         assert key in doc["mori_tanaka"]

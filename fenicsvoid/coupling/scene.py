@@ -82,6 +82,7 @@ from mpi4py import MPI
 import numpy as np
 
 from fenicsvoid import output
+from fenicsvoid import progress as run_progress
 from fenicsvoid.coupling import effective_domain as ed
 from fenicsvoid.coupling import ensemble, fibre_fem, frames, nucleation
 from fenicsvoid.coupling import pressure_bounds as pb
@@ -175,8 +176,8 @@ class MultiscaleOptions:
 
 
 def _progress(comm, message):
-    if comm.rank == 0:
-        print(f"[multiscale] {message}", flush=True)
+    """A progress line of the multiscale scene (the ``fenicsvoid`` logger; rank 0 prints)."""
+    run_progress.log.info("multiscale: %s", message)
 
 
 def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
@@ -201,7 +202,8 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
     o = options
     notes = []
     start = time.perf_counter()
-    lines = sl.streamlines(flow, o.n_streamlines, rtol=o.rtol, strict=False)
+    with run_progress.stage("streamlines"):
+        lines = sl.streamlines(flow, o.n_streamlines, rtol=o.rtol, strict=False)
     t_sl = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
     bad = [f"{ln.label}: {ln.status} at x = {ln.x[-1].tolist()}" for ln in lines
            if ln.status != "exit"]
@@ -216,8 +218,9 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
     C_I = ed.interaction_coefficient(o.volume_fraction, o.aspect_ratio)
     chain = None
     if o.domain_factor is None:
-        chain = ed.effective_domain(comm, volume_fraction=o.volume_fraction,
-                                    aspect_ratio=o.aspect_ratio, sizes=o.fea_sizes)
+        with run_progress.stage("effective domain"):
+            chain = ed.effective_domain(comm, volume_fraction=o.volume_fraction,
+                                        aspect_ratio=o.aspect_ratio, sizes=o.fea_sizes)
         m = chain["domain_factor"]
         say(f"effective domain: C_I = {C_I:.5f}, m = {m:.3f} (Eq. 7.9: "
             f"{chain['domain_factor_fit']:.3f})")
@@ -226,9 +229,11 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
         notes.append(f"domain factor m = {m} given (not computed)")
     theta0 = frames.default_initial_angles(o.initial_angles)
     shear_thinning = o.law is not None and not o.law.newtonian
-    jef, t_j = ensemble.fibre_ensemble(done, comm, viscosity=o.law if shear_thinning
-                                       else o.viscosity, theta0=theta0,
-                                       aspect_ratio=o.aspect_ratio, semi_major=o.semi_major)
+    with run_progress.stage("Jeffery path"):
+        jef, t_j = ensemble.fibre_ensemble(done, comm, viscosity=o.law if shear_thinning
+                                           else o.viscosity, theta0=theta0,
+                                           aspect_ratio=o.aspect_ratio,
+                                           semi_major=o.semi_major)
     say(f"Jeffery path: {len(done)} streamlines × {len(theta0)} angles in {t_j:.2f} s")
     feature = sl.feature_labels(o.n_streamlines)
     chosen = {ln.label: h for ln, h in zip(done, jef, strict=True)}
@@ -242,27 +247,31 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
         common = {"theta0": theta0, "aspect_ratio": o.aspect_ratio, "semi_major": o.semi_major,
                   "radius_factor": radius_factor, "sizes": o.fea_sizes, "labels": wanted}
         if shear_thinning:
-            table, t_table = ensemble.response_table(
-                [ln for ln in done if ln.label in wanted], comm, o.law,
-                angles=o.table_angles, aspect_ratio=o.aspect_ratio, semi_major=o.semi_major,
-                radius_factor=radius_factor, sizes=o.fea_sizes)
+            with run_progress.stage("shear-thinning fibre response"):
+                table, t_table = ensemble.response_table(
+                    [ln for ln in done if ln.label in wanted], comm, o.law,
+                    angles=o.table_angles, aspect_ratio=o.aspect_ratio,
+                    semi_major=o.semi_major, radius_factor=radius_factor, sizes=o.fea_sizes)
             say(f"shear-thinning fibre response: {table.solves} outer-Newton solves "
                 f"({len(table.rates)} rates × {len(table.chi)} angles, "
                 f"{table.snes_iterations} SNES iterations) in {t_table:.1f} s")
-            fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea_gnf_table",
-                                               table=table, **common)
+            with run_progress.stage("FEA path"):
+                fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea_gnf_table",
+                                                   table=table, **common)
             dofs = None
         else:
-            fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea",
-                                               viscosity=o.viscosity, **common)
+            with run_progress.stage("FEA path"):
+                fea, t_f = ensemble.fibre_ensemble(done, comm, fidelity="fea",
+                                                   viscosity=o.viscosity, **common)
             dofs = fea[0].info["dofs"] if fea else None
         fea_hist = {h.label: h for h in fea}
         chosen.update(fea_hist)
         if o.tip_error_estimate:
-            tip = ensemble.tip_error(comm, o.law if shear_thinning else None, table=table,
-                                     aspect_ratio=o.aspect_ratio, semi_major=o.semi_major,
-                                     radius_factor=radius_factor, sizes=o.fea_sizes,
-                                     angles=o.table_angles)
+            with run_progress.stage("FEA tip error"):
+                tip = ensemble.tip_error(comm, o.law if shear_thinning else None,
+                                         table=table, aspect_ratio=o.aspect_ratio,
+                                         semi_major=o.semi_major, radius_factor=radius_factor,
+                                         sizes=o.fea_sizes, angles=o.table_angles)
             order = "—" if tip["order"] is None else f"{tip['order']:.2f}"
             say(f"FEA tip error at the strongest suction (χ = {tip['chi']:.3f}): "
                 f"{100 * tip['relative_error']:.2f} % (order {order}, {tip['time']:.1f} s)")
@@ -385,8 +394,9 @@ def run(case, comm):
     from fenicsvoid.deposition import scene as deposition
 
     start = time.perf_counter()
-    solution = deposition.solve(case, comm)
-    macro = deposition.summary_results(case, solution)
+    with run_progress.stage("macro flow"):
+        solution = deposition.solve(case, comm)
+        macro = deposition.summary_results(case, solution)
     t_macro = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
     _progress(comm, f"macro flow: {macro['dofs']} dofs, {macro['free_surface_iterations']} "
                     f"free-surface iterations, bead height {macro['bead_height'] * 1e3:.4f} mm, "

@@ -177,7 +177,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fenicsvoid import compat
+from fenicsvoid import compat, progress
 from fenicsvoid.deposition import fields, geometry
 
 __all__ = ["FreeSurfaceError", "Surface", "iterate", "polyline_flux", "stream_function",
@@ -567,6 +567,8 @@ def _kinematic_loop(flow, history, *, length_scale, relaxation, tolerance, move_
             history.contact_x.append(float(surfaces[1].points[-1, 0]))
         if on_step is not None:
             on_step(it, history)
+        progress.log.info("free surface iteration %d: kinematic residual RMS %.2e, largest "
+                          "move %.2e L", it, rms, move / length_scale)
         if fixed:
             return surfaces, history
         if move / length_scale < move_tolerance:

@@ -56,7 +56,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fenicsvoid import compat, output
+from fenicsvoid import compat, output, progress
 from fenicsvoid import scratch as run_scratch
 from fenicsvoid.deposition import fields, free_surface, geometry, problems
 
@@ -173,13 +173,16 @@ def solve(case, comm):
     Raises:
         FreeSurfaceError, SolverError: on every rank.
     """
-    g, fmesh, flow, U_in, V_s = build(case, comm)
+    with progress.stage("mesh and Stokes problem"):
+        g, fmesh, flow, U_in, V_s = build(case, comm)
     fs = case.free_surface
-    surfaces, history = free_surface.iterate(
-        flow, length_scale=g.capillary_width, relaxation=fs.relaxation,
-        tolerance=fs.tolerance, move_tolerance=fs.move_tolerance, max_step=fs.max_step,
-        max_iterations=fs.max_iterations, fixed=fs.mode == "fixed",
-        exclude_radius=fs.exclude_radius, stream=stream(case))
+    with progress.stage("Stokes solve on the fixed surface" if fs.mode == "fixed"
+                        else "free surface"):
+        surfaces, history = free_surface.iterate(
+            flow, length_scale=g.capillary_width, relaxation=fs.relaxation,
+            tolerance=fs.tolerance, move_tolerance=fs.move_tolerance, max_step=fs.max_step,
+            max_iterations=fs.max_iterations, fixed=fs.mode == "fixed",
+            exclude_radius=fs.exclude_radius, stream=stream(case))
     return Solution(fmesh, flow, g, surfaces, history, U_in, V_s)
 
 
@@ -357,7 +360,8 @@ def run(case, comm, scratch=None):
         RuntimeError: a mesh, solver or free-surface failure, on every rank.
     """
     sol = solve(case, comm)
-    res, funcs, p0 = _results(case, sol)
+    with progress.stage("results"):
+        res, funcs, p0 = _results(case, sol)
     u1, p1, g1, m1 = funcs
     figure = None
     if case.output.figures:

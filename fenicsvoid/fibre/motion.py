@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from fenicsvoid import kinematics
+from fenicsvoid import kinematics, progress
 
 __all__ = ["Orbit", "integrate", "nearest_rotation"]
 
@@ -164,7 +164,11 @@ def integrate(rate, start, *, dt, t_end, stall_tolerance, stop_at_period=False,
     if abs(phidot) < stall_tolerance:
         out.stall_time, out.stall_angle = 0.0, phi
     t = 0.0
-    for _ in range(n_max):
+    tick = progress.Every()
+    for step in range(n_max):
+        if tick():
+            progress.log.info("orbit: step %d, t γ̇ = %.3g of at most %.3g, φ = %.3f rad", step,
+                              t, t_end, phis[-1])
         k2, _ = deriv(advance(state, k1, 0.5 * dt))
         k3, _ = deriv(advance(state, k2, 0.5 * dt))
         k4, _ = deriv(advance(state, k3, dt))

@@ -74,7 +74,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fenicsvoid import kinematics, output
+from fenicsvoid import kinematics, output, progress
 from fenicsvoid import scratch as run_scratch
 from fenicsvoid.fibre import case as fibre_case
 from fenicsvoid.fibre import convergence, flows, geometry, motion, stokes, tip
@@ -235,7 +235,10 @@ def run(case, comm, scratch=None):
     Raises:
         RuntimeError: a mesh or solver failure, on every rank.
     """
-    s, m, problem, sup = build(case, comm)
+    with progress.stage("mesh and Stokes problem"):
+        s, m, problem, sup = build(case, comm)
+    progress.log.info("%dD fibre, %d dofs, %d cells", s.dim, problem.dofs,
+                      problem.pmesh.n_cells)
     newtonian = s.law.newtonian
     gnf = None
     if not newtonian:
@@ -269,10 +272,11 @@ def run(case, comm, scratch=None):
     if tm.n_steps:
         dt_hat = t_end_hat / tm.n_steps
     start = time.perf_counter()
-    orb = motion.integrate(rate, _initial_state(s), dt=dt_hat, t_end=t_end_hat,
-                           stall_tolerance=tm.stall_tolerance / s.rate,
-                           stop_at_period=auto, stop_at_stall=auto,
-                           phi0=s.angles0[0])
+    with progress.stage("orbit"):
+        orb = motion.integrate(rate, _initial_state(s), dt=dt_hat, t_end=t_end_hat,
+                               stall_tolerance=tm.stall_tolerance / s.rate,
+                               stop_at_period=auto, stop_at_stall=auto,
+                               phi0=s.angles0[0])
     orbit_time = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
     scale = s.mu_ref * s.rate
     t = orb.t / s.rate
@@ -320,7 +324,8 @@ def run(case, comm, scratch=None):
     }
     res.update(_jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, reference))
     notes = list(case.flow.notes)
-    res.update(_tip_estimate(case, s, problem, sup, gnf, orb, k_min, notes))
+    with progress.stage("tip pressure"):
+        res.update(_tip_estimate(case, s, problem, sup, gnf, orb, k_min, notes))
     # figure data (collective gathers) and fields
     L_min = _local(s, orb.Z[k_min] if s.dim == 3 else orb.phi[k_min])
     if newtonian:

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fenicsvoid import progress
+
 __all__ = ["PeriodicSpace", "periodic_space", "expected_slave_count", "block_cg",
            "default_rtol", "BLOCK_RTOL", "SEQUENTIAL_RTOL"]
 
@@ -272,7 +274,8 @@ class ConstrainedSystem:
             raise ValueError(f"solve_all: expected one Function per case ({len(cases)}), found "
                              f"{len(functions)}")
         if not (block and self.ksp.getType() == "cg" and len(cases) > 1):
-            for set_case, u in zip(cases, functions, strict=True):
+            pairs = zip(cases, functions, strict=True)
+            for set_case, u in progress.steps(pairs, "load case", total=len(cases)):
                 set_case()
                 self.solve(u)
             return
@@ -414,6 +417,7 @@ def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10):
         if active.size:
             P, Q = orth(Z[:, active], apply_A(Z[:, active]))
         it = 0
+        tick = progress.Every()
         while active.size:
             if P.shape[1] == 0:
                 raise SolverError(f"block CG {name}: breakdown (search block empty) after "
@@ -432,6 +436,10 @@ def block_cg(A, pc, B, *, rtol, max_it, name="", drop=1e-10):
                 raise SolverError(f"block CG {name} did not converge: {int((~done).sum())} of "
                                   f"{s} columns above rtol {rtol:g} after {it} iterations "
                                   f"(largest relative residual {ratio.max():.2e})")
+            if tick():
+                progress.log.info("block CG %s: iteration %d, %d of %d load cases converged, "
+                                  "largest relative residual %.1e (rtol %.0e)", name, it,
+                                  s - active.size + int(done.sum()), s, ratio.max(), rtol)
             active, Z = active[~done], Z[:, ~done]
             W = Z - P @ gram(Q, Z)
             P, Q = orth(W, apply_A(W))

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fenicsvoid import output
+from fenicsvoid import output, progress
 from fenicsvoid.homogenization import effective, tensors
 from fenicsvoid.homogenization.conduction import solve_conduction
 from fenicsvoid.homogenization.elasticity import ElasticPhase, soft_void, solve_mechanics
@@ -124,14 +124,19 @@ def homogenize(comm, labels, phase_tables, solver, *, voxel_size, keep_fields=Fa
             kappa.append(_tensor2(table, "conductivity"))
             rho.append(table.density)
             cp.append(table.specific_heat)
-    vm = voxel_mesh(comm, labels, voxel_size=voxel_size, cell=solver.cell,
-                    n_phases=len(phase_tables))
+    with progress.stage(f"voxel mesh of {' × '.join(map(str, labels.shape))} voxels"):
+        vm = voxel_mesh(comm, labels, voxel_size=voxel_size, cell=solver.cell,
+                        n_phases=len(phase_tables))
     options = dict(solver.petsc_options)
-    mech = solve_mechanics(vm, elastic, degree=solver.degree, method=solver.method,
-                           rtol=solver.rtol, options=options, strain=solver.strain,
-                           delta_T=solver.delta_T, keep_fields=keep_fields)
-    cond = solve_conduction(vm, kappa, degree=solver.degree, method=solver.method,
-                            rtol=solver.rtol, options=options)
+    with progress.stage("elasticity: six strains and ΔT"):
+        mech = solve_mechanics(vm, elastic, degree=solver.degree, method=solver.method,
+                               rtol=solver.rtol, options=options, strain=solver.strain,
+                               delta_T=solver.delta_T, keep_fields=keep_fields)
+    progress.log.info("elasticity: %d dofs, %s, iterations %s", mech.dofs, mech.method,
+                      mech.iterations)
+    with progress.stage("conduction: three gradients"):
+        cond = solve_conduction(vm, kappa, degree=solver.degree, method=solver.method,
+                                rtol=solver.rtol, options=options)
     fit = effective.fit_stiffness(mech.stress, mech.strain)
     _, alpha = effective.cte_from_stress(mech.thermal_stress, mech.delta_T, fit["C"])
     _, alpha_full = effective.cte_from_stress(mech.thermal_stress, mech.delta_T, fit["C_full"])
@@ -306,7 +311,8 @@ def run(case, comm):
     Raises:
         RuntimeError: a generator, mesh or solver failure, on every rank.
     """
-    phases, names, info, gen_info = _labels_and_info(case, comm)
+    with progress.stage("microstructure"):
+        phases, names, info, gen_info = _labels_and_info(case, comm)
     tables = [(n, getattr(case.materials, n) if n != "void" else None) for n in names]
     voxel_size = case.microstructure.voxel_size
     keep = case.output.figures or case.output.fields
@@ -326,20 +332,23 @@ def run(case, comm):
         if a2 is None:
             notes.append(note)
         else:
-            _, mt_res = output.compute_on_root(
-                comm, lambda: _mori_tanaka(tables, fractions, a2, bins,
-                                           case.microstructure.closure))
+            with progress.stage("Mori–Tanaka"):
+                _, mt_res = output.compute_on_root(
+                    comm, lambda: _mori_tanaka(tables, fractions, a2, bins,
+                                               case.microstructure.closure))
             mt_res["normalised"] = _normalised(mt_res, matrix_table)
             res["mori_tanaka"] = mt_res
     if case.microstructure.void_free and "void" in names:
         solid = np.where(phases == names.index("void"), names.index("matrix"), phases)
-        vf = homogenize(comm, solid.astype(np.int32), tables, case.solver,
-                        voxel_size=voxel_size).summary
+        with progress.stage("void-free RVE"):
+            vf = homogenize(comm, solid.astype(np.int32), tables, case.solver,
+                            voxel_size=voxel_size).summary
         vf["normalised"] = _normalised(vf, matrix_table)
         res["void_free"] = {k: vf[k] for k in (*CONTRACT[:6], "volume_fractions", "magnitudes",
                                                "normalised")}
     if case.microstructure.subvolumes > 1:
-        res["subvolumes"] = _subvolumes(comm, phases, tables, case, matrix_table)
+        with progress.stage(f"{case.microstructure.subvolumes}³ sub-volumes"):
+            res["subvolumes"] = _subvolumes(comm, phases, tables, case, matrix_table)
     res["voxel_shape"] = list(phases.shape)
     res["voxel_size"] = voxel_size
     if gen_info is not None:
@@ -355,7 +364,7 @@ def _subvolumes(comm, phases, tables, case, matrix_table):
     n = case.microstructure.subvolumes
     blocks = effective.subvolumes(phases, n)
     rows = []
-    for block in blocks:
+    for block in progress.steps(blocks, "sub-volume"):
         block = np.ascontiguousarray(block, dtype=np.int32)
         s = homogenize(comm, block, tables, case.solver,
                        voxel_size=case.microstructure.voxel_size).summary

@@ -40,7 +40,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from fenicsvoid import kinematics, output
+from fenicsvoid import kinematics, output, progress
 from fenicsvoid.jeffery import orbits, pressure
 from fenicsvoid.jeffery.optimise import analytic_minimum, exact_minimum
 
@@ -230,7 +230,9 @@ def run(case, comm):
     Raises:
         RuntimeError: on every rank if the computation fails on rank 0.
     """
-    _, (res, history, snapshot, found) = output.compute_on_root(comm, lambda: _compute(case))
+    with progress.stage("orbit and surface pressure"):
+        _, (res, history, snapshot, found) = output.compute_on_root(comm,
+                                                                    lambda: _compute(case))
     notes = list(case.flow.notes) + found
     if math.isfinite(case.jeffery.integral_upper):
         notes.append(f"Jeffery's integrals truncated at {case.jeffery.integral_upper} (units of "

@@ -46,7 +46,7 @@ import math
 
 import numpy as np
 
-from fenicsvoid import kinematics, output
+from fenicsvoid import kinematics, output, progress
 from fenicsvoid.case_tables import TRACE_TOLERANCE
 from fenicsvoid.orientation import newton, transient
 from fenicsvoid.orientation.case import load_gradient_file
@@ -283,7 +283,9 @@ def run(case, comm):
     Raises:
         RuntimeError: on every rank if the computation fails on rank 0 (with its reason).
     """
-    _, (res, notes, history, field, points) = output.compute_on_root(comm, lambda: _compute(case))
+    with progress.stage("orientation"):
+        _, (res, notes, history, field, points) = output.compute_on_root(
+            comm, lambda: _compute(case))
     units = {k: UNITS[k] for k in res}
     return output.Result(output._plain(res), units, notes,
                          {"history": history, "field": field, "points": points,
