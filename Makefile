@@ -59,6 +59,12 @@ $(STAMP): pyproject.toml | system-packages
 	       "the viz extra; 3D figures will be drawn with matplotlib"; \
 	       $(PIP) install -q --no-build-isolation --no-deps --no-index -e .; }; \
 	fi
+	@# fiberoripy: the orientation peer the tests compare with (pure Python; numpy and scipy
+	@# from Debian). Without PyPI its live comparison is skipped; the recorded one still runs.
+	@$(VPY) -c "import fiberoripy" 2>/dev/null \
+	  || $(PIP) install -q --no-deps --retries 2 --timeout 30 'fiberoripy==1.4.0' \
+	  || echo "make: fiberoripy could not be installed (PyPI unreachable?): the live" \
+	          "comparison with it is skipped"
 	@touch $(STAMP)
 
 demo: install

@@ -8,7 +8,9 @@ Conventions (normative):
 * Rate magnitudes ``γ̇_c = sqrt(2 Γ:Γ)`` and ``ω_c = sqrt(2 Ξ:Ξ)`` (the second with the transpose
   so that it is real).
 * Homogeneous flows (spec 05 §1): shear is ``v3 = γ̇ X2`` (``L32 = γ̇``): vorticity axis X1,
-  gradient axis X2, flow axis X3. The extension rates sit on the diagonal.
+  gradient axis X2, flow axis X3. The extension rates sit on the diagonal. This is the
+  *dissertation frame*, in which everything is computed; the *field frame* of fiberoripy and most
+  of the literature (``v1 = γ̇ x2``) is one rotation away (:data:`FRAMES`, :func:`to_frame`).
 * Frames: ``X = Z x`` with ``Z = R1(φ) R3(θ) R1(ψ)`` (active rotations about axes 1, 3, 1), which
   is (5.10)–(5.11). The particle axis is local x1, so ``p = Z e1 = (cos θ, sin θ cos φ,
   sin θ sin φ)``. Local velocity gradient ``L_loc = Zᵀ L Z`` (5.9).
@@ -32,6 +34,65 @@ Choices the spec leaves open:
 
 import numpy as np
 
+FRAMES = ("dissertation", "field")
+"""The frames a case (``[flow] frame``) or a caller gives flows and tensors in.
+
+* ``"dissertation"``: the frame of spec 05 §1, in which everything is computed: simple shear
+  ``v3 = γ̇ X2`` (flow axis X3, gradient axis X2, vorticity axis X1).
+* ``"field"``: the frame of fiberoripy and most of the literature: ``v1 = γ̇ x2`` (flow axis x1,
+  gradient axis x2, vorticity axis x3).
+
+A field-frame point is ``x = R X`` with the proper rotation :data:`FIELD_ROTATION`
+(``x1 = X3``, ``x2 = X2``, ``x3 = −X1``): tensors map as ``T_x = R T_X Rᵀ``
+(:func:`to_frame`, :func:`from_frame`), and the shear ``L32 = γ̇`` becomes ``L12 = γ̇``. Every
+named flow keeps its meaning (flow, gradient and vorticity axes); Euler angles (φ, θ, ψ) are
+always those of spec 05 §1 in the dissertation frame.
+"""
+
+FIELD_ROTATION = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+"""R with ``x = R X``: dissertation frame X → field frame x (:data:`FRAMES`); det R = 1."""
+
+
+def _frame_rotation(frame):
+    if frame == "dissertation":
+        return np.eye(3)
+    if frame == "field":
+        return FIELD_ROTATION
+    raise ValueError(f"frame: expected one of {', '.join(FRAMES)}, found {frame!r}")
+
+
+def to_frame(values, frame, *, order=2):
+    """Vectors (…, 3) or tensors (…, 3, 3) of the dissertation frame, in ``frame`` (exact).
+
+    Args:
+        values: array (…, 3) with ``order=1``, or (…, 3, 3) with ``order=2``.
+        frame: one of :data:`FRAMES`.
+        order: 1 (vectors) or 2 (second-order tensors).
+
+    Returns:
+        The array in ``frame``: ``R v`` or ``R T Rᵀ`` (entries permuted and signed, no
+        rounding).
+    """
+    R = _frame_rotation(frame)
+    v = np.asarray(values, dtype=float)
+    if order == 1:
+        return np.einsum("ij,...j->...i", R, v)
+    if order == 2:
+        return np.einsum("ik,...kl,jl->...ij", R, v, R)
+    raise ValueError(f"order: expected 1 or 2, found {order!r}")
+
+
+def from_frame(values, frame, *, order=2):
+    """Inverse of :func:`to_frame`: values given in ``frame``, in the dissertation frame."""
+    R = _frame_rotation(frame)
+    v = np.asarray(values, dtype=float)
+    if order == 1:
+        return np.einsum("ji,...j->...i", R, v)
+    if order == 2:
+        return np.einsum("ki,...kl,lj->...ij", R, v, R)
+    raise ValueError(f"order: expected 1 or 2, found {order!r}")
+
+
 FLOW_TYPES = ("SS", "SUA", "UA", "BA", "PST", "SBA", "TA", "STA")
 """The homogeneous flow types of spec 05 §1 (L2133–2151)."""
 
@@ -48,7 +109,8 @@ _FLOW_TABLE = {
 }
 
 
-def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0, *, deviatoric=False):
+def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0, *, deviatoric=False,
+                      frame="dissertation"):
     """Velocity gradient of one of the homogeneous flows of spec 05 §1.
 
     Shear is ``L32 = γ̇`` (5.70); the diagonal is ``(ε̇1, ε̇2, ε̇3)`` in units of
@@ -60,6 +122,8 @@ def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0, *, devi
         shear_to_extension: the ratio γ̇/ε̇ (dimensionless), > 0.
         deviatoric: remove the mean of the extension pattern before scaling it: exact for the
             integer patterns (TA → 0, STA → SS), unlike :func:`deviatoric` of the full L.
+        frame: the frame of the returned L (:data:`FRAMES`): ``"field"`` gives simple shear
+            as ``L12 = γ̇`` (v1 = γ̇ x2) and the extension along the flow axis x1.
 
     Returns:
         L, shape (3, 3), 1/s. Not deviatoric for TA and STA unless ``deviatoric``.
@@ -84,7 +148,7 @@ def velocity_gradient(flow_type, shear_rate=1.0, shear_to_extension=1.0, *, devi
     L = np.diag(pattern * extension_rate)
     if sheared:
         L[2, 1] = shear_rate
-    return L
+    return L if frame == "dissertation" else to_frame(L, frame)
 
 
 def rate_of_strain(L):

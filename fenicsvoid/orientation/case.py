@@ -14,7 +14,8 @@ The tables: ``[flow]``, ``[orientation]``, ``[time]``, ``[output]``.
 * ``[time]`` for the transient (``dt = 0``: DOP853, ``dt > 0``: RK4).
 
 Cross-table rules (:func:`check`): an ``L_file`` is readable, (N, 3, 3) and finite; with
-``dimension = 2`` an initial tensor lies in the (X2, X3) plane; a fixed-step transient
+``dimension = 2`` an initial tensor lies in the flow–gradient plane ((X2, X3), or (x1, x2) with
+``[flow] frame = "field"``); a fixed-step transient
 (``transient = true``, ``dt > 0``) takes at most :data:`MAX_TRANSIENT_STEPS` steps
 (``ceil(t_end/dt)``, as :func:`fenicsvoid.orientation.transient.rk4` counts them; the scene
 integrates the transient of point 0 only, so the count does not grow with the points).
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fenicsvoid import kinematics
 from fenicsvoid.case_tables import FlowTable, OutputTable, bytes_text, count_text
 from fenicsvoid.cases import CaseError, Invalid, field, keyed_error
 
@@ -47,6 +49,11 @@ the CSV columns; tracemalloc over 3000 steps of FT + IBOF in 3D)."""
 class OrientationFlowTable(FlowTable):
     """``[flow]`` of the orientation scene: a type, a custom L, or ``L_file`` = an (N, 3, 3) .npy.
 
+    ``frame`` (:data:`fenicsvoid.kinematics.FRAMES`) is the frame of the custom ``L``, of the
+    gradients of ``L_file``, of ``[orientation] initial`` and of every tensor and direction the
+    run reports: ``"dissertation"`` (default; shear ``v3 = γ̇ X2``) or ``"field"`` (shear
+    ``v1 = γ̇ x2``, the frame of fiberoripy). A named flow type keeps its meaning in either.
+
     ``L_file`` (a path relative to the case file) holds one velocity gradient per material point
     (1/s); it excludes ``type`` and ``L``. The file itself is read and checked by
     :func:`load_gradient_file` when the case is loaded (shape, finite values).
@@ -54,8 +61,14 @@ class OrientationFlowTable(FlowTable):
 
     type: str | None = field(None, kind=str)
     L_file: str | None = field(None, kind=str)
+    frame: str = field("dissertation", kind=str)
 
     def __post_init__(self):
+        if self.frame not in kinematics.FRAMES:
+            close = difflib.get_close_matches(self.frame, kinematics.FRAMES, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise Invalid("frame", f"one of {', '.join(kinematics.FRAMES)}",
+                          f"'{self.frame}'{hint}")
         if self.L_file is not None:
             if self.type not in (None, "file"):
                 raise Invalid("L_file", "either type or L_file, not both",
@@ -245,11 +258,13 @@ def check(case):
         load_gradient_file(case)
     opts = case.orientation
     if opts.dimension == 2 and not isinstance(opts.initial, str):
-        a0 = np.array(opts.initial)
+        a0 = kinematics.from_frame(np.array(opts.initial), case.flow.frame)
         if np.abs(a0[0]).max() > 0 or abs(np.trace(a0[1:, 1:]) - 1) > 1e-10:
+            plane = ("the (x1, x2) plane (zero third row and column)"
+                     if case.flow.frame == "field"
+                     else "the (X2, X3) plane (zero first row and column)")
             raise CaseError(case.path, "[orientation] initial", "for dimension = 2 a "
-                            "tensor in the (X2, X3) plane (zero first row and column)",
-                            [list(r) for r in opts.initial])
+                            f"tensor in {plane}", [list(r) for r in opts.initial])
     tm = case.time
     if opts.transient and tm.dt > 0:
         ratio = tm.t_end / tm.dt

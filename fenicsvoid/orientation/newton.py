@@ -139,16 +139,19 @@ def from_unknowns(x, dim):
 
 
 PAPER_AXES = (1, 2, 0)
-"""Our axis i is the dissertation code's axis ``PAPER_AXES[i]`` (spec 06 §9 A1): the code's
-simple shear has vorticity axis 1, flow axis 2 and gradient axis 3; ours (``v1 = γ̇x2``) has flow
-1, gradient 2, vorticity 3."""
+"""Axis i of the *field frame* (``v1 = γ̇x2``: flow 1, gradient 2, vorticity 3;
+:data:`fenicsvoid.kinematics.FRAMES`) is axis ``PAPER_AXES[i]`` of the frame of the Chapter 6
+MATLAB code (spec 06 §9 A1), whose simple shear has vorticity axis 1, flow axis 2 and gradient
+axis 3. Neither is the dissertation frame of spec 05 §1 (``v3 = γ̇X2``) in which the scenes
+compute; the orientation functions themselves take L and a in any frame."""
 
 
 def from_paper_frame(a):
-    """A tensor (…, 3, 3) given in the dissertation code's frame, in ours (spec 06 §9 A1).
+    """A tensor (…, 3, 3) given in the Chapter 6 code's frame, in the field frame (spec 06 §9 A1).
 
-    The code's labels map as: code A22 (flow) → our a11, code A33 (gradient) → our a22, code
-    A11 (vorticity) → our a33, code A23 (flow–gradient) → our a12.
+    The code's labels map as: code A22 (flow) → field a11, code A33 (gradient) → field a22,
+    code A11 (vorticity) → field a33, code A23 (flow–gradient) → field a12. For the scenes'
+    dissertation frame follow with :func:`fenicsvoid.kinematics.from_frame` (``"field"``).
     """
     a = np.asarray(a, dtype=float)
     idx = np.array(PAPER_AXES)
@@ -156,7 +159,7 @@ def from_paper_frame(a):
 
 
 def to_paper_frame(a):
-    """Inverse of :func:`from_paper_frame`: our (…, 3, 3) tensor in the code's frame."""
+    """Inverse of :func:`from_paper_frame`: a field-frame (…, 3, 3) tensor in the code's frame."""
     a = np.asarray(a, dtype=float)
     inv = np.argsort(PAPER_AXES)
     return a[..., inv[:, None], inv[None, :]]

@@ -9,12 +9,17 @@ one flow per material point read from ``[flow] L_file`` (an (N, 3, 3) .npy): the
 
 Choices the spec leaves open (recorded here):
 
-* **Frame.** Flows come from :mod:`fenicsvoid.kinematics` (shear ``v3 = γ̇X2``: flow axis X3,
-  gradient axis X2). ``angle_in_plane`` is the angle of the principal direction (eigenvector of
-  the largest eigenvalue) in the (X2, X3) plane, measured from the flow axis X3 towards the
-  gradient axis X2: ``atan2(p2, p3)``, folded into (−π/2, π/2] (the sign of an eigenvector is
-  arbitrary). It is the θ of spec 07 §3 / Eq. 7.8. ``principal_direction`` has the sign that
-  makes its largest component positive.
+* **Frame.** Flows come from :mod:`fenicsvoid.kinematics` and are computed in the dissertation
+  frame (shear ``v3 = γ̇X2``: flow axis X3, gradient axis X2). ``[flow] frame = "field"`` takes
+  the custom L, the ``L_file`` gradients and the initial tensor in the field frame
+  (``v1 = γ̇ x2``, fiberoripy's) and reports ``a_steady``, ``principal_direction``, ``a_mean``,
+  ``a_steady.npy``, ``points.csv`` and the history in it (:func:`fenicsvoid.kinematics.to_frame`:
+  exact); summary.json names the frame (``frame``). ``angle_in_plane`` is the angle of the
+  principal direction (eigenvector of the largest eigenvalue) in the flow–gradient plane,
+  measured from the flow axis towards the gradient axis (``atan2(p2, p3)`` in the dissertation
+  frame, ``atan2(p2, p1)`` in the field frame), folded into (−π/2, π/2] (the sign of an
+  eigenvector is arbitrary). It is the θ of spec 07 §3 / Eq. 7.8. ``principal_direction`` has
+  the sign that makes its largest component positive.
 * **Traceless L.** TA/STA and an ``L_file`` whose gradients are not trace-free (e.g. a
   discretised, weakly incompressible field) are made deviatoric, ``L − (tr L/3)I`` (spec 06 §9
   A2); the summary notes it, with the largest relative trace of the file. STA is then SS, and
@@ -56,7 +61,7 @@ UNITS = {
     "newton_iterations": "", "residual_norm": "1/s", "converged": "", "status": "",
     "initial_guess_used": "", "growth_rate": "1/s", "fd_fallback": "", "model": "",
     "closure": "", "shape_factor": "", "dimension": "", "shear_rate_c": "1/s", "reason": "",
-    "n_points": "", "n_converged": "", "a_mean": "", "angle_in_plane_min": "rad",
+    "n_points": "", "n_converged": "", "a_mean": "", "angle_in_plane_min": "rad", "frame": "",
     "angle_in_plane_max": "rad", "status_counts": "", "failures": "", "a_steady_file": "",
     "transient_method": "", "transient_t_end": "s", "transient_t_steady": "s",
     "transient_steady": "", "transient_max_difference": "", "transient_steps": "",
@@ -106,9 +111,10 @@ def _gradients(case):
         if rel > TRACE_TOLERANCE:
             notes.append(f"L_file gradients are not trace-free (largest |tr L|/max|L_ij| = "
                          f"{rel:.3g}): their deviatoric part is used (spec 06 §9 A2)")
-        return kinematics.deviatoric(L), notes
+        return kinematics.deviatoric(kinematics.from_frame(L, flow.frame)), notes
     if flow.type == "custom":
-        return kinematics.deviatoric(flow.velocity_gradient), notes
+        L = kinematics.from_frame(flow.velocity_gradient, flow.frame)
+        return kinematics.deviatoric(L), notes
     # exact for the named types: TA is 0 (deviatoric(L) leaves ~ε̇·1e-17 for some γ̇/ε̇)
     return kinematics.velocity_gradient(flow.type, flow.shear_rate, flow.shear_to_extension,
                                         deviatoric=True), notes
@@ -131,23 +137,27 @@ def _compute(case):
     field = L3.ndim == 3
     dim = opts.dimension
     L = kinematics.in_plane_gradient(L3) if dim == 2 else L3
+    frame = case.flow.frame
     if isinstance(opts.initial, str):
         a0 = np.eye(dim) / dim
     else:
-        a0 = np.array(opts.initial)
+        a0 = kinematics.from_frame(np.array(opts.initial), frame)
         a0 = a0[1:, 1:] if dim == 2 else a0
     n = L.shape[0] if field else 1
     a0n = np.broadcast_to(a0, (n, dim, dim)).copy()
     res = newton.steady_state(model, L, a0n, tol=opts.tolerance, max_iter=opts.max_iterations)
     a3 = _embed(res.a) if dim == 2 else res.a
     lam, p = principal_axes(a3)
-    ang = angle_in_plane(p)
+    ang = angle_in_plane(p)  # frame-free: from the flow axis towards the gradient axis
+    # what the run reports is in the case's frame (exact: entries permuted and signed)
+    a3 = kinematics.to_frame(a3, frame)
+    p = principal_axes(a3)[1]
     rate = kinematics.scalar_rate(L3 if not field else L3[0])
     out = {
         "a_steady": a3[0], "eigenvalues": lam[0], "principal_direction": p[0],
         "angle_in_plane": float(ang[0]), "model": model.name,
         "closure": getattr(model.closure, "name", opts.closure), "shape_factor": model.kappa,
-        "dimension": dim, "shear_rate_c": float(rate),
+        "dimension": dim, "shear_rate_c": float(rate), "frame": frame,
     }
     if not field:
         if not res.converged[0]:
@@ -192,13 +202,14 @@ def _compute(case):
                        "growth_rate": res.growth_rate})
     history = None
     if opts.transient:
-        history, info = _transient(model, L if not field else L[0], a0, res.a[0], tm, dim)
+        history, info = _transient(model, L if not field else L[0], a0, res.a[0], tm, dim,
+                                   frame)
         out.update(info)
     return out, notes, history, (a3 if field else None), points
 
 
-def _transient(model, L, a0, a_newton, tm, dim):
-    """History columns and summary entries of the transient run (module docstring)."""
+def _transient(model, L, a0, a_newton, tm, dim, frame):
+    """History columns and summary entries of the transient, tensors in the case's ``frame``."""
     g = max(float(np.max(newton._flow_scale(L))), 1e-300)
     if tm.dt > 0:
         tr = transient.rk4(model, L, a0, tm.t_end, dt=tm.dt, steady_tol=None)
@@ -207,8 +218,8 @@ def _transient(model, L, a0, a_newton, tm, dim):
         tr = transient.integrate(model, L, a0, t_end,
                                  steady_tol=None if tm.t_end > 0 else tm.steady_tolerance)
     a = tr.a[:, 0]
-    a3 = _embed(a) if dim == 2 else a
-    an3 = _embed(a_newton) if dim == 2 else a_newton
+    a3 = kinematics.to_frame(_embed(a) if dim == 2 else a, frame)
+    an3 = kinematics.to_frame(_embed(a_newton) if dim == 2 else a_newton, frame)
     hist = {"t": tr.t}
     for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
         hist[f"a{i + 1}{j + 1}"] = a3[:, i, j]
