@@ -50,7 +50,7 @@ import sys
 import time
 from pathlib import Path
 
-from fenicsvoid import cases, progress, scratch
+from fenicsvoid import cases, conventions, progress, scratch
 
 SCENE_MODULES = {scene: cases.scene_module_name(scene) for scene in cases.SCENES}
 """Scene name → module exposing ``run(case, comm) -> Result`` (from :data:`cases.SCENES`)."""
@@ -275,6 +275,7 @@ def run_case(case, out, comm, *, force=False, banner=None, quiet=False, settings
                              notes=result.notes, stage_times=stages)
         if settings:
             doc["set"] = dict(settings)
+        doc["conventions"] = conventions.of_case(case)
 
         def write():
             with output.ResultsFolder(out, scratch=path, scene=case.scene,
