@@ -29,15 +29,21 @@ Choices the spec leaves open:
 * Transversely isotropic phases are given in the global frame (their ``axis``); MT needs the
   fibre's local axis 1, so its stiffness is rotated to axis x for MT.
 * ``void_free = true`` relabels void voxels as matrix (spec 04 §2.1 [impl]) and solves again.
+* ``[output] fields = true`` writes ``fields.xdmf`` (+ ``fields.h5``) for ParaView, lengths in
+  m: the cell ``phase`` index, and for the ε̂11 load case the periodic fluctuation
+  ``fluctuation_11`` (m) and the cell-averaged ``von_mises_11`` (Pa); ``fields.json`` names
+  the phases and units. ``phases.npy`` holds the phase labels (uint8).
 """
 
 import json
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fenicsvoid import output, progress
+from fenicsvoid import scratch as run_scratch
 from fenicsvoid.homogenization import effective, tensors
 from fenicsvoid.homogenization.conduction import solve_conduction
 from fenicsvoid.homogenization.elasticity import ElasticPhase, soft_void, solve_mechanics
@@ -91,6 +97,7 @@ class RVEProperties:
     fields: dict
     mech: object
     cond: object
+    voxel_mesh: object = None
 
 
 def homogenize(comm, labels, phase_tables, solver, *, voxel_size, keep_fields=False):
@@ -159,7 +166,7 @@ def homogenize(comm, labels, phase_tables, solver, *, voxel_size, keep_fields=Fa
                    "conduction": {"method": cond.method, "iterations": cond.iterations,
                                   "times": cond.times}},
     }
-    return RVEProperties(summary, mech.fields, mech, cond)
+    return RVEProperties(summary, mech.fields, mech, cond, vm)
 
 
 def _normalised(summary, matrix_table):
@@ -298,12 +305,15 @@ def _labels_and_info(case, comm):
     return phases.astype(np.int32), names, info, gen_info
 
 
-def run(case, comm):
+def run(case, comm, scratch=None):
     """Run an rve case (collective over ``comm``; rank 0 writes).
 
     Args:
         case: validated :class:`fenicsvoid.cases.Case` with ``scene = "rve"``.
         comm: MPI communicator.
+        scratch: folder for the field files (``[output] fields``) until the result's writer
+            moves them (the same path on every rank; the CLI's scratch folder). None: a
+            private temporary folder, removed when the result is.
 
     Returns:
         :class:`fenicsvoid.output.Result`.
@@ -354,9 +364,23 @@ def run(case, comm):
     if gen_info is not None:
         res["generator"] = gen_info
     figure = _figure_data(comm, fe, phases, names) if keep else None
+    field_dir, private = None, False
+    if case.output.fields:
+        with progress.stage("fields for ParaView"):
+            field_dir, private = run_scratch.field_folder(comm, scratch)
+            try:
+                _write_fields(fe, names, field_dir)
+            except BaseException:
+                if private and comm.rank == 0:
+                    shutil.rmtree(field_dir, ignore_errors=True)
+                raise
     units = {k: UNITS[k] for k in res}
-    return output.Result(output._plain(res), units, notes,
-                         {"figure": figure, "figures": case.output.figures}, _write)
+    result = output.Result(output._plain(res), units, notes,
+                           {"figure": figure, "figures": case.output.figures,
+                            "field_dir": None if field_dir is None else str(field_dir)}, _write)
+    if private:
+        run_scratch.remove_with(result, field_dir, comm)
+    return result
 
 
 def _subvolumes(comm, phases, tables, case, matrix_table):
@@ -377,6 +401,50 @@ def _subvolumes(comm, phases, tables, case, matrix_table):
         out[f"xi_{key}"] = 100.0 * effective.dispersion(values) if len(values) > 1 else None
         out[f"mean_{key}"] = float(values.mean())
     return out
+
+
+def _write_fields(fe, names, directory):
+    """The RVE's fields for ParaView in ``fields.xdmf``, lengths in m (collective).
+
+    ``phase`` (DG0: the index into ``names``, which ``fields.json`` lists), and for the ε̂11
+    load case (unit ``[solver] strain`` along x1, the others zero) the periodic fluctuation
+    ``fluctuation_11`` (m; P1, interpolated if the solve was of higher degree) and the von Mises
+    stress ``von_mises_11`` (Pa, cell average).
+    """
+    from dolfinx import fem, io
+
+    from fenicsvoid import compat
+
+    u, vm_stress = fe.fields.get("fluctuation_11"), fe.fields.get("von_mises_11")
+    mesh = vm_stress.function_space.mesh
+    vm = fe.voxel_mesh
+    length = vm.voxel_size / vm.h  # m per mesh unit: the longest edge is 1
+    Q = vm_stress.function_space
+    phase = fem.Function(Q, name="phase")
+    dofs = compat.cell_dofs(Q)[:, 0]
+    phase.x.array[dofs] = vm.phase.astype(float)
+    phase.x.scatter_forward()
+    V1 = compat.function_space(mesh, 1, shape=(3,))
+    u1 = fem.Function(V1, name="fluctuation_11")
+    u1.interpolate(u)
+    u1.x.array[:] *= length
+    vm_stress.name = "von_mises_11"
+    x = mesh.geometry.x
+    saved = x.copy()
+    try:
+        x[:] *= length
+        with io.XDMFFile(mesh.comm, str(Path(directory) / "fields.xdmf"), "w") as xdmf:
+            xdmf.write_mesh(mesh)
+            for f in (phase, u1, vm_stress):
+                xdmf.write_function(f, 0.0)
+    finally:
+        x[:] = saved
+    if mesh.comm.rank == 0:
+        (Path(directory) / "fields.json").write_text(json.dumps({
+            "file": "fields.xdmf", "phases": dict(enumerate(names)),
+            "fields": {"phase": "", "fluctuation_11": "m", "von_mises_11": "Pa"},
+            "load_case": "strain ε̂11 = [solver] strain, the other components and ΔT zero",
+            "lengths": "m"}, indent=2) + "\n")
 
 
 def _figure_data(comm, fe, phases, names):
@@ -408,8 +476,12 @@ def _figure_data(comm, fe, phases, names):
 
 
 def _write(folder, result):
-    """Write the figures and the labels into a :class:`ResultsFolder` (rank 0)."""
+    """Write the figures, the labels and the fields into a :class:`ResultsFolder` (rank 0)."""
     r = result.results
+    if result.data.get("field_dir") is not None:
+        for path in Path(result.data["field_dir"]).iterdir():
+            shutil.move(str(path), folder.file(path.name))
+        shutil.rmtree(result.data["field_dir"], ignore_errors=True)
     if result.data["figure"] is not None:
         np.save(folder.file("phases.npy"), result.data["figure"]["phases"].astype(np.uint8))
     if not result.data["figures"] or result.data["figure"] is None:
