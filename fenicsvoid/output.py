@@ -25,6 +25,18 @@ is replaced and the link kept.
 
 JSON has no infinities or NaN: non-finite numbers are written as ``null`` in results and as the
 strings ``"inf"``/``"-inf"`` in the echoed case (where ``inf`` is a legal TOML value).
+
+Tables (:meth:`ResultsFolder.write_csv`, read back by :func:`read_csv`) are comma-separated,
+UTF-8, one header row and one row per sample, every value a float written with 12 significant
+digits (``nan``/``inf`` as such; booleans and integer codes as 0, 1, ...). Every header cell
+states its column's unit: ``name [unit]``, e.g. ``t [s]``, ``p_tip [Pa]``, ``phi_rate [rad/s]``,
+and ``name [-]`` for a dimensionless column (a ratio, a count, an index or a code). ``name`` is
+the bare column name (letters, digits, ``_``) that scripts index by; units are SI (the
+micro-CT tables may also count voxels: ``voxel^2``), written as in ``summary.json``'s
+``units`` (``1/s``, ``m^3``, ``Pa``). A table too large for text is written in full with
+:meth:`ResultsFolder.write_npz` (compressed ``.npz``: one array per column and the JSON object
+``units``, column → unit, ``""`` for dimensionless; :func:`read_npz`). Tables written before
+units were stated have bare names in the header; :func:`read_csv` reads them too.
 """
 
 import csv
@@ -33,6 +45,7 @@ import json
 import math
 import os
 import platform
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -382,15 +395,125 @@ class ResultsFolder:
             json.dump(_plain(data), f, indent=2, allow_nan=False)
             f.write("\n")
 
-    def write_csv(self, name, columns):
-        """Write a CSV from an ordered dict of equal-length 1D columns (header = keys)."""
+    def write_csv(self, name, columns, units):
+        """Write a table as CSV, every header cell ``name [unit]`` (module docstring).
+
+        Args:
+            name: file name inside the folder (may include a sub-folder that exists).
+            columns: ordered dict of equal-length 1D columns, bare name → values (floats,
+                integers or booleans).
+            units: column name → unit string (``""`` for dimensionless, written ``[-]``);
+                every column needs one, keys that are not columns are ignored.
+
+        Raises:
+            ValueError: a column without a unit, or a name or unit that the header cannot carry
+                (a programming error in a scene).
+        """
         names = list(columns)
+        cells = _header_cells(name, names, units)
         data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
         with open(self.file(name), "w", newline="", encoding="utf-8") as f:
             writer = csv.writer(f)
-            writer.writerow(names)
+            writer.writerow(cells)
             writer.writerows([f"{v:.12g}" for v in row] for row in data)
 
+    def write_npz(self, name, columns, units):
+        """Write a table as compressed binary ``.npz``: one array per column and ``units``.
+
+        ``units`` in the file is a JSON object (a 0-d string array), column → unit, ``""`` for
+        dimensionless; :func:`read_npz` reads it back.
+
+        Args:
+            name: file name inside the folder, ending in ``.npz``.
+            columns: ordered dict of equal-length 1D columns, bare name → values.
+            units: column name → unit string, as for :meth:`write_csv`.
+
+        Raises:
+            ValueError: as :meth:`write_csv`, or a column named ``units``.
+        """
+        names = list(columns)
+        _header_cells(name, names, units)
+        if "units" in names:
+            raise ValueError(f"{name}: a column may not be named 'units' (the units array)")
+        arrays = {n: np.asarray(columns[n], dtype=float) for n in names}
+        unit_map = {n: "" if units[n] == "-" else units[n] for n in names}
+        np.savez_compressed(self.file(name), **arrays, units=np.array(json.dumps(unit_map)))
+
+
+_NAME = re.compile(r"[A-Za-z0-9_]+")
+_CELL = re.compile(r"(?P<name>[A-Za-z0-9_]+) \[(?P<unit>[^\[\]]+)\]")
+
+
+def _header_cells(table, names, units):
+    """The header cells ``name [unit]`` of a table, after checking names and units."""
+    missing = [n for n in names if n not in units or units[n] is None]
+    if missing:
+        raise ValueError(f"{table}: columns without a unit: {missing}")
+    bad = [n for n in names if not _NAME.fullmatch(str(n))]
+    if bad:
+        raise ValueError(f"{table}: column names must be letters, digits and '_': {bad}")
+    bad = [n for n in names if not isinstance(units[n], str)
+           or any(c in units[n] for c in "[],\n\r")]
+    if bad:
+        raise ValueError(f"{table}: units must be strings without brackets, commas or line "
+                         f"breaks: {[(n, units[n]) for n in bad]}")
+    return [f"{n} [{units[n] or '-'}]" for n in names]
+
+
+def read_csv(path):
+    """Read a table written by :meth:`ResultsFolder.write_csv` (module docstring).
+
+    Args:
+        path: the CSV file.
+
+    Returns:
+        ``(columns, units)``: bare column name → float array (n,), in file order, and bare
+        column name → unit (``""`` for ``[-]``); ``units`` is None for a table written before
+        units were stated (a header of bare names).
+
+    Raises:
+        ValueError: a header that mixes cells with and without units, a repeated column, or a
+            row of the wrong length or with a value that is not a number.
+    """
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        raise ValueError(f"{path}: expected a header row, found an empty file")
+    header, body = rows[0], [r for r in rows[1:] if r]
+    matches = [_CELL.fullmatch(cell) for cell in header]
+    if all(matches):
+        names = [m["name"] for m in matches]
+        units = {m["name"]: "" if m["unit"] == "-" else m["unit"] for m in matches}
+    elif not any(matches):
+        names, units = [cell.strip() for cell in header], None
+    else:
+        raise ValueError(f"{path}: header cells without a unit beside cells with one: "
+                         f"{[c for c, m in zip(header, matches, strict=True) if not m]}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"{path}: repeated column names in the header {header}")
+    bad = [k + 2 for k, r in enumerate(body) if len(r) != len(names)]
+    if bad:
+        raise ValueError(f"{path}: rows {bad[:5]} do not have {len(names)} values")
+    try:
+        data = np.array(body, dtype=float).reshape(len(body), len(names))
+    except ValueError as err:
+        raise ValueError(f"{path}: expected numbers in every row: {err}") from None
+    return {n: data[:, j].copy() for j, n in enumerate(names)}, units
+
+
+def read_npz(path):
+    """Read a table written by :meth:`ResultsFolder.write_npz`.
+
+    Args:
+        path: the ``.npz`` file.
+
+    Returns:
+        ``(columns, units)`` as :func:`read_csv` (units never None).
+    """
+    with np.load(path, allow_pickle=False) as z:
+        units = json.loads(str(z["units"]))
+        columns = {n: z[n] for n in units}
+    return columns, units
 
 def summary(case, results, units, *, wall_time, notes=(), stage_times=None):
     """Assemble the ``summary.json`` document.

@@ -68,10 +68,18 @@ def test_write(result):
         with output.ResultsFolder(Path(tmp) / "out") as folder:
             result.write(folder)
         names = {p.name for p in (Path(tmp) / "out").iterdir()}
-        assert {"streamlines.csv", "bounds_psi4.csv", "streamlines.png", "pressure_bounds.png",
-                "risk_map.png", "report.md"} <= names
-        data = np.genfromtxt(Path(tmp) / "out" / "bounds_psi10.csv", delimiter=",", names=True)
+        assert {"streamlines.csv", "streamlines.npz", "bounds_psi4.csv", "streamlines.png",
+                "pressure_bounds.png", "risk_map.png", "report.md"} <= names
+        data, units = output.read_csv(Path(tmp) / "out" / "bounds_psi10.csv")
+        assert units["dp_min_min"] == units["dp_min_mean"] == "Pa" and units["t"] == "s"
         assert np.all(data["dp_min_min"] <= data["dp_min_mean"])
+        # the full table in streamlines.npz; this one is short: the CSV has every sample
+        full, full_units = output.read_npz(Path(tmp) / "out" / "streamlines.npz")
+        thin, thin_units = output.read_csv(Path(tmp) / "out" / "streamlines.csv")
+        assert full_units == thin_units == scene.STREAMLINE_UNITS
+        n = sum(len(ln.t) for ln in result.data["figure"]["lines"])
+        assert len(full["t"]) == n and n <= scene.CSV_ROWS
+        np.testing.assert_allclose(thin["p"], full["p"], rtol=1e-11)
 
 
 def test_options_errors():

@@ -1,16 +1,16 @@
 # SPDX-License-Identifier: MIT
 """The fibre scene end to end, and Table 5.2 (spec 05 §8 F3)."""
 
-import csv
 import dataclasses
 import json
 from pathlib import Path
 
 from mpi4py import MPI
 
+import numpy as np
 import pytest
 
-from fenicsvoid import cases, cli, kinematics, rheology
+from fenicsvoid import cases, cli, kinematics, output, rheology
 from fenicsvoid.fibre import geometry, stokes
 from fenicsvoid.jeffery import orbits, pressure
 
@@ -45,10 +45,10 @@ def test_newtonian_2d_orbit_against_jeffery(tmp_path):
     assert on_disk["jeffery_tip_pressure_difference"] < 5e-3
     # tip pressure −(1 + r_e) μγ̇ (spec 05 §3.6), sampled at Δt = 0.1 near φ = π/4
     assert on_disk["p_tip_min"] == pytest.approx(-7.0, rel=5e-3)
-    with open(out / "history.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == doc["steps"] + 1
-    assert {"t", "phi", "phi_rate", "p_tip", "p_min", "p_max", "jeffery_phi_rate"} <= set(rows[0])
+    cols, units = output.read_csv(out / "history.csv")
+    assert len(cols["t"]) == doc["steps"] + 1
+    assert {"t", "phi", "phi_rate", "p_tip", "p_min", "p_max", "jeffery_phi_rate"} <= set(cols)
+    assert units["phi_rate"] == units["jeffery_phi_rate"] == "rad/s" and units["p_tip"] == "Pa"
     for png in ("history.png", "pressure.png"):
         assert (out / png).stat().st_size > 10_000
 
@@ -97,10 +97,9 @@ def test_newtonian_3d_scene_fitted_tips(tmp_path):
     assert doc["jeffery_rate_difference"] < 1.5e-2
     assert doc["jeffery_tip_pressure_difference"] < 8e-2
     assert doc["jeffery_tip_pressure_difference"] < doc["jeffery_tip_pressure_vertex_difference"]
-    with open(out / "history.csv") as f:
-        rows = list(csv.DictReader(f))
-    scale = max(abs(float(r["jeffery_p_tip"])) for r in rows)
-    spread = max(abs(float(r["p_tip"]) - float(r["p_tip_2"])) for r in rows) / scale
+    cols, _ = output.read_csv(out / "history.csv")
+    scale = np.abs(cols["jeffery_p_tip"]).max()
+    spread = np.abs(cols["p_tip"] - cols["p_tip_2"]).max() / scale
     assert spread < 5e-2
     for png in ("history.png", "pressure.png"):  # pressure: the unrolled surface map
         assert (out / png).stat().st_size > 10_000

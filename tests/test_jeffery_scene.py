@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: MIT
 """The jeffery scene end to end: case file → summary.json, CSV, figures (spec 05 §8 values)."""
 
-import csv
 import json
 import math
 from pathlib import Path
@@ -10,7 +9,7 @@ from mpi4py import MPI
 
 import pytest
 
-from fenicsvoid import cases, cli
+from fenicsvoid import cases, cli, output
 
 REPO = Path(__file__).resolve().parent.parent
 CONTRACT = ("period", "stall_angle", "stall_time", "p_tip_min", "p_tip_max", "p_surface_min",
@@ -46,11 +45,11 @@ def test_shear_case_summary_history_and_figures(tmp_path):
     assert on_disk["case"]["jeffery"]["integral_upper"] == "inf"
     assert on_disk["versions"]["numpy"] and on_disk["wall_time"] > 0
     assert on_disk["units"]["p_tip_min"] == "Pa" and on_disk["units"]["period"] == "s"
-    with open(out / "history.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == on_disk["steps"] + 1
-    assert {"t", "phi", "theta", "psi", "phi_rate", "p_tip", "p_min", "p_max"} <= set(rows[0])
-    assert min(float(r["p_tip"]) for r in rows) == pytest.approx(on_disk["p_tip_min"])
+    cols, units = output.read_csv(out / "history.csv")
+    assert len(cols["t"]) == on_disk["steps"] + 1
+    assert {"t", "phi", "theta", "psi", "phi_rate", "p_tip", "p_min", "p_max"} <= set(cols)
+    assert units["t"] == "s" and units["p_tip"] == "Pa" and units["pbar_tip"] == ""
+    assert cols["p_tip"].min() == pytest.approx(on_disk["p_tip_min"])
     for png in ("history.png", "surface_pressure.png"):
         assert (out / png).stat().st_size > 10_000
 
@@ -99,7 +98,7 @@ def test_failed_write_keeps_previous_results(tmp_path, monkeypatch):
     from fenicsvoid.jeffery import scene
 
     def broken(folder, result):
-        folder.write_csv("history.csv", result.data["history"])
+        folder.write_csv("history.csv", result.data["history"], scene.HISTORY_UNITS)
         raise OSError("disk full")
 
     monkeypatch.setattr(scene, "_write", broken)

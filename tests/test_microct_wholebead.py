@@ -8,6 +8,7 @@ refused by ``check`` before any computation.
 """
 
 import json
+import re
 import textwrap
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fenicsvoid import cases, cli
+from fenicsvoid import cases, cli, output
 from fenicsvoid.microct import synthetic
 from fenicsvoid.microct.scene import CONTRACT
 
@@ -119,7 +120,15 @@ def test_dask_engine_equals_memory_engine_and_maps_pool_back(slices, tmp_path):
     for name in ("maps.xdmf", "maps.h5", "maps.npz", "maps.png", "representative_size.png",
                  "voids.csv", "fibres.csv", "roi_II/labels.npy"):
         assert (out / name).exists(), name
-    assert sum(1 for _ in open(out / "voids.csv")) == got["void_count"] + 1
+    voids, units = output.read_csv(out / "voids.csv")
+    assert len(voids["volume_m3"]) == got["void_count"]
+    assert units["equivalent_diameter_m"] == "m" and units["faces"] == "voxel^2"
+    d = voids["equivalent_diameter_m"]
+    assert np.mean(d[np.isfinite(d)]) == pytest.approx(got["void_equivalent_diameter_mean"],
+                                                       rel=1e-10)   # 12 digits on disk
+    for path in out.rglob("*.csv"):   # every table states its units, the ROIs' too
+        header = path.read_text(encoding="utf-8").splitlines()[0].split(",")
+        assert all(re.fullmatch(r"[A-Za-z0-9_]+ \[[^\]]+\]", c) for c in header), path
 
 
 @pytest.mark.parametrize("body, key", [

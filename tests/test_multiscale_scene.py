@@ -75,8 +75,8 @@ def test_summary_contract_and_files(run):
     if MPI.COMM_WORLD.rank == 0:
         on_disk = json.loads((out / "summary.json").read_text())
         assert on_disk["global_min_streamline"] == doc["global_min_streamline"]
-        for name in ("report.md", "streamlines.csv", "streamlines.png", "pressure_bounds.png",
-                     "risk_map.png"):
+        for name in ("report.md", "streamlines.csv", "streamlines.npz", "streamlines.png",
+                     "pressure_bounds.png", "risk_map.png"):
             assert (out / name).stat().st_size > 0, name
 
 

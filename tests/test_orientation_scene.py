@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: MIT
 """The orientation scene end to end: case file → summary.json, CSV, figure, field files."""
 
-import csv
 import json
 from pathlib import Path
 
@@ -10,7 +9,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fenicsvoid import cases, cli
+from fenicsvoid import cases, cli, output
 from fenicsvoid.orientation import closures, models, newton
 
 REPO = Path(__file__).resolve().parent.parent
@@ -62,11 +61,11 @@ def test_transient_case_writes_history_and_figure_approaching_newton(tmp_path):
     assert doc["transient_steady"] is True
     # event at ‖R‖ < 1e-8 γ̇; ‖J⁻¹‖ ≲ 1/(6 C_I γ̇) ≈ 13 s bounds |a(t) − a_NR| by ~1.3e-7
     assert doc["transient_max_difference"] < 2e-7
-    with open(out / "history.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert {"t", "a11", "a12", "a13", "a22", "a23", "a33", "residual_norm"} <= set(rows[0])
-    assert float(rows[0]["a11"]) == pytest.approx(1 / 3)
-    assert float(rows[-1]["a33"]) == pytest.approx(doc["a_steady"][2][2], abs=2e-7)
+    cols, units = output.read_csv(out / "history.csv")
+    assert {"t", "a11", "a12", "a13", "a22", "a23", "a33", "residual_norm"} <= set(cols)
+    assert units["t"] == "s" and units["a11"] == "" and units["residual_norm"] == "1/s"
+    assert cols["a11"][0] == pytest.approx(1 / 3)
+    assert cols["a33"][-1] == pytest.approx(doc["a_steady"][2][2], abs=2e-7)
     assert (out / "history.png").stat().st_size > 10_000
 
 
@@ -108,9 +107,9 @@ def test_field_from_L_file(tmp_path):
     ref = newton.steady_state(models.model("FT", closures.closure("NAT1"), C_I=0.01),
                               L[7], "isotropic")
     np.testing.assert_allclose(field[7], ref.a[0], atol=1e-10)
-    with open(out / "points.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == n and float(rows[7]["a33"]) == pytest.approx(field[7, 2, 2])
+    cols, units = output.read_csv(out / "points.csv")
+    assert len(cols["point"]) == n and cols["a33"][7] == pytest.approx(field[7, 2, 2])
+    assert units["angle_in_plane"] == "rad" and units["growth_rate"] == "1/s"
     assert doc["status_counts"] == {"converged": n}
 
 

@@ -71,6 +71,11 @@ Choices the spec leaves open:
   by p_ψ), ΔP_min / ΔP_max bounds (mean, median, min–max band over angles) against arc length
   on the feature streamlines (as Figs. 7.8–7.12), and the margin map over the nozzle with the
   gap zoomed.
+* Tables (SI, every header cell ``name [unit]``, :mod:`fenicsvoid.output`): the streamline
+  samples in full in the compressed ``streamlines.npz`` (as text, every sample of a fine run
+  can take tens of MB) and thinned to every k-th sample of each streamline, at most 20 000 rows, in
+  ``streamlines.csv`` (k in the summary's notes; :func:`_write`); the feature streamlines'
+  bounds in ``bounds_<paper>.csv``.
 """
 
 import dataclasses
@@ -103,6 +108,49 @@ UNITS = {"C_I": "", "domain_factor": "", "domain_factor_fit": "", "theta_FT": "r
          "jeffery_error_max": "", "jeffery_error_streamline": "",
          "global_margin_min": "Pa", "global_margin_min_streamline": "",
          "global_margin_min_outside_corners": "Pa", "time_below_critical_max": "s"}
+
+STREAMLINE_UNITS = {"id": "", "t": "s", "x": "m", "y": "m", "u": "m/s", "v": "m/s", "p": "Pa",
+                    "gamma_dot": "1/s", "xi": "", "s": "m"}
+"""Units of ``streamlines.npz`` and ``streamlines.csv``: streamline id (0 = ψc), time along it,
+position, velocity, pressure p_ψ, γ̇ = sqrt(2 D:D), flow type ξ and arc length
+(:class:`fenicsvoid.coupling.streamlines.Streamline`)."""
+
+BOUNDS_UNITS = {"t": "s", "s": "m", "x": "m", "y": "m", "p_stream": "Pa",
+                "dp_min_mean": "Pa", "dp_min_median": "Pa", "dp_min_min": "Pa",
+                "dp_max_max": "Pa", "dp_max_mean": "Pa"}
+"""Units of ``bounds_<paper>.csv``: the fibre nodes of a feature streamline, p_ψ and the bounds
+ΔP = p − p_ψ over the initial angles (spec 07 §2.6)."""
+
+CSV_ROWS = 20_000
+"""Most rows of ``streamlines.csv``; the full table is ``streamlines.npz``."""
+
+
+def csv_stride(lengths, rows=CSV_ROWS):
+    """The smallest k for which every k-th sample of each streamline, and its last, fit in rows.
+
+    Args:
+        lengths: number of samples of each streamline.
+        rows: most rows of the thinned table.
+
+    Returns:
+        k ≥ 1 (1: every sample).
+    """
+    lengths = [int(n) for n in lengths if n > 0]
+    if not lengths:
+        return 1
+
+    def count(k):
+        return sum(len(_thinned(n, k)) for n in lengths)
+
+    k = max(1, math.ceil(sum(lengths) / rows))
+    while count(k) > rows and k < max(lengths):
+        k += 1
+    return k
+
+
+def _thinned(n, k):
+    """Indices 0, k, 2k, … of n samples, and the last one."""
+    return np.unique(np.r_[np.arange(0, n, k), n - 1])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -213,6 +261,14 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
     done = [ln for ln in lines if ln.status == "exit"]
     if not done:
         raise RuntimeError(f"no streamline reached the exit x = {flow.exit_x}: {bad}")
+    samples = [len(ln.t) for ln in done]
+    stride = csv_stride(samples)
+    notes.append(f"streamlines.npz holds all {sum(samples)} samples of the {len(done)} "
+                 f"streamlines that reach the exit; streamlines.csv "
+                 + ("all of them" if stride == 1 else
+                    f"one sample in {stride} of each streamline and its last")
+                 + f" ({sum(len(_thinned(n, stride)) for n in samples)} rows, at most "
+                 f"{CSV_ROWS})")
     say(f"{len(lines)} streamlines in {t_sl:.2f} s ({len(done)} reach Γ5)")
 
     C_I = ed.interaction_coefficient(o.volume_fraction, o.aspect_ratio)
@@ -330,7 +386,8 @@ def run_on_flow(flow, comm, options=MultiscaleOptions(), *, progress=True,
         results["time_below_critical_max"] = max(r["time_below_critical_max"] for r in rows)
     figure = {"lines": done, "jeffery": jef, "fea": fea_hist, "feature": feature,
               "by_label": by_label, "critical_pressure": o.critical_pressure,
-              "capillary_width": o.capillary_width, "histories": chosen}
+              "capillary_width": o.capillary_width, "histories": chosen,
+              "csv_stride": stride}
     return output.Result(results, {k: UNITS[k] for k in results}, notes, {"figure": figure},
                          _write)
 
@@ -435,16 +492,31 @@ def singular_points(solution):
 
 
 def _write(folder, result):
-    """Streamline and feature-bound CSVs, figures and ``report.md`` (rank 0)."""
+    """Streamline tables, feature-bound CSVs, figures and ``report.md`` (rank 0).
+
+    ``streamlines.npz`` (:meth:`fenicsvoid.output.ResultsFolder.write_npz`) holds every sample
+    of every streamline that reaches the exit, one array per column of
+    :data:`STREAMLINE_UNITS` and their units. ``streamlines.csv`` has the same columns for
+    every k-th sample of each streamline and its last one, with k the smallest stride that
+    keeps it within :data:`CSV_ROWS` rows (:func:`csv_stride`; the summary's notes give k):
+    enough to plot, small enough to open. ``bounds_<paper>.csv``: :data:`BOUNDS_UNITS`.
+    """
     f = result.data["figure"]
-    cols = {k: [] for k in ("id", "t", "x", "y", "u", "v", "p", "gamma_dot", "xi", "s")}
+    cols = {k: [] for k in STREAMLINE_UNITS}
+    keep = {k: [] for k in STREAMLINE_UNITS}
+    stride = f.get("csv_stride") or csv_stride([len(ln.t) for ln in f["lines"]])
     for ln in f["lines"]:
-        cols["id"].append(np.full(len(ln.t), ln.id))
-        for key, val in (("t", ln.t), ("x", ln.x[:, 0]), ("y", ln.x[:, 1]),
-                         ("u", ln.u[:, 0]), ("v", ln.u[:, 1]), ("p", ln.p),
-                         ("gamma_dot", ln.gamma_dot), ("xi", ln.xi), ("s", ln.s)):
+        idx = _thinned(len(ln.t), stride)
+        for key, val in (("id", np.full(len(ln.t), ln.id)), ("t", ln.t), ("x", ln.x[:, 0]),
+                         ("y", ln.x[:, 1]), ("u", ln.u[:, 0]), ("v", ln.u[:, 1]),
+                         ("p", ln.p), ("gamma_dot", ln.gamma_dot), ("xi", ln.xi),
+                         ("s", ln.s)):
             cols[key].append(val)
-    folder.write_csv("streamlines.csv", {k: np.concatenate(v) for k, v in cols.items()})
+            keep[key].append(np.asarray(val)[idx])
+    folder.write_npz("streamlines.npz", {k: np.concatenate(v) for k, v in cols.items()},
+                     STREAMLINE_UNITS)
+    folder.write_csv("streamlines.csv", {k: np.concatenate(v) for k, v in keep.items()},
+                     STREAMLINE_UNITS)
     for paper, label in f["feature"].items():
         hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
                                            None)
@@ -458,7 +530,7 @@ def _write(folder, result):
             "dp_min_mean": hist.dp_min.mean(axis=0),
             "dp_min_median": np.median(hist.dp_min, axis=0),
             "dp_min_min": hist.dp_min.min(axis=0), "dp_max_max": hist.dp_max.max(axis=0),
-            "dp_max_mean": hist.dp_max.mean(axis=0)})
+            "dp_max_mean": hist.dp_max.mean(axis=0)}, BOUNDS_UNITS)
     from fenicsvoid.coupling import figures
 
     figures.write_figures(folder, result)

@@ -420,12 +420,22 @@ def move_mesh(fmesh, old, new):
             x[sel, 0] = x_ref + (x[sel, 0] - x_ref) * (x_ref - g_new) / (x_ref - g_old)
 
 
+HISTORY_UNITS = {
+    "iteration": "", "kinematic_residual": "", "kinematic_residual_max": "", "max_move": "",
+    "end_height": "m", "contact_x": "m", "contact_flux": "",
+    "kinematic_residual_outside_corners": "", "kinematic_residual_max_outside_corners": "",
+}
+"""Units of the columns of :meth:`History.as_columns` (SI; lengths converted from mm)."""
+
+
 @dataclasses.dataclass
 class History:
     """Per-iteration record of the kinematic iteration.
 
     ``contact_flux``: the flux through the left side, ∫ u·n ds / Q (Q = :func:`flux_scale`),
-    i.e. the contact point's leak (deposition only).
+    i.e. the contact point's leak (deposition only). ``end_height`` and ``contact_x`` are in the
+    mesh's length unit (mm), ``move`` in units of the length scale; :meth:`as_columns` gives
+    the record in SI.
     """
 
     residual_max: list = dataclasses.field(default_factory=list)
@@ -439,14 +449,28 @@ class History:
     converged_residual: bool | None = None
     converged_residual_outside: bool | None = None
 
-    def as_columns(self):
-        """Columns for a CSV (iteration, residual, rms, move, end height, contact x)."""
+    def as_columns(self, *, length_unit=1e-3):
+        """Columns for a CSV, SI: one row per iteration (units: :data:`HISTORY_UNITS`).
+
+        ``iteration``; the kinematic residuals (RMS and max of ``u·n/|u|``, with and without
+        the corner disks) and ``contact_flux`` (∫ u·n ds / Q), dimensionless; ``max_move``, the
+        largest vertex move in units of the length scale (D or H), dimensionless; and the two
+        lengths ``end_height`` (the top surface's height at its last vertex, Γ5) and
+        ``contact_x`` (the contact point's x), which the iteration records in the mesh's unit
+        (mm in the deposition and die-swell problems) and which are returned in m.
+
+        Args:
+            length_unit: metres per mesh length unit (1e-3: the solver works in mm).
+
+        Returns:
+            Ordered dict, column name → array (iterations,).
+        """
         k = len(self.residual)
         cols = {"iteration": np.arange(1, k + 1), "kinematic_residual": self.residual,
                 "kinematic_residual_max": self.residual_max, "max_move": self.move,
-                "end_height": self.end_height}
+                "end_height": np.asarray(self.end_height, dtype=float) * length_unit}
         if self.contact_x:
-            cols["contact_x"] = self.contact_x
+            cols["contact_x"] = np.asarray(self.contact_x, dtype=float) * length_unit
         if self.contact_flux:
             cols["contact_flux"] = self.contact_flux
         if self.residual_outside:

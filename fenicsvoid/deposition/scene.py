@@ -46,6 +46,11 @@ Choices the spec leaves open:
   into ``scratch`` (the run's scratch folder beside the results folder,
   :mod:`fenicsvoid.scratch`; from Python without one, a private temporary folder removed with
   the result) and moved into the results folder by rank 0.
+* ``free_surface_history.csv``: one row per free-surface iteration
+  (:meth:`fenicsvoid.deposition.free_surface.History.as_columns`), SI like every result:
+  ``end_height`` and ``contact_x`` are converted from the solver's mm to m (the last row's
+  ``end_height`` is ``bead_height``); residuals, ``contact_flux`` (per Q) and ``max_move``
+  (per D) are dimensionless. Each header cell states the unit (:mod:`fenicsvoid.output`).
 """
 
 import dataclasses
@@ -401,7 +406,7 @@ def run(case, comm, scratch=None):
                  "max_shear_rate_outside_corners excludes r < D/20 around them")
     units = {k: UNITS[k] for k in res}
     result = output.Result(output._plain(res), units, notes,
-                           {"history": sol.history.as_columns(), "figure": figure,
+                           {"history": sol.history.as_columns(length_unit=MM), "figure": figure,
                             "field_dir": None if field_dir is None else str(field_dir),
                             "solution": sol}, _write)
     if private:
@@ -433,8 +438,9 @@ def _write_fields(mesh, funcs, p0, directory):
 
 
 def _write(folder, result):
-    """Write the free-surface history, figures and fields (rank 0)."""
-    folder.write_csv("free_surface_history.csv", result.data["history"])
+    """Write the free-surface history (SI, module docstring), figures and fields (rank 0)."""
+    folder.write_csv("free_surface_history.csv", result.data["history"],
+                     free_surface.HISTORY_UNITS)
     if result.data["figure"] is not None:
         from fenicsvoid.deposition import figures
 

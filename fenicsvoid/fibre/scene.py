@@ -97,6 +97,19 @@ UNITS = {
     "tip_convergence_dofs": "", "tip_estimate_time": "s",
 }
 
+HISTORY_UNITS = {
+    "t": "s", "phi": "rad", "theta": "rad", "psi": "rad", "phi_rate": "rad/s",
+    **{f"omega{k}": "rad/s" for k in (1, 2, 3)},
+    **{f"jeffery_omega{k}": "rad/s" for k in (1, 2, 3)},
+    "p_tip": "Pa", "p_tip_2": "Pa", "p_tip_vertex": "Pa", "p_tip_vertex_2": "Pa",
+    "p_min": "Pa", "p_max": "Pa", "pbar_tip": "", "pbar_min": "", "pbar_max": "",
+    **{f"x_min_{k}": "m" for k in (1, 2, 3)},
+    "jeffery_phi_rate": "rad/s", "jeffery_p_tip": "Pa", "jeffery_pbar_tip": "",
+}
+"""Units of the ``history.csv`` columns: Euler angles and rates, the local angular velocity
+Ψ̇ (3D), absolute pressures, ``pbar_* = (p − p0)/(μ_ref γ̇_c)`` (5.126, dimensionless) and the
+surface minimum's point in the particle frame."""
+
 @dataclasses.dataclass
 class Setup:
     """Everything the run derives from the case (non-dimensional where noted)."""
@@ -509,8 +522,12 @@ def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, referenc
 
 
 def _write(folder, result):
-    """Write the CSV history, figures and fields into a :class:`ResultsFolder` (rank 0)."""
-    folder.write_csv("history.csv", result.data["history"])
+    """Write the CSV history, figures and fields into a :class:`ResultsFolder` (rank 0).
+
+    ``history.csv``: one row per step, the columns of :data:`HISTORY_UNITS` (``omega*``,
+    ``jeffery_omega*`` and ``x_min_3`` in 3D only).
+    """
+    folder.write_csv("history.csv", result.data["history"], HISTORY_UNITS)
     if result.data["figures"]:
         from fenicsvoid.fibre import figures
 

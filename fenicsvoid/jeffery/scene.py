@@ -59,6 +59,14 @@ UNITS = {
     "principal_angle": "rad",
 }
 
+HISTORY_UNITS = {
+    "t": "s", "phi": "rad", "theta": "rad", "psi": "rad",
+    "phi_rate": "rad/s", "theta_rate": "rad/s", "psi_rate": "rad/s",
+    "p_tip": "Pa", "p_min": "Pa", "p_max": "Pa", "pbar_tip": "", "pbar_min": "", "pbar_max": "",
+}
+"""Units of the ``history.csv`` columns: Euler angles and their rates (spec 05 §1), absolute
+pressures and ``pbar_* = (p − p0)/(μ γ̇_c)`` (5.126), dimensionless."""
+
 
 @dataclasses.dataclass
 class PressureHistory:
@@ -206,9 +214,12 @@ def _check_against_orbit(res, orb, hist, k_min, p0, notes):
 
 
 def _write(folder, result):
-    """Write the CSV history and the figures into a :class:`ResultsFolder` (rank 0)."""
+    """Write the CSV history and the figures into a :class:`ResultsFolder` (rank 0).
+
+    ``history.csv``: one row per output instant, the columns of :data:`HISTORY_UNITS`.
+    """
     data = result.data
-    folder.write_csv("history.csv", data["history"])
+    folder.write_csv("history.csv", data["history"], HISTORY_UNITS)
     if data["figures"]:
         from fenicsvoid.jeffery import figures
 

@@ -29,6 +29,11 @@ Choices the spec leaves open:
   (exact voxels and axes) through the same tip and void code, so truth and measurement differ
   only by segmentation and fibre detection. Defined for ``roi_size = 0`` only.
 * ``[output] fields = true`` also writes the label volume of every sub-volume (``rve_m<m>/``).
+* **Tables** (``voids.csv``, ``fibres.csv``, ``segments.csv``, ``rve_m<m>.csv``; every header
+  cell ``name [unit]``, :mod:`fenicsvoid.output`): SI, the lengths and volumes already converted
+  with the voxel size (m, m³), and ``faces`` (the void's exposed voxel faces) left a count of
+  voxel faces, ``voxel^2`` (the code's area is faces·h²); the units are :data:`VOID_UNITS`,
+  :data:`FIBRE_UNITS`, :data:`SEGMENT_UNITS`, :data:`RVE_UNITS`.
 * The numpy computation runs on rank 0 and its results are broadcast (DESIGN.md, MPI); the
   arrays for the files stay on rank 0, which writes them.
 """
@@ -80,6 +85,57 @@ UNITS = {
     "maps": "block side in voxels and m, noise relative, map values as the top-level keys",
     "compute": "stage times in s",
 }
+
+_DIRECTION = {"px": "", "py": "", "pz": ""}
+
+VOID_UNITS = {"volume_m3": "m^3", "faces": "voxel^2", "equivalent_diameter_m": "m",
+              "sphericity": "", "sphericity_mc": "", "category": "", "touches_border": ""}
+"""Units of ``voids.csv`` (one row per void): ``faces`` is the number of exposed voxel faces,
+the surface area in voxel faces (area = faces·h², the voxel-face sphericity's Eq. 3.4);
+``category`` the index into :data:`fenicsvoid.microct.features.CATEGORIES`;
+``touches_border`` 0/1."""
+
+FIBRE_UNITS = {"length_m": "m", "diameter_m": "m", "aspect_ratio": "", "volume_m3": "m^3",
+               "has_tip_void": "", "fragments": "", **_DIRECTION}
+"""Units of ``fibres.csv`` (one row per fibre): ``has_tip_void`` 0/1, ``fragments`` a count,
+``px, py, pz`` the unit direction in the physical frame."""
+
+SEGMENT_UNITS = {"length_m": "m", **_DIRECTION}
+"""Units of ``segments.csv`` (one row per skeleton segment)."""
+
+RVE_UNITS = {"i": "", "j": "", "k": "", "fibre": "", "void": "", "aspect_ratio_mean": "",
+             "d_fibre": "", "d_void": "", "d_p": "", "d_phi_rad": "rad"}
+"""Units of ``rve_m<m>.csv`` (one row per sub-volume): block indices, volume fractions, and the
+deviations from the ROI (:func:`fenicsvoid.microct.analysis.deviations`: relative δϑ_f, δϑ_v,
+δp = 1 − |p̂·p̂_ROI| and δφ)."""
+
+
+def write_tables(folder, tables, prefix=""):
+    """Write ``voids.csv``, ``fibres.csv`` and ``segments.csv`` of a characterisation's tables.
+
+    Args:
+        folder: :class:`fenicsvoid.output.ResultsFolder`.
+        tables: the ``tables`` of a :class:`fenicsvoid.microct.analysis.Characterisation`
+            (SI: m, m³).
+        prefix: sub-folder of the files, e.g. ``"roi_I/"`` (it must exist).
+    """
+    v, f, s = tables["voids"], tables["fibres"], tables["segments"]
+    folder.write_csv(f"{prefix}voids.csv", {
+        "volume_m3": v["volume"], "faces": v["faces"],
+        "equivalent_diameter_m": v["equivalent_diameter"], "sphericity": v["sphericity"],
+        "sphericity_mc": v["sphericity_mc"], "category": v["category"],
+        "touches_border": v["touches_border"]}, VOID_UNITS)
+    direction = {"px": f["direction"][:, 0], "py": f["direction"][:, 1],
+                 "pz": f["direction"][:, 2]}
+    folder.write_csv(f"{prefix}fibres.csv", {
+        "length_m": f["length"], "diameter_m": f["diameter"],
+        "aspect_ratio": f["aspect_ratio"], "volume_m3": f["volume"],
+        "has_tip_void": f["has_tip_void"], "fragments": f["fragments"], **direction},
+        FIBRE_UNITS)
+    folder.write_csv(f"{prefix}segments.csv", {
+        "length_m": s["length"], "px": s["direction"][:, 0], "py": s["direction"][:, 1],
+        "pz": s["direction"][:, 2]}, SEGMENT_UNITS)
+
 
 _ROMAN = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
 
@@ -280,23 +336,7 @@ def _write(folder, result):
 
     for name, sl, ch, grey, blocks in result.data["heavy"]:
         handover.write_handover(folder.file(f"roi_{name}"), ch, name=name)
-        v = ch.tables["voids"]
-        folder.write_csv(f"roi_{name}/voids.csv", {
-            "volume_m3": v["volume"], "faces": v["faces"],
-            "equivalent_diameter_m": v["equivalent_diameter"],
-            "sphericity": v["sphericity"], "sphericity_mc": v["sphericity_mc"],
-            "category": v["category"], "touches_border": v["touches_border"]})
-        f = ch.tables["fibres"]
-        folder.write_csv(f"roi_{name}/fibres.csv", {
-            "length_m": f["length"], "diameter_m": f["diameter"],
-            "aspect_ratio": f["aspect_ratio"], "volume_m3": f["volume"],
-            "has_tip_void": f["has_tip_void"], "fragments": f["fragments"],
-            "px": f["direction"][:, 0], "py": f["direction"][:, 1],
-            "pz": f["direction"][:, 2]})
-        s = ch.tables["segments"]
-        folder.write_csv(f"roi_{name}/segments.csv", {
-            "length_m": s["length"], "px": s["direction"][:, 0],
-            "py": s["direction"][:, 1], "pz": s["direction"][:, 2]})
+        write_tables(folder, ch.tables, f"roi_{name}/")
         for mdiv, rows in blocks.items():
             folder.write_csv(f"roi_{name}/rve_m{mdiv}.csv", {
                 "i": [r["block"][0] for r in rows], "j": [r["block"][1] for r in rows],
@@ -305,7 +345,8 @@ def _write(folder, result):
                 "void": [r["volume_fractions"]["void"] for r in rows],
                 "aspect_ratio_mean": [r["fibre_aspect_ratio_mean"] for r in rows],
                 "d_fibre": [r["d_fibre"] for r in rows], "d_void": [r["d_void"] for r in rows],
-                "d_p": [r["d_p"] for r in rows], "d_phi_rad": [r["d_phi"] for r in rows]})
+                "d_p": [r["d_p"] for r in rows], "d_phi_rad": [r["d_phi"] for r in rows]},
+                RVE_UNITS)
             if result.data["fields"]:
                 for r, (_, bsl) in zip(rows, analysis.partition(ch.labels.shape, mdiv),
                                        strict=True):

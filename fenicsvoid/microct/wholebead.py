@@ -287,24 +287,15 @@ def _plain_values(values):
 
 
 def write(folder, data, figures):
-    """The whole-volume tables, the maps (XDMF/HDF5, npz), and their figures."""
-    from fenicsvoid.microct import maps
+    """The whole-volume tables, the maps (XDMF/HDF5, npz), and their figures.
 
-    tab = data["tables"]
-    v, f, s = tab["voids"], tab["fibres"], tab["segments"]
-    folder.write_csv("voids.csv", {
-        "volume_m3": v["volume"], "faces": v["faces"],
-        "equivalent_diameter_m": v["equivalent_diameter"], "sphericity": v["sphericity"],
-        "sphericity_mc": v["sphericity_mc"], "category": v["category"],
-        "touches_border": v["touches_border"]})
-    folder.write_csv("fibres.csv", {
-        "length_m": f["length"], "diameter_m": f["diameter"],
-        "aspect_ratio": f["aspect_ratio"], "volume_m3": f["volume"],
-        "has_tip_void": f["has_tip_void"], "fragments": f["fragments"],
-        "px": f["direction"][:, 0], "py": f["direction"][:, 1], "pz": f["direction"][:, 2]})
-    folder.write_csv("segments.csv", {
-        "length_m": s["length"], "px": s["direction"][:, 0], "py": s["direction"][:, 1],
-        "pz": s["direction"][:, 2]})
+    The tables are those of the in-memory scene, with the same units
+    (:func:`fenicsvoid.microct.scene.write_tables`).
+    """
+    from fenicsvoid.microct import maps
+    from fenicsvoid.microct.scene import write_tables
+
+    write_tables(folder, data["tables"])
     bm = data["maps"]
     if bm is not None:
         maps.write_xdmf(bm, folder.file("maps.xdmf"))

@@ -67,6 +67,20 @@ UNITS = {
     "transient_steady": "", "transient_max_difference": "", "transient_steps": "",
 }
 
+_COMPONENTS = ("a11", "a12", "a13", "a22", "a23", "a33")
+
+HISTORY_UNITS = {"t": "s", **dict.fromkeys(_COMPONENTS, ""), "residual_norm": "1/s"}
+"""Units of the transient's ``history.csv``: time, a_ij(t), ``‖F(a(t))‖₂ = ‖da/dt‖₂``."""
+
+POINT_UNITS = {
+    "point": "", **dict.fromkeys(_COMPONENTS, ""), "lambda1": "", "lambda2": "", "lambda3": "",
+    "angle_in_plane": "rad", "iterations": "", "residual_norm": "1/s", "status_code": "",
+    "growth_rate": "1/s",
+}
+"""Units of ``points.csv``: point index, steady a_ij and eigenvalues, the in-plane angle,
+Newton iterations, ``‖F(a)‖₂``, the index into :data:`fenicsvoid.orientation.newton.STATUSES`
+and the largest real part of the Jacobian's eigenvalues."""
+
 
 def principal_axes(a):
     """Eigenvalues (descending) and principal direction of tensors a (N, 3, 3).
@@ -269,14 +283,17 @@ def history_figure(history, path=None, *, title="", ax=None):
 
 
 def _write(folder, result):
-    """Write the history CSV and figure, and for a field a_steady.npy and points.csv (rank 0)."""
+    """Write the history CSV and figure, and for a field a_steady.npy and points.csv (rank 0).
+
+    Column units: :data:`HISTORY_UNITS` and :data:`POINT_UNITS`.
+    """
     data = result.data
     if data["field"] is not None:
         np.save(folder.file("a_steady.npy"), data["field"])
-        folder.write_csv("points.csv", data["points"])
+        folder.write_csv("points.csv", data["points"], POINT_UNITS)
     if data["history"] is not None:
         cols = {k: v for k, v in data["history"].items() if not k.startswith("_")}
-        folder.write_csv("history.csv", cols)
+        folder.write_csv("history.csv", cols, HISTORY_UNITS)
         if data["figures"]:
             history_figure(data["history"], folder.file("history.png"))
 
