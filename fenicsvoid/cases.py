@@ -436,12 +436,13 @@ def bundled_folder():
 def find_case(argument):
     """The case file a command names: a path, or the name of a bundled case.
 
-    A path that exists is used as it is. Otherwise a bare name (no folder), with or without
-    ``.toml``, names a bundled case (:func:`bundled_cases`). Anything else comes back as a
-    path, for :func:`load_case` to refuse.
+    A file that exists is used as it is. Otherwise a bare name (no folder), with or without
+    ``.toml``, names a bundled case (:func:`bundled_cases`), also when a folder of that name
+    is in the working folder (the results of ``--out NAME``, say). Anything else comes back as
+    a path, for :func:`load_case` to refuse.
     """
     path = Path(argument)
-    if path.exists() or len(path.parts) != 1:
+    if path.is_file() or len(path.parts) != 1:
         return path
     bundled = bundled_folder() / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
     return bundled if bundled.is_file() else path

@@ -110,6 +110,17 @@ def test_check_reports_valid_case(tmp_path, capsys):
     assert "valid jeffery case" in capsys.readouterr().out
 
 
+def test_a_bundled_name_wins_over_a_folder_of_that_name(tmp_path, monkeypatch):
+    """``fenicsvoid run jeffery_shear --out jeffery_shear`` twice: the folder is no case file."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "jeffery_shear").mkdir()
+    assert cases.find_case("jeffery_shear") == cases.bundled_folder() / "jeffery_shear.toml"
+    (tmp_path / "mine.toml").mkdir()  # not bundled: the path comes back, for load_case to refuse
+    assert cases.find_case("mine.toml") == Path("mine.toml")
+    (tmp_path / "jeffery_sua.toml").write_text('scene = "jeffery"\n')  # a file of the name wins
+    assert cases.find_case("jeffery_sua.toml") == Path("jeffery_sua.toml")
+
+
 def test_cases_lists_bundled_files(capsys):
     assert cli.main(["cases"]) == 0
     listed = capsys.readouterr().out
