@@ -12,7 +12,7 @@ path. On a figure the caller made, the functions leave the layout and the figure
 
 import numpy as np
 
-__all__ = ["finish", "new_axes", "new_figure", "save"]
+__all__ = ["centred_norm", "finish", "new_axes", "new_figure", "save"]
 
 
 def new_figure(ax=None, figsize=None, *, projection=None, layout=None):
@@ -100,3 +100,32 @@ def save(fig, path, dpi):
     if path is not None:
         fig.savefig(path, dpi=dpi)
     return fig
+
+
+def centred_norm(values, *, percentiles=(1.0, 99.0)):
+    """A colour norm with zero at the centre of a diverging map, over a robust range.
+
+    Pressures near a singular corner reach values that would squeeze the rest of a field into
+    one colour, and a plain diverging map puts its neutral colour mid-range, not at zero. The
+    range here runs between two percentiles of the values (the colour bar should then be drawn
+    with ``extend="both"``), and the two halves of the map are stretched separately
+    (``TwoSlopeNorm``) so that zero is the neutral colour whatever the signs.
+
+    Args:
+        values: the data (NaN ignored).
+        percentiles: the lower and upper percentile of the colour range.
+
+    Returns:
+        A :class:`matplotlib.colors.Normalize` (TwoSlopeNorm when the range spans zero).
+    """
+    from matplotlib import colors
+
+    v = np.asarray(values, dtype=float)
+    lo, hi = np.nanpercentile(v, percentiles)
+    if not lo < hi:
+        lo, hi = float(np.nanmin(v)), float(np.nanmax(v))
+        if not lo < hi:
+            lo, hi = lo - 1.0, hi + 1.0
+    if lo < 0.0 < hi:
+        return colors.TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi)
+    return colors.Normalize(vmin=lo, vmax=hi)

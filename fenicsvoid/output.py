@@ -515,6 +515,7 @@ def read_npz(path):
         columns = {n: z[n] for n in units}
     return columns, units
 
+
 def summary(case, results, units, *, wall_time, notes=(), stage_times=None):
     """Assemble the ``summary.json`` document.
 

@@ -77,12 +77,42 @@ def render_surface(X, values, path, *, title="", scalar_label="", timeout=120):
     return run_in_child("fenicsvoid.viz", arrays, path, timeout=timeout)
 
 
+def diverging_colormap(values, name="coolwarm", n=256):
+    """A colour map and range in which zero is the neutral colour (white for coolwarm).
+
+    A plain diverging map puts its neutral colour at the middle of the range; for a suction
+    of −15 beside an overpressure of +2 that is −6.5, and zero drowns in the red. Here the two
+    halves are stretched separately (matplotlib's ``TwoSlopeNorm``) and sampled into a
+    ``ListedColormap`` a VTK lookup table can take. A range of one sign gets the matching half.
+
+    Args:
+        values: the data.
+        name: a diverging matplotlib colour map.
+        n: colours sampled.
+
+    Returns:
+        ``(cmap, (vmin, vmax))``.
+    """
+    from matplotlib import colormaps, colors
+
+    v = np.asarray(values, float)
+    lo, hi = float(np.nanmin(v)), float(np.nanmax(v))
+    base = colormaps[name]
+    if lo < 0.0 < hi:
+        norm = colors.TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi)
+        return colors.ListedColormap(base(norm(np.linspace(lo, hi, n)))), (lo, hi)
+    if hi <= 0.0:
+        return colors.ListedColormap(base(np.linspace(0.0, 0.5, n))), (lo, min(hi, 0.0))
+    return colors.ListedColormap(base(np.linspace(0.5, 1.0, n))), (max(lo, 0.0), hi)
+
+
 def _draw(data, path):
     """Two views of the surface: the whole body and a close-up of its +x1 end (a fibre tip)."""
     import pyvista as pv
 
     d = np.load(data)
     X, values = d["X"], d["values"]
+    cmap, clim = diverging_colormap(values)
     grid = pv.StructuredGrid(X[..., 0], X[..., 1], X[..., 2])
     grid.point_data["value"] = values.ravel(order="F")
     x_max = float(X[..., 0].max())
@@ -92,9 +122,13 @@ def _draw(data, path):
             ("close-up of the x1 tip", (1.6 * x_max, -0.35 * x_max, 0.25 * x_max),
              (0.8 * x_max, 0.0, 0.0))]):
         plotter.subplot(0, col)
-        plotter.add_mesh(grid.copy(), scalars="value", cmap="coolwarm", smooth_shading=True,
-                         ambient=0.35, show_scalar_bar=col == 1,
-                         scalar_bar_args={"title": str(d["label"])})
+        plotter.add_mesh(grid.copy(), scalars="value", cmap=cmap, clim=clim,
+                         smooth_shading=True, ambient=0.35, show_scalar_bar=col == 1,
+                         scalar_bar_args={"title": str(d["label"]) + "\n", "vertical": True,
+                                          "position_x": 0.86, "position_y": 0.12,
+                                          "width": 0.07, "height": 0.76, "n_labels": 5,
+                                          "fmt": "%.3g", "title_font_size": 16,
+                                          "label_font_size": 13})
         plotter.camera_position = [position, focus, (0.0, 0.0, 1.0)]
         plotter.add_text(label, font_size=10)
         if col == 0:

@@ -406,3 +406,25 @@ def test_helpers_leave_a_callers_figure_alone():
     own, axes = common.new_axes(None, (2, 2), (4, 4))
     assert len(axes) == 4 and all(a.figure is own for a in axes)
     assert common.save(own, None, 100) is own
+
+
+def test_centred_norms_put_zero_at_the_neutral_colour():
+    """A suction of −15 beside +2 (a fibre tip): zero is the middle of the map, not −6.5."""
+    from fenicsvoid.figures import centred_norm
+    from fenicsvoid.viz import diverging_colormap
+
+    rng = np.random.default_rng(0)
+    values = np.concatenate([rng.uniform(-15.0, 2.0, 10_000), [-1e6, 1e6]])  # two singular
+    norm = centred_norm(values)
+    assert float(norm(0.0)) == 0.5
+    assert norm.vmin == pytest.approx(np.percentile(values, 1)) and norm.vmax < 2.0 + 1e-9
+    assert float(norm(norm.vmin)) == 0.0 and float(norm(norm.vmax)) == 1.0
+    positive = centred_norm(np.linspace(1.0, 3.0, 101))  # one sign: a plain linear range
+    assert positive.vmin > 0 and float(positive(positive.vmax)) == 1.0
+    # the 3D renderer's map: the colour of 0 is coolwarm's centre (white-grey)
+    cmap, (lo, hi) = diverging_colormap(np.array([-15.5, 0.3, 1.71]))
+    assert (lo, hi) == (-15.5, 1.71)
+    zero = cmap((0.0 - lo) / (hi - lo))
+    from matplotlib import colormaps
+
+    assert np.allclose(zero, colormaps["coolwarm"](0.5), atol=0.02)

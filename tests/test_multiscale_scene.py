@@ -76,8 +76,22 @@ def test_summary_contract_and_files(run):
         on_disk = json.loads((out / "summary.json").read_text())
         assert on_disk["global_min_streamline"] == doc["global_min_streamline"]
         for name in ("report.md", "streamlines.csv", "streamlines.npz", "streamlines.png",
-                     "pressure_bounds.png", "risk_map.png"):
+                     "pressure_bounds.png", "risk_map.png", "streamlines.vtu"):
             assert (out / name).stat().st_size > 0, name
+        # the ParaView polylines: every sample a point, segments only within a streamline
+        import meshio
+
+        from fenicsvoid import output
+
+        full = output.read_npz(out / "streamlines.npz")[0]
+        vtu = meshio.read(out / "streamlines.vtu")
+        assert np.array_equal(vtu.points[:, :2], np.column_stack([full["x"], full["y"]]))
+        seg = vtu.cells_dict["line"]
+        ids = vtu.point_data["id"]
+        assert np.all(seg[:, 1] == seg[:, 0] + 1) and np.all(ids[seg[:, 0]] == ids[seg[:, 1]])
+        n_lines = len(np.unique(full["id"]))
+        assert len(seg) == len(full["id"]) - n_lines
+        assert np.array_equal(vtu.point_data["p"], full["p"])
 
 
 def test_the_dissertations_qualitative_findings(run):

@@ -70,24 +70,25 @@ def streamlines_figure(lines, *, ax=None, corners=None):
         The Figure.
     """
     from matplotlib.collections import LineCollection
-    from matplotlib.colors import Normalize
+
+    from fenicsvoid.figures import centred_norm
 
     fig, ax = new_figure(ax, (7, 6))
     lines = list(lines)
     if not lines:
         raise ValueError("lines: expected at least one streamline, found none")
     p = np.concatenate([ln.p for ln in lines]) * 1e-6
-    norm = Normalize(vmin=float(p.min()), vmax=float(p.max()))
+    norm = centred_norm(p)  # 0 white, 1–99 % of the samples: the lips are singular
     for ln in lines:
         xy = ln.x * 1e3
         seg = np.stack([xy[:-1], xy[1:]], axis=1)
-        lc = LineCollection(seg, cmap="viridis", norm=norm, lw=1.0)
+        lc = LineCollection(seg, cmap="RdBu_r", norm=norm, lw=1.0)
         lc.set_array(0.5 * (ln.p[:-1] + ln.p[1:]) * 1e-6)
         ax.add_collection(lc)
     ax.autoscale()
     _corners(ax, corners)
-    fig.colorbar(lc, ax=ax, label=r"$p_\psi$ (MPa, gauge)")
-    ax.plot([], [], color="C2", lw=1, label=f"{len(lines)} streamlines (colour: $p_\\psi$)")
+    fig.colorbar(lc, ax=ax, label=r"$p_\psi$ (MPa, gauge)", extend="both")
+    ax.plot([], [], color="0.4", lw=1, label=f"{len(lines)} streamlines (colour: $p_\\psi$)")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")

@@ -500,6 +500,8 @@ def _write(folder, result):
     every k-th sample of each streamline and its last one, with k the smallest stride that
     keeps it within :data:`CSV_ROWS` rows (:func:`csv_stride`; the summary's notes give k):
     enough to plot, small enough to open. ``bounds_<paper>.csv``: :data:`BOUNDS_UNITS`.
+    ``streamlines.vtu`` holds the same samples as polylines for ParaView
+    (:func:`write_streamlines_vtu`).
     """
     f = result.data["figure"]
     cols = {k: [] for k in STREAMLINE_UNITS}
@@ -517,6 +519,8 @@ def _write(folder, result):
                      STREAMLINE_UNITS)
     folder.write_csv("streamlines.csv", {k: np.concatenate(v) for k, v in keep.items()},
                      STREAMLINE_UNITS)
+    write_streamlines_vtu(folder.file("streamlines.vtu"),
+                          {k: np.concatenate(v) for k, v in cols.items()})
     for paper, label in f["feature"].items():
         hist = f["fea"].get(label) or next((h for h in f["jeffery"] if h.label == label),
                                            None)
@@ -535,6 +539,30 @@ def _write(folder, result):
 
     figures.write_figures(folder, result)
     _report(folder, result)
+
+def write_streamlines_vtu(path, columns):
+    """Streamlines as polylines for ParaView: a VTK unstructured grid of line segments.
+
+    Points at (x, y, 0) m; one segment between consecutive samples of the same streamline
+    (``id``), none across streamlines; every column of :data:`STREAMLINE_UNITS` as point data
+    (SI, the units of the table), ``id`` included so that ParaView can colour or threshold by
+    streamline.
+
+    Args:
+        path: the ``.vtu`` file.
+        columns: the full streamline table (column → array, in streamline order).
+    """
+    import meshio
+
+    ids = np.asarray(columns["id"])
+    n = ids.size
+    points = np.column_stack([columns["x"], columns["y"], np.zeros(n)])
+    k = np.flatnonzero(ids[1:] == ids[:-1])
+    segments = np.column_stack([k, k + 1]).astype(np.int64)
+    data = {name: np.asarray(columns[name], dtype=float) for name in STREAMLINE_UNITS}
+    meshio.write(str(path), meshio.Mesh(points, [("line", segments)], point_data=data),
+                 file_format="vtu")
+
 
 def _corner_lines(result):
     r = result.results

@@ -3,7 +3,8 @@
 
 * ``velocity.png``: ``|u|`` with streamlines (matplotlib ``streamplot`` on a sampled grid);
 * ``shear_rate.png``: γ̇ (log colour scale: the lips are singular, spec 07 §1.7);
-* ``pressure.png``: p;
+* ``pressure.png``: p, on a diverging map with 0 white over the 1–99 % range of the vertex
+  values (the lips are singular: beyond it the colour bar's ends);
 * ``velocity_profiles.png``: the axial velocity across nozzle sections, with the developed
   Newtonian and power-law (n = 0.45) profiles at the same mean (spec 07 Fig. 7.1b; the
   computed curve is the case's rheology). The computed Newtonian-vs-shear-thinning comparison
@@ -16,7 +17,7 @@ returns its Figure(s) and writes PNG files when given a folder or path.
 
 import numpy as np
 
-from fenicsvoid.figures import finish, new_axes, new_figure, save
+from fenicsvoid.figures import centred_norm, finish, new_axes, new_figure, save
 
 DPI = 130
 """Resolution of the written PNG files."""
@@ -56,15 +57,20 @@ def field_figures(data, folder=None, *, axes=None):
               nz["gap"] + nz["capillary_length"])
     items = [(speed, "|u| (mm/s)", None),
              (np.maximum(data["rate"], 1e-3), r"$\dot\gamma$ (1/s)", "log"),
-             (data["p"] * 1e-6, "p (MPa)", None)]
+             (data["p"] * 1e-6, "p (MPa)", "centred")]
     given = [None] * len(items) if axes is None else new_axes(axes, (len(items),))[1]
     figs = []
     for name, (values, label, scale), ax in zip(FIELD_FILES, items, given, strict=True):
         fig, ax = new_figure(ax, (11, 4.2))
-        norm = colors.LogNorm(vmin=max(values.min(), 1e-2), vmax=values.max()) \
-            if scale == "log" else None
-        cs = ax.tripcolor(tri, values, shading="gouraud", cmap="viridis", norm=norm)
-        fig.colorbar(cs, ax=ax, label=label)
+        cmap, extend = "viridis", "neither"
+        if scale == "log":
+            norm = colors.LogNorm(vmin=max(values.min(), 1e-2), vmax=values.max())
+        elif scale == "centred":  # the lips are singular: 1–99 % of the vertices, 0 white
+            norm, cmap, extend = centred_norm(values), "RdBu_r", "both"
+        else:
+            norm = None
+        cs = ax.tripcolor(tri, values, shading="gouraud", cmap=cmap, norm=norm)
+        fig.colorbar(cs, ax=ax, label=label, extend=extend)
         if name == "velocity.png":
             gu_m = np.ma.masked_invalid(gu)
             gv_m = np.ma.masked_invalid(gv)
