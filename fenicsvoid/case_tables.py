@@ -51,14 +51,27 @@ TRACE_TOLERANCE = 1e-10
 
 @dataclasses.dataclass(frozen=True)
 class FlowTable:
-    """``[flow]``: a homogeneous flow, by type (spec 05 §1) or a custom L_ij = ∂v_i/∂x_j."""
+    """``[flow]``: a homogeneous flow, by type (spec 05 §1) or a custom L_ij = ∂v_i/∂x_j.
+
+    ``frame`` (:data:`fenicsvoid.kinematics.FRAMES`): the frame of the custom ``L``, of
+    ``[particle] direction`` and of the directions and tensors a run reports:
+    ``"dissertation"`` (default; shear ``v3 = γ̇ X2``) or ``"field"`` (``v1 = γ̇ x2``, as in
+    fiberoripy). Euler angles (``[particle] orientation`` and the histories) are always those
+    of spec 05 §1 in the dissertation frame.
+    """
 
     type: str = "SS"
     shear_rate: float = field(1.0, unit="1/s")
     shear_to_extension: float = field(1.0, unit="-")
     L: tuple | None = field(None, kind="mat3", unit="1/s")
+    frame: str = field("dissertation", kind=str)
 
     def __post_init__(self):
+        if self.frame not in kinematics.FRAMES:
+            close = difflib.get_close_matches(self.frame, kinematics.FRAMES, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise Invalid("frame", f"one of {', '.join(kinematics.FRAMES)}",
+                          f"'{self.frame}'{hint}")
         kinds = (*kinematics.FLOW_TYPES, "custom")
         if self.type not in kinds:
             close = difflib.get_close_matches(self.type, kinds, n=1)
@@ -84,9 +97,13 @@ class FlowTable:
 
     @property
     def velocity_gradient(self):
-        """The full L (3, 3), 1/s; not trace-free for TA/STA."""
+        """The full L (3, 3), 1/s, in the dissertation frame the scenes compute in.
+
+        Not trace-free for TA/STA. A custom ``L`` is given in ``frame`` and rotated from it
+        (:func:`fenicsvoid.kinematics.from_frame`); a named type is the same flow in either.
+        """
         if self.type == "custom":
-            return np.array(self.L)
+            return kinematics.from_frame(np.array(self.L), self.frame)
         return kinematics.velocity_gradient(self.type, self.shear_rate, self.shear_to_extension)
 
     @property
@@ -126,11 +143,22 @@ class ParticleTable:
 
     @property
     def angles(self):
-        """Initial Euler angles (φ, θ, ψ), rad (spec 05 §1)."""
+        """Initial Euler angles (φ, θ, ψ), rad, ``direction`` in the dissertation frame.
+
+        A case in another frame uses :meth:`angles_in` with its ``[flow] frame``.
+        """
+        return self.angles_in("dissertation")
+
+    def angles_in(self, frame):
+        """Initial Euler angles (φ, θ, ψ), rad, with ``direction`` given in ``frame``.
+
+        ``orientation`` (Euler angles) is always in the dissertation frame (spec 05 §1).
+        """
         if self.orientation is not None:
             return self.orientation
         if self.direction is not None:
-            phi, theta = kinematics.angles_from_direction(np.array(self.direction))
+            p = kinematics.from_frame(np.array(self.direction), frame, order=1)
+            phi, theta = kinematics.angles_from_direction(p)
             return (float(phi), float(theta), 0.0)
         return (0.0, -math.pi / 2, 0.0)
 

@@ -36,12 +36,14 @@ _PRESSURE = ("pressures are absolute: p0 + the Stokes pressure, p0 = [fluid] "
              "μ the (reference) viscosity")
 
 
-def _particle(dim):
+def _particle(dim, frame):
     planar = ("2D: the ellipse moves in the (X2, X3) plane; φ is measured from the gradient "
               "axis X2 towards the flow axis X3")
     return {
-        "frame": "dissertation",
-        "flow": _FLOW,
+        "frame": frame,
+        "flow": (_FIELD + ": the custom L, [particle] direction and the reported directions "
+                 "(principal_direction, stable_direction, p_opt_direction); computed in "
+                 "the dissertation frame, " + _FLOW) if frame == "field" else _FLOW,
         "angles": _EULER if dim == 3 else planar,
         "surface_points": "x_min, x_p_surface_min, p_opt_location: in the particle's own "
                           "frame (local x1 along its axis), m",
@@ -101,7 +103,7 @@ def of_case(case):
     scene = case.scene
     if scene in ("jeffery", "fibre"):
         dim = 2 if getattr(case.particle, "shape", "spheroid") == "ellipse" else 3
-        return _particle(dim)
+        return _particle(dim, case.flow.frame)
     if scene == "orientation":
         return _orientation(case)
     if scene == "rve":

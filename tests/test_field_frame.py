@@ -177,3 +177,48 @@ def test_a_planar_initial_tensor_lies_in_the_flow_gradient_plane_of_its_frame():
     doc["flow"]["frame"] = "lab"
     with pytest.raises(cases.CaseError, match="frame"):
         cases.parse_case(doc, BASE)
+
+
+# --- jeffery and fibre with [flow] frame -----------------------------------------------------
+
+JEFFERY = cases.bundled_folder() / "jeffery_shear.toml"
+
+
+def _jeffery(flow, particle):
+    doc = cases.read_document(JEFFERY)
+    doc["flow"] = {**doc["flow"], **flow}
+    doc["particle"] = {k: v for k, v in doc.get("particle", {}).items()
+                       if k not in ("orientation", "direction")} | particle
+    doc.setdefault("output", {})["figures"] = False
+    from fenicsvoid.jeffery import scene as jeffery_scene
+
+    return jeffery_scene.run(cases.parse_case(doc, JEFFERY), COMM).results
+
+
+def test_a_jeffery_orbit_in_the_field_frame_is_the_same_orbit():
+    """fiberoripy's shear pasted with frame = "field" and a start along its gradient axis x2
+    is the bundled shear from X2: the same period and tip pressures; directions rotated."""
+    field = _jeffery({"type": "custom", "L": SHEAR.tolist(), "frame": "field"},
+                     {"direction": [0.3, 1.0, 0.2]})
+    # the same start in the dissertation frame: X = Rᵀ x
+    p = kinematics.from_frame(np.array([0.3, 1.0, 0.2]), "field", order=1)
+    diss = _jeffery({"type": "SS", "shear_rate": 1.0}, {"direction": p.tolist()})
+    for key in ("period", "half_period", "p_tip_min", "p_tip_max", "p_surface_min"):
+        assert field[key] == pytest.approx(diss[key], rel=1e-12, abs=1e-12), key
+    R = kinematics.FIELD_ROTATION
+    assert np.allclose(field["principal_direction"], R @ np.array(diss["principal_direction"]),
+                       rtol=0, atol=1e-15)
+    assert field["frame"] == "field" and diss["frame"] == "dissertation"
+    # the stretching direction of v1 = γ̇ x2 is (1, 1, 0)/√2 in the field frame
+    assert np.allclose(np.abs(field["principal_direction"]), [2 ** -0.5, 2 ** -0.5, 0.0],
+                       atol=1e-12)
+
+
+def test_a_planar_particle_lies_in_the_flow_gradient_plane_of_its_frame():
+    doc = cases.read_document(JEFFERY)
+    doc["flow"]["frame"] = "field"
+    doc["particle"] = {"shape": "ellipse", "aspect_ratio": 6.0, "direction": [1.0, 0.0, 0.0]}
+    cases.parse_case(doc, JEFFERY)  # along the field's flow axis x1: in the plane
+    doc["particle"]["direction"] = [0.0, 0.0, 1.0]  # the field's vorticity axis
+    with pytest.raises(cases.CaseError, match=r"\(x1, x2\) flow plane"):
+        cases.parse_case(doc, JEFFERY)

@@ -211,7 +211,7 @@ def _horizon(case, dim, L_dev):
     """
     from fenicsvoid.jeffery.case import probe_orbit
 
-    r_e, angles = case.particle.aspect_ratio, tuple(case.particle.angles)
+    r_e, angles = case.particle.aspect_ratio, tuple(case.particle.angles_in(case.flow.frame))
     rate = float(kinematics.scalar_rate(case.flow.velocity_gradient))
     if dim == 3:
         ref = probe_orbit(case, L_dev, angles, planar=False)

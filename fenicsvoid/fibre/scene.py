@@ -138,8 +138,9 @@ def setup(case):
     rate = float(kinematics.scalar_rate(L_full))
     law = case.fluid.law(rate)
     scaled = stokes.ScaledLaw(law, rate)
+    angles = tuple(case.particle.angles_in(case.flow.frame))
     return Setup(dim, case.particle.aspect_ratio, case.particle.semi_minor, L, rate, scaled,
-                 scaled.reference, case.fluid.reference_pressure, tuple(case.particle.angles))
+                 scaled.reference, case.fluid.reference_pressure, angles)
 
 
 def build(case, comm):

@@ -193,7 +193,7 @@ def plan(case):
         CaseError: an argument the orbit refuses (its key named).
     """
     flow, particle, tm, opts = case.flow, case.particle, case.time, case.jeffery
-    orb = probe_orbit(case, flow.velocity_gradient, particle.angles,
+    orb = probe_orbit(case, flow.velocity_gradient, particle.angles_in(flow.frame),
                       planar=particle.shape == "ellipse", method=opts.method,
                       automatic=tm.t_end == 0)
     t_end = tm.t_end or float(orb.t[-1])
@@ -238,11 +238,13 @@ def check(case):
         raise CaseError(case.path, "[fluid] model", "'newtonian' (Jeffery's solution is "
                         "Newtonian; shear-thinning needs scene = 'fibre')", f"'{case.fluid.model}'")
     if case.particle.shape == "ellipse":
-        theta = case.particle.angles[1]
+        theta = case.particle.angles_in(case.flow.frame)[1]
         if abs(math.cos(theta)) > 1e-12:
             key = "direction" if case.particle.direction is not None else "orientation"
-            raise CaseError(case.path, f"[particle] {key}", "an axis in the (X2, X3) flow plane "
-                            "for the 2D ellipse (theta = ±pi/2, i.e. p1 = 0)",
+            plane = ("(x1, x2) flow plane for the 2D ellipse (p3 = 0 in the field frame)"
+                     if case.flow.frame == "field" and key == "direction" else
+                     "(X2, X3) flow plane for the 2D ellipse (theta = ±pi/2, i.e. p1 = 0)")
+            raise CaseError(case.path, f"[particle] {key}", f"an axis in the {plane}",
                             f"theta = {theta:.6g} rad")
         if not np.any(kinematics.in_plane_gradient(case.flow.velocity_gradient)):
             raise CaseError(case.path, "[flow] type", "a flow with shear or strain in the "

@@ -13,6 +13,13 @@ Choices the spec leaves open:
   ``[fluid] reference_pressure`` (the far-field pressure, default 0); the normalised values
   ``pbar_* = (p − p0)/(μ γ̇_c)`` (5.126) sit beside them.
 * ``p_tip_*`` is the pressure at the particle tips X = ±a e1 (equal by fore–aft symmetry).
+* **Frame.** The orbit is computed in the dissertation frame (spec 05 §1). With ``[flow] frame
+  = "field"`` (``v1 = γ̇ x2``) the custom L and ``[particle] direction`` are read in the field
+  frame and ``principal_direction``, ``stable_direction`` and ``p_opt_direction`` reported in
+  it (``frame`` in the summary). Euler angles (``[particle] orientation``, the history,
+  ``p_opt_orientation``) are those of spec 05 §1 in the dissertation frame; the in-plane
+  angles are measured in the flow–gradient plane as before, and surface points in the
+  particle's own frame.
 * The optimum is global over orientations in 3D (``p_opt_*``); the dissertation constrained
   θ = −π/2 (in-plane), which coincides for the eight flow types of spec 05 §1 and a prolate
   spheroid. It is found by the exact reduction of
@@ -54,7 +61,7 @@ UNITS = {
     "t_p_surface_min": "s", "x_p_surface_min": "m",
     "pbar_tip_min": "", "pbar_tip_max": "", "pbar_surface_min": "", "pbar_surface_max": "",
     "p_opt_min": "Pa", "pbar_opt_min": "", "p_opt_orientation": "rad", "p_opt_location": "m",
-    "p_opt_direction": "", "p_opt_analytic": "Pa", "p_opt_iterations": "",
+    "p_opt_direction": "", "p_opt_analytic": "Pa", "p_opt_iterations": "", "frame": "",
     "steps": "", "method": "", "principal_rates": "1/s", "principal_direction": "",
     "principal_angle": "rad",
 }
@@ -127,8 +134,9 @@ def _compute(case):
     r_e, b, mu, p0 = particle.aspect_ratio, particle.semi_minor, fluid.viscosity, \
         fluid.reference_pressure
     steps = {"n_steps": tm.n_steps} if tm.n_steps else {"dt": tm.dt} if tm.dt else {}
-    orb = orbits.orbit(L, r_e, particle.angles, tm.t_end or None, method=opts.method,
-                       planar=planar, stall_tolerance=tm.stall_tolerance, **steps)
+    orb = orbits.orbit(L, r_e, particle.angles_in(flow.frame), tm.t_end or None,
+                       method=opts.method, planar=planar, stall_tolerance=tm.stall_tolerance,
+                       **steps)
     axes = np.array([r_e * b, b] if planar else [r_e * b, b, b])
     hist = orbit_pressure(orb, axes, viscosity=mu, integral_upper=opts.integral_upper)
     # normalising rate: the full Γ (TA/STA), in-plane for the ellipse
@@ -159,6 +167,11 @@ def _compute(case):
         res.update(_optimum(L, axes, b, mu, p0, planar, opts.integral_upper, notes))
         _check_against_orbit(res, orb, hist, k_min, p0, notes)
         res["pbar_opt_min"] = (res["p_opt_min"] - p0) / scale
+    # directions in the case's frame (Euler angles and the in-plane angle stay as defined)
+    for key in ("stable_direction", "principal_direction", "p_opt_direction"):
+        if res.get(key) is not None:
+            res[key] = kinematics.to_frame(np.asarray(res[key], float), flow.frame, order=1)
+    res["frame"] = flow.frame
     history = {
         "t": orb.t, "phi": orb.angles[:, 0], "theta": orb.angles[:, 1], "psi": orb.angles[:, 2],
         "phi_rate": orb.angle_rates[:, 0], "theta_rate": orb.angle_rates[:, 1],

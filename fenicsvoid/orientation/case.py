@@ -61,14 +61,8 @@ class OrientationFlowTable(FlowTable):
 
     type: str | None = field(None, kind=str)
     L_file: str | None = field(None, kind=str)
-    frame: str = field("dissertation", kind=str)
 
     def __post_init__(self):
-        if self.frame not in kinematics.FRAMES:
-            close = difflib.get_close_matches(self.frame, kinematics.FRAMES, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            raise Invalid("frame", f"one of {', '.join(kinematics.FRAMES)}",
-                          f"'{self.frame}'{hint}")
         if self.L_file is not None:
             if self.type not in (None, "file"):
                 raise Invalid("L_file", "either type or L_file, not both",

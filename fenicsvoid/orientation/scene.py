@@ -126,9 +126,8 @@ def _gradients(case):
             notes.append(f"L_file gradients are not trace-free (largest |tr L|/max|L_ij| = "
                          f"{rel:.3g}): their deviatoric part is used (spec 06 §9 A2)")
         return kinematics.deviatoric(kinematics.from_frame(L, flow.frame)), notes
-    if flow.type == "custom":
-        L = kinematics.from_frame(flow.velocity_gradient, flow.frame)
-        return kinematics.deviatoric(L), notes
+    if flow.type == "custom":  # rotated from [flow] frame by the table
+        return kinematics.deviatoric(flow.velocity_gradient), notes
     # exact for the named types: TA is 0 (deviatoric(L) leaves ~ε̇·1e-17 for some γ̇/ε̇)
     return kinematics.velocity_gradient(flow.type, flow.shear_rate, flow.shear_to_extension,
                                         deviatoric=True), notes
