@@ -281,6 +281,7 @@ def run_case(case, out, comm, *, force=False, banner=None, quiet=False, settings
             with output.ResultsFolder(out, scratch=path, scene=case.scene,
                                       case_file=case.path, force=force) as folder:
                 result.write(folder)
+                output.write_paraview_index(folder)
                 folder.write_json("summary.json", doc)
 
         def failed(exc):

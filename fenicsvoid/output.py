@@ -516,6 +516,53 @@ def read_npz(path):
     return columns, units
 
 
+PARAVIEW_SUFFIXES = (".xdmf", ".vtu", ".vtp", ".vti", ".pvd", ".pvtu")
+"""Files of a results folder that ParaView opens (the index lists them)."""
+
+PARAVIEW_INDEX = "open_in_paraview.py"
+"""The run's ParaView index: ``paraview --script=open_in_paraview.py`` (or ``pvpython``)."""
+
+
+def write_paraview_index(folder):
+    """Write :data:`PARAVIEW_INDEX` into a staged results folder if it holds ParaView files.
+
+    The script opens every file of :data:`PARAVIEW_SUFFIXES` in the folder (sub-folders
+    included, sorted) with ParaView's own reader choice (``OpenDataFile``), named by its path,
+    shows it and resets the camera. Paths are relative to the script, so the folder can be
+    moved or copied.
+
+    Args:
+        folder: a :class:`ResultsFolder` (inside its ``with``).
+
+    Returns:
+        The relative paths listed (empty: no script written).
+    """
+    root = Path(folder.path)
+    files = sorted(str(p.relative_to(root)) for p in root.rglob("*")
+                   if p.is_file() and p.suffix in PARAVIEW_SUFFIXES)
+    if not files:
+        return []
+    listing = "".join(f"    {f!r},\n" for f in files)
+    folder.file(PARAVIEW_INDEX).write_text(
+        '"""Open this run\'s fields in ParaView: paraview --script=open_in_paraview.py"""\n\n'
+        "import os\n\n"
+        "from paraview.simple import (GetActiveViewOrCreate, OpenDataFile, RenameSource,\n"
+        "                             Render, ResetCamera, Show)\n\n"
+        "try:  # pvpython sets __file__; paraview --script may not: run it from this folder\n"
+        "    HERE = os.path.dirname(os.path.abspath(__file__))\n"
+        "except NameError:\n"
+        "    HERE = os.getcwd()\n"
+        f"FILES = [\n{listing}]\n\n"
+        "view = GetActiveViewOrCreate(\"RenderView\")\n"
+        "for name in FILES:\n"
+        "    source = OpenDataFile(os.path.join(HERE, name))\n"
+        "    RenameSource(name, source)\n"
+        "    Show(source, view)\n"
+        "ResetCamera(view)\n"
+        "Render(view)\n", encoding="utf-8")
+    return files
+
+
 def summary(case, results, units, *, wall_time, notes=(), stage_times=None):
     """Assemble the ``summary.json`` document.
 

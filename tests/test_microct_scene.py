@@ -75,6 +75,44 @@ def test_scene_end_to_end(tmp_path):
         assert (out / png).stat().st_size > 10_000, png
 
 
+def test_the_roi_voxels_for_paraview(tmp_path):
+    """[output] fields: roi_I/volume.xdmf holds the labels, categories and void ids in the
+    physical frame; each void's voxels are its volume in voids.csv, and the categories are
+    those of the labels (fibre where 1, a void category where 2)."""
+    import h5py
+
+    from fenicsvoid import output
+    from fenicsvoid.microct import io
+
+    case = cases.parse_case({"scene": "microct", "title": "small bead",
+                             "synthetic": {"size": 48, "seed": 5},
+                             "output": {"fields": True, "figures": False}}, "bead.toml")
+    out = _shared_tmp(tmp_path) / "bead"
+    cli.run_case(case, out, MPI.COMM_WORLD)
+    if MPI.COMM_WORLD.rank != 0:
+        return
+    roi = out / "roi_I"
+    text = (roi / "volume.xdmf").read_text()
+    assert 'TopologyType="3DCoRectMesh" Dimensions="49 49 49"' in text
+    with h5py.File(roi / "volume.h5", "r") as f:
+        labels, category, void_id = (f[k][...] for k in ("labels", "category", "void_id"))
+        assert f.attrs["spacing"] == pytest.approx(case.synthetic.voxel_size)
+    # stored [iz, iy, ix]: the transpose of the hand-over's x, y, z labels
+    assert np.array_equal(labels.transpose(2, 1, 0), np.load(roi / "labels.npy"))
+    assert np.array_equal(category == 1, labels == 1)
+    assert np.array_equal(np.isin(category, (2, 3, 4)), void_id > 0)
+    assert np.all(labels[void_id > 0] == 2)
+    voids, units = output.read_csv(roi / "voids.csv")
+    assert units["volume_m3"] == "m^3"
+    counts = np.bincount(void_id.ravel(), minlength=len(voids["volume_m3"]) + 1)[1:]
+    h = case.synthetic.voxel_size
+    assert np.allclose(counts * h ** 3, voids["volume_m3"], rtol=1e-12, atol=0)
+    with pytest.raises(ValueError, match="one shape"):
+        io.write_volume_xdmf({"a": np.zeros((2, 2, 2), np.uint8),
+                              "b": np.zeros((2, 2, 3), np.uint8)}, tmp_path / "x.xdmf",
+                             spacing=1e-6)
+
+
 def test_scene_reads_a_label_file_and_reports_a_bad_raw_file(tmp_path):
     tmp = _shared_tmp(tmp_path)
     lab, _, _ = synthetic.fibre_volume((40, 40, 60), [[20, 20, 30]], [[0, 0, 1]], [40.0])

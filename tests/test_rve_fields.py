@@ -112,3 +112,24 @@ def test_the_stress_field_is_the_laminates_exact_solution(run):
     assert np.allclose(u[lo][key(x[lo])], u[hi][key(x[hi])], rtol=0, atol=1e-12 * VOXEL)
     # and it is along x3 only, as the exact solution's
     assert np.abs(u[:, :2]).max() <= 1e-9 * np.abs(u[:, 2]).max()
+
+
+def test_the_run_has_a_paraview_index_that_opens_its_fields(run, monkeypatch):
+    """open_in_paraview.py lists every ParaView file of the folder; run against a stand-in
+    for paraview.simple, it opens each one from the script's own folder."""
+    import runpy
+    import sys
+    import types
+
+    _, _, out = run
+    if COMM.rank != 0:
+        return
+    opened = []
+    simple = types.ModuleType("paraview.simple")
+    simple.OpenDataFile = lambda path: opened.append(path) or path
+    for name in ("GetActiveViewOrCreate", "RenameSource", "Render", "ResetCamera", "Show"):
+        setattr(simple, name, lambda *a, **k: None)
+    monkeypatch.setitem(sys.modules, "paraview", types.ModuleType("paraview"))
+    monkeypatch.setitem(sys.modules, "paraview.simple", simple)
+    runpy.run_path(str(out / "open_in_paraview.py"))
+    assert opened == [str(out / "fields.xdmf")]

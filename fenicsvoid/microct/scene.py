@@ -28,7 +28,11 @@ Choices the spec leaves open:
 * **Synthetic truth.** The ground truth characterises the true labels with the placed fibres
   (exact voxels and axes) through the same tip and void code, so truth and measurement differ
   only by segmentation and fibre detection. Defined for ``roi_size = 0`` only.
-* ``[output] fields = true`` also writes the label volume of every sub-volume (``rve_m<m>/``).
+* ``[output] fields = true`` also writes the label volume of every sub-volume (``rve_m<m>/``)
+  and, for ParaView, every ROI's voxels as ``roi_<name>/volume.xdmf`` (+ ``.h5``; physical
+  frame, m): ``labels`` (0 matrix, 1 fibre, 2 void), ``category`` (0 matrix, 1 fibre, 2 tip
+  void, 3 fibre-not-tip void, 4 matrix void) and ``void_id`` (the void's row in
+  ``voids.csv`` + 1; 0 outside voids).
 * **Tables** (``voids.csv``, ``fibres.csv``, ``segments.csv``, ``rve_m<m>.csv``; every header
   cell ``name [unit]``, :mod:`fenicsvoid.output`): SI, the lengths and volumes already converted
   with the voxel size (m, m³), and ``faces`` (the void's exposed voxel faces) left a count of
@@ -337,6 +341,12 @@ def _write(folder, result):
     for name, sl, ch, grey, blocks in result.data["heavy"]:
         handover.write_handover(folder.file(f"roi_{name}"), ch, name=name)
         write_tables(folder, ch.tables, f"roi_{name}/")
+        if result.data["fields"]:  # the ROI's voxels for ParaView (physical frame, m)
+            io.write_volume_xdmf({"labels": ch.labels.astype(np.uint8),
+                                  "category": ch.category_volume(),
+                                  "void_id": ch.voids.void_label.astype(np.int32)},
+                                 folder.file(f"roi_{name}/volume.xdmf"), spacing=ch.spacing,
+                                 axes=ch.axes)
         for mdiv, rows in blocks.items():
             folder.write_csv(f"roi_{name}/rve_m{mdiv}.csv", {
                 "i": [r["block"][0] for r in rows], "j": [r["block"][1] for r in rows],
