@@ -14,7 +14,8 @@ any of them runs. The ranks of ``mpirun`` are split into sub-communicators, one 
 long as there are ranks (``min(ranks, members)`` groups; a group runs its members one after
 the other). The results folder holds one results folder per member (``000_C_I=0.001_...``),
 the table ``ensemble.csv`` (a row per member: the keys set, its status, wall time, and the
-scene's headline results, :data:`fenicsvoid.console.HEADLINES`, with units in the header) and
+scene's headline results, :data:`fenicsvoid.console.HEADLINES`, each numeric column's header
+``name [unit]`` as in every CSV of a run; the member, key and status columns are text) and
 ``ensemble.json`` (the same with the settings and every member's folder). A member that fails
 (a solver failure) is a row with its reason; the others still run, and the command then exits
 with status 3.
@@ -193,7 +194,8 @@ def _flat(doc, keys):
 
 
 def _header(name, unit):
-    return f"{name} [{unit}]" if unit and unit != "-" else name
+    """``name [unit]`` as in every CSV of a run (``[-]`` dimensionless; fenicsvoid.output)."""
+    return f"{name} [{unit if unit and unit != '-' else '-'}]"
 
 
 def write_table(path, rows, varied):

@@ -142,10 +142,10 @@ def test_an_ensemble_runs_every_member_on_subcommunicators(work, capsys):
                                                    "C_I": value, "aspect_ratio": 6}}, CASE)
         expect = orientation_scene.run(single, COMM).results
         assert member["eigenvalues"] == pytest.approx(expect["eigenvalues"], rel=0, abs=0)
-        assert float(row["eigenvalues_1"]) == pytest.approx(expect["eigenvalues"][0],
+        assert float(row["eigenvalues_1 [-]"]) == pytest.approx(expect["eigenvalues"][0],
                                                             rel=1e-11)
     # physics across the members: stronger interaction, less alignment (Folgar–Tucker)
-    lam1 = [float(r["eigenvalues_1"]) for r in table]
+    lam1 = [float(r["eigenvalues_1 [-]"]) for r in table]
     assert lam1[0] > lam1[1] > lam1[2]
     # nothing beside the results; a second run replaces the ensemble folder it wrote
     if COMM.rank == 0:
