@@ -428,3 +428,17 @@ def test_centred_norms_put_zero_at_the_neutral_colour():
     from matplotlib import colormaps
 
     assert np.allclose(zero, colormaps["coolwarm"](0.5), atol=0.02)
+
+
+def test_the_stress_slice_names_its_load_and_its_outlines():
+    """The label carries the case's strain (it said ε = 0.25 whatever the case), and each
+    inclusion phase has one outline with its name in the legend (not two lines per border)."""
+    phases = np.zeros((8, 8, 4), dtype=np.int32)
+    phases[1:3, 1:3] = 1
+    phases[5:7, 5:7] = 2
+    stress = np.where(phases == 1, 3e9, 1e8).astype(float)
+    fig = hfig.stress_slice_figure(stress, phases, names=["matrix", "fibre", "void"],
+                                   strain=0.01)
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["fibre", "void"]
+    assert "ε̂11 = 0.01" in fig.axes[1].get_ylabel()

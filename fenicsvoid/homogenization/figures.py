@@ -73,7 +73,8 @@ def _slices(phases, names, path=None, *, note="", axes=None):
     return save(fig, path, DPI)
 
 
-def stress_slice_figure(von_mises, phases, path=None, *, axis=2, ax=None):
+def stress_slice_figure(von_mises, phases, path=None, *, axis=2, ax=None, names=None,
+                        strain=None):
     """Von Mises stress of load case 11 on the mid-plane normal to ``axis``, with phase outlines.
 
     Args:
@@ -82,19 +83,37 @@ def stress_slice_figure(von_mises, phases, path=None, *, axis=2, ax=None):
         path: PNG file (None: not written).
         axis: slice normal.
         ax: Axes to draw in (default: a new figure).
+        names: phase names by index (for the outlines' legend; default "phase i").
+        strain: the load case's macroscopic strain ε̂11 (``[solver] strain``), for the label.
 
     Returns:
         The Figure.
     """
+    from matplotlib.lines import Line2D
+
     owned = ax is None
     fig, ax = new_figure(ax, (6, 5))
     k = phases.shape[axis] // 2
     s = np.take(von_mises, k, axis=axis) / 1e6
     p = np.take(phases, k, axis=axis)
     im = ax.imshow(s.T, origin="lower", cmap="inferno", interpolation="nearest")
-    if p.min() != p.max():  # phase outlines (none on a single-phase slice)
-        ax.contour(p.T, levels=np.arange(p.min(), p.max()) + 0.5, colors="w", linewidths=0.6)
-    fig.colorbar(im, ax=ax, label="von Mises stress, MPa (load case 11, ε = 0.25)")
+    names = list(names) if names is not None else [f"phase {i}" for i in range(p.max() + 1)]
+    styles = [("w", "-"), ("c", "--"), ("lime", ":")]
+    handles = []
+    for index in range(1, int(p.max()) + 1):  # one outline per inclusion phase (not index 0)
+        mask = p == index
+        if not mask.any() or mask.all():
+            continue
+        color, style = styles[(index - 1) % len(styles)]
+        ax.contour(mask.T.astype(float), levels=[0.5], colors=color, linewidths=0.8,
+                   linestyles=style)
+        handles.append(Line2D([], [], color=color, ls=style, lw=0.8,
+                              label=names[index] if index < len(names) else f"phase {index}"))
+    if handles:
+        ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.6,
+                  title="outline", title_fontsize=8)
+    load = "load case 11" + (f", ε̂11 = {strain:g}" if strain is not None else "")
+    fig.colorbar(im, ax=ax, label=f"von Mises stress (MPa), {load}")
     u, v = (c for i, c in enumerate("xyz") if i != axis)
     ax.set_xlabel(f"{u} (voxels)")
     ax.set_ylabel(f"{v} (voxels)")

@@ -364,6 +364,8 @@ def run(case, comm, scratch=None):
     if gen_info is not None:
         res["generator"] = gen_info
     figure = _figure_data(comm, fe, phases, names) if keep else None
+    if figure is not None:
+        figure["strain"] = case.solver.strain
     field_dir, private = None, False
     if case.output.fields:
         with progress.stage("fields for ParaView"):
@@ -491,7 +493,8 @@ def _write(folder, result):
     fig = result.data["figure"]
     figures.microstructure_figure(fig["phases"], fig["names"], folder.file("microstructure.png"))
     figures.stress_slice_figure(fig["von_mises_11"], fig["phases"],
-                                folder.file("stress_slice.png"))
+                                folder.file("stress_slice.png"), names=fig["names"],
+                                strain=fig.get("strain"))
     if r.get("mori_tanaka") is not None:
         figures.comparison_figure(r["normalised"], r["mori_tanaka"]["normalised"],
                                   folder.file("fea_vs_mori_tanaka.png"))
