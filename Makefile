@@ -83,7 +83,7 @@ bench-%: install
 	$(VPY) scripts/bench_$*.py --out results/bench_$* $(BENCH_ARGS)
 
 lint: install
-	$(VPY) -m pip install -q ruff && $(VPY) -m ruff check fenicsvoid tests scripts
+	$(VPY) -m pip install -q ruff && $(VPY) -m ruff check fenicsvoid tests scripts examples
 
 # API reference from the docstrings, warnings as errors: docs/_build/html/index.html
 docs: install
