@@ -192,6 +192,7 @@ def _on_root(comm, work, *, os_error):
         except Exception as exc:  # a bug: the others must not wait for a broadcast
             failure = exc
             payload = ("bug", f"{type(exc).__name__}: {exc}")
+    output.wait_for_root(comm)  # the others sleep meanwhile instead of spinning a core
     status, value = comm.bcast(payload, root=0)
     if status == "ok":
         return value

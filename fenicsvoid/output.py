@@ -47,6 +47,7 @@ import os
 import platform
 import re
 import shutil
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -68,6 +69,29 @@ def _plain(value, *, infinite_as_string=False):
             return "inf" if value > 0 else "-inf"
         return None
     return value
+
+
+WAIT_POLL = 0.01
+"""Seconds between the checks of a rank that waits for rank 0 (:func:`wait_for_root`)."""
+
+
+def wait_for_root(comm):
+    """Let the other ranks wait for rank 0 without spinning a core; rank 0 calls it when done.
+
+    A blocking MPI call busy-polls (Open MPI's default): while rank 0 computes alone, every
+    waiting rank took a core of its own, so a numpy-only scene ran about twice as slowly on 2
+    ranks of a 2-core machine as on 1. Here the waiting ranks test a non-blocking barrier
+    every :data:`WAIT_POLL` seconds and sleep in between; rank 0 enters the barrier when its
+    work is done and the collective that follows finds everyone there. Collective.
+    """
+    if comm.size == 1:
+        return
+    request = comm.Ibarrier()
+    if comm.rank == 0:
+        request.Wait()
+        return
+    while not request.Test():
+        time.sleep(WAIT_POLL)
 
 
 def compute_on_root(comm, compute, *, shared=None):
@@ -96,6 +120,7 @@ def compute_on_root(comm, compute, *, shared=None):
             payload = ("ok", result if shared is None else shared(result))
         except (RuntimeError, ValueError, MemoryError, np.linalg.LinAlgError) as exc:
             payload = ("error", f"{type(exc).__name__}: {exc}")
+    wait_for_root(comm)
     status, data = comm.bcast(payload, root=0)
     if status == "error":
         raise RuntimeError(data)
