@@ -646,8 +646,8 @@ def chain_fibres(fragments, chains, extend, params, d_f):
                     continue
                 end, added = extend(i, e)
                 ends.append(end)
-                if added:
-                    pts.append(np.array(added))
+                if len(added):  # a list of voxels, or their (k, 3) array (out of core)
+                    pts.append(np.asarray(added))
         skeleton = np.unique(np.vstack(pts).astype(float), axis=0)
         skeleton = np.vstack([skeleton] + [e[None] for e in ends])
         c, p, _ = principal_axis(skeleton)

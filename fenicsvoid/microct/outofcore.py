@@ -271,8 +271,13 @@ def _extend_task(args):
     lo = np.maximum(np.floor(pts.min(axis=0)).astype(int) - reach, 0)
     hi = np.minimum(np.ceil(pts.max(axis=0)).astype(int) + reach + 1, shape)
     window = _Window(_read(labels_path, lo, hi) == 1, lo, shape)
-    return [(key,) + features._extend(p, u, window, cap) for key, (p, u) in
-            ((k, (p, u)) for k, p, u in items)]
+    out = []
+    for key, p, u in items:
+        end, added = features._extend(p, u, window, cap)
+        # one (k, 3) int64 array per end, not k arrays of 3: the client holds every free
+        # end's result until S5 f (≈ 1M ends at 2000³; 144 B per voxel as a list, 24 here)
+        out.append((key, end, np.array(added, dtype=np.int64).reshape(-1, 3)))
+    return out
 
 
 def _finish_task(args):
