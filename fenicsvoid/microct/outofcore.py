@@ -297,8 +297,15 @@ def _finish_task(args):
 
 
 def _tips_task(args):
-    """S7 tip regions of a batch of fibres (as :func:`features.tip_regions`, per fibre)."""
-    fid_path, labels_path, items, params, shape = args
+    """S7 tip regions of a batch of fibres (as :func:`features.tip_regions`, per fibre).
+
+    The voxels of the batch's valid tip regions go to ``out_path`` as int32 rows (x, y, z of
+    the voxel, global; the tip's row in this batch), never to the client, which would hold
+    every tip's voxels at once (about 1 GB at 1000³, 8 at 2000³). Returns ``(rows, box)``:
+    ``(fibre, end, whole, valid)`` per tip, and the box ``(lo, hi)`` of the written voxels
+    (None: none written).
+    """
+    fid_path, labels_path, items, params, shape, out_path = args
     shape = np.asarray(shape)
     los, his = [], []
     for _, whole, ends, bbox in items:
@@ -310,16 +317,24 @@ def _tips_task(args):
     lo, hi = _union((np.array(los), np.array(his)))
     fid = _read(fid_path, lo, hi)
     lab = _read(labels_path, lo, hi) if params.tip_region == "phase" else None
-    out = []
+    out, voxels, local = [], [], []
     for k, whole, ends, bbox in items:
         if whole:
-            out.append((k, np.full(3, np.nan), True,
-                        *features.whole_tip(k, bbox, fid, params, shape, lo)))
-            continue
-        for e in ends:
-            out.append((k, np.asarray(e, float), False,
-                        *features.end_tip(k, e, fid, lab, params, shape, lo)))
-    return out
+            found = [(np.full(3, np.nan), True,
+                      *features.whole_tip(k, bbox, fid, params, shape, lo))]
+        else:
+            found = [(np.asarray(e, float), False,
+                      *features.end_tip(k, e, fid, lab, params, shape, lo)) for e in ends]
+        for end, is_whole, valid, flat in found:
+            if valid and len(flat):
+                voxels.append(flat)
+                local.append(np.full(len(flat), len(out), np.int32))
+            out.append((k, end, is_whole, valid))
+    if not voxels:
+        return out, None
+    coords = np.column_stack(np.unravel_index(np.concatenate(voxels), shape)).astype(np.int32)
+    np.save(out_path, np.column_stack([coords, np.concatenate(local)]))
+    return out, (coords.min(axis=0), coords.max(axis=0) + 1)
 
 
 def _mc_task(args):
@@ -462,7 +477,7 @@ def _present(labels):
     return u[u > 0]
 
 
-def _contacts_chunk(vlab, fid, tips, chunk, tip_rows_path, bounds, shape, gap):
+def _contacts_chunk(vlab, fid, tips, chunk, tip_index, shape, gap):
     """S8 on one chunk: void labels near the analysed fibres and the valid tips; tips near voids.
 
     Each as the labels concerned (not a table over every void: the chunks' results together
@@ -478,23 +493,44 @@ def _contacts_chunk(vlab, fid, tips, chunk, tip_rows_path, bounds, shape, gap):
     t_fibre, t_tip = (_present(v[near]) for near in (near_fibre, near_tip))
     clo = np.array([s.start for s in chunk])
     chi = np.array([s.stop for s in chunk])
-    rows = _load_buckets(tip_rows_path, clo, chi, bounds)
+    rows = _tip_rows(tip_index, clo, chi)
     hit = near_void[tuple((rows[:, :3] - clo).T)]
     touched = np.unique(rows[hit, 3])
     return t_fibre, t_tip, touched
+
+
+def _tip_rows(index_path, clo, chi):
+    """The tip voxels inside the box [clo, chi): rows (x, y, z, tip id), ids 1-based.
+
+    ``index_path`` (:func:`_save_tip_index`) lists the S7 batch files with the box of their
+    voxels and the global id of each batch row; only the files whose box meets this one are
+    read.
+    """
+    index = np.load(index_path)
+    lo, hi = index["lo"], index["hi"]
+    meet = np.flatnonzero(np.all(lo < chi, axis=1) & np.all(hi > clo, axis=1))
+    rows = [np.zeros((0, 4), np.int64)]
+    folder = os.path.dirname(index_path)
+    for i in meet:
+        q = np.load(os.path.join(folder, f"{index['batch'][i]}.npy")).astype(np.int64)
+        q = q[np.all((q[:, :3] >= clo) & (q[:, :3] < chi), axis=1)]
+        ids = np.load(os.path.join(folder, f"{index['batch'][i]}_ids.npy"))
+        q[:, 3] = ids[q[:, 3]]
+        rows.append(q)
+    return np.vstack(rows)
 
 
 def _tip_mask_chunk(args):
     """The tip mask of one chunk: a valid tip's id (1-based, the highest where tips overlap).
 
     Only ``> 0`` is used (the union of the valid tip regions, ``Tips.mask``); which tip a
-    voxel belongs to is read from the tip rows themselves.
+    voxel belongs to is read from the tip rows themselves (:func:`_tip_rows`).
     """
-    tip_path, bounds, chunk, shape = args
+    index_path, chunk = args
     clo = np.array([s.start for s in chunk])
     chi = np.array([s.stop for s in chunk])
     out = np.zeros(tuple(chi - clo), np.int32)
-    rows = _load_buckets(tip_path, clo, chi, bounds)
+    rows = _tip_rows(index_path, clo, chi)
     np.maximum.at(out, tuple((rows[:, :3] - clo).T), rows[:, 3].astype(np.int32))
     return chunk, out
 
@@ -800,32 +836,41 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
         whole = f.fragment_aspect_ratio < params.aspect_ratio_min
         tip_items.append((k, whole, f.ends if not whole else np.zeros((0, 3)), f.bbox))
     t_lo = np.array([it[3][:, 0] for it in tip_items], int).reshape(-1, 3)
+    tip_dir = os.path.join(str(scratch), "tips")
+    os.makedirs(tip_dir, exist_ok=True)
+    tip_batches = _batches(t_lo, bounds)
     tip_res = engine.map(_tips_task, [
-        (store["fibre_id"], store["labels"], [tip_items[j] for j in b], params, shape)
-        for b in _batches(t_lo, bounds)], label="S7 tip regions")
+        (store["fibre_id"], store["labels"], [tip_items[j] for j in b], params, shape,
+         os.path.join(tip_dir, f"{i}.npy")) for i, b in enumerate(tip_batches)],
+        label="S7 tip regions")
     order = {it[0]: i for i, it in enumerate(tip_items)}
     per_fibre = {}
-    for batch in tip_res:
-        for row in batch:
-            per_fibre.setdefault(row[0], []).append(row)
+    boxes = {}  # batch → box of its valid tip voxels
+    for i, (batch, box) in enumerate(tip_res):
+        for j, row in enumerate(batch):
+            per_fibre.setdefault(row[0], []).append((row, i, j))
+        if box is not None:
+            boxes[i] = box
     rows = [r for k in sorted(per_fibre, key=order.get) for r in per_fibre[k]]
-    tip_fibre = np.array([r[0] for r in rows], int)
-    tip_whole = np.array([r[2] for r in rows], bool)
-    tip_valid = np.array([r[3] for r in rows], bool)
-    tip_voxels = [r[4] for r in rows]
-    flat = [v for v, ok in zip(tip_voxels, tip_valid, strict=True) if ok]
-    ids = [np.full(len(v), t + 1) for t, (v, ok) in
-           enumerate(zip(tip_voxels, tip_valid, strict=True)) if ok]
+    tip_fibre = np.array([r[0] for r, _, _ in rows], int)
+    tip_whole = np.array([r[2] for r, _, _ in rows], bool)
+    tip_valid = np.array([r[3] for r, _, _ in rows], bool)
     n_tips = len(rows)
-    del tip_res, per_fibre, rows, tip_voxels, tip_items, order
-    flat = np.concatenate(flat) if flat else np.zeros(0, np.int64)
-    tip_path = _save_buckets(os.path.join(str(scratch), "tips.npy"),
-                             np.column_stack(np.unravel_index(flat, shape)),
-                             np.concatenate(ids) if ids else np.zeros(0, np.int64), bounds)
-    del flat, ids
+    # the global id (1-based, fibre order) of every batch row, for the batch files' readers
+    ids = {i: np.zeros(len(tip_res[i][0]), np.int64) for i in boxes}
+    for t, (_, i, j) in enumerate(rows):
+        if i in ids:
+            ids[i][j] = t + 1
+    for i, a in ids.items():
+        np.save(os.path.join(tip_dir, f"{i}_ids.npy"), a)
+    tip_index = os.path.join(tip_dir, "index.npz")
+    batch_ids = np.array(sorted(boxes), np.int64)
+    np.savez(tip_index, batch=batch_ids,
+             lo=np.array([boxes[i][0] for i in batch_ids], np.int64).reshape(-1, 3),
+             hi=np.array([boxes[i][1] for i in batch_ids], np.int64).reshape(-1, 3))
+    del tip_res, per_fibre, rows, tip_items, order, tip_batches, ids, boxes
     _write_chunks(engine, store["tips"], shape, chunks, np.int32,
-                  [(tip_path, bounds, ch, shape) for ch in tasks_chunks], _tip_mask_chunk,
-                  "S7 tip mask")
+                  [(tip_index, ch) for ch in tasks_chunks], _tip_mask_chunk, "S7 tip mask")
 
     # S8: void components (min_void_voxels), contacts
     vlab, nv, vsizes, vlo, vhi = blockwise.label_boxes(lab == 2,
@@ -847,7 +892,7 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     contacts = _map_halo(engine, _contacts_chunk,
                          [store["void_label"], store["fibre_id"], store["tips"]],
                          params.contact_gap, lab.chunks,
-                         (tip_path, bounds, shape, params.contact_gap), "S8 contacts")
+                         (tip_index, shape, params.contact_gap), "S8 contacts")
     touches_fibre = np.zeros(nv, bool)
     touches_tip = np.zeros(nv, bool)
     tip_touched = np.zeros(n_tips, bool)
