@@ -186,3 +186,32 @@ def test_bundled_microct_case_is_valid():
         case = cases.load_case(path)
         assert case.scene == "microct" and case.title
         assert isinstance(case.segmentation, PipelineParameters)
+
+
+def test_long_tables_are_binary_only(tmp_path, monkeypatch):
+    """Above CSV_ROWS a table is .npz only (all rows, with units); below, both."""
+    from fenicsvoid import output
+    from fenicsvoid.microct import scene
+
+    n = 5
+    tables = {"voids": {"volume": np.arange(n) * 1e-18, "faces": np.arange(n),
+                        "equivalent_diameter": np.ones(n), "sphericity": np.ones(n),
+                        "sphericity_mc": np.ones(n), "category": np.zeros(n),
+                        "touches_border": np.zeros(n, bool)},
+              "fibres": {"length": np.ones(2), "diameter": np.ones(2),
+                         "aspect_ratio": np.ones(2), "volume": np.ones(2),
+                         "has_tip_void": np.zeros(2, bool), "fragments": np.ones(2),
+                         "direction": np.eye(3)[:2]},
+              "segments": {"length": np.ones(3), "direction": np.eye(3)}}
+    monkeypatch.setattr(scene, "CSV_ROWS", 4)
+    if MPI.COMM_WORLD.rank != 0:
+        return
+    with output.ResultsFolder(tmp_path / "out") as folder:
+        assert scene.write_tables(folder, tables) == ["voids"]
+    out = tmp_path / "out"
+    assert not (out / "voids.csv").exists() and (out / "fibres.csv").is_file()
+    cols, units = output.read_npz(out / "voids.npz")
+    assert np.array_equal(cols["faces"], np.arange(n)) and units["volume_m3"] == "m^3"
+    assert scene.table_notes(tables) == [
+        "tables longer than 4 rows are written as .npz only (output.read_npz): voids.npz "
+        "(5 rows)"]

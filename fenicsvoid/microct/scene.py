@@ -114,31 +114,64 @@ deviations from the ROI (:func:`fenicsvoid.microct.analysis.deviations`: relativ
 δp = 1 − |p̂·p̂_ROI| and δφ)."""
 
 
+CSV_ROWS = 200_000
+"""Rows above which a table is written as ``.npz`` only (about 20 MB of CSV text)."""
+
+
 def write_tables(folder, tables, prefix=""):
-    """Write ``voids.csv``, ``fibres.csv`` and ``segments.csv`` of a characterisation's tables.
+    """Write the void, fibre and segment tables of a characterisation.
+
+    Each table is ``<name>.npz`` in full (:meth:`fenicsvoid.output.ResultsFolder.write_npz`:
+    one array per column and their units; :func:`fenicsvoid.output.read_npz`), and also
+    ``<name>.csv`` when it has at most :data:`CSV_ROWS` rows. A whole bead holds millions of
+    voids (4.7M at 2000³): as text that is half a gigabyte, slow to write and to open.
 
     Args:
         folder: :class:`fenicsvoid.output.ResultsFolder`.
         tables: the ``tables`` of a :class:`fenicsvoid.microct.analysis.Characterisation`
             (SI: m, m³).
         prefix: sub-folder of the files, e.g. ``"roi_I/"`` (it must exist).
+
+    Returns:
+        The names of the tables written as ``.npz`` only.
     """
     v, f, s = tables["voids"], tables["fibres"], tables["segments"]
-    folder.write_csv(f"{prefix}voids.csv", {
-        "volume_m3": v["volume"], "faces": v["faces"],
-        "equivalent_diameter_m": v["equivalent_diameter"], "sphericity": v["sphericity"],
-        "sphericity_mc": v["sphericity_mc"], "category": v["category"],
-        "touches_border": v["touches_border"]}, VOID_UNITS)
     direction = {"px": f["direction"][:, 0], "py": f["direction"][:, 1],
                  "pz": f["direction"][:, 2]}
-    folder.write_csv(f"{prefix}fibres.csv", {
-        "length_m": f["length"], "diameter_m": f["diameter"],
-        "aspect_ratio": f["aspect_ratio"], "volume_m3": f["volume"],
-        "has_tip_void": f["has_tip_void"], "fragments": f["fragments"], **direction},
-        FIBRE_UNITS)
-    folder.write_csv(f"{prefix}segments.csv", {
-        "length_m": s["length"], "px": s["direction"][:, 0], "py": s["direction"][:, 1],
-        "pz": s["direction"][:, 2]}, SEGMENT_UNITS)
+    columns = {
+        "voids": ({"volume_m3": v["volume"], "faces": v["faces"],
+                   "equivalent_diameter_m": v["equivalent_diameter"],
+                   "sphericity": v["sphericity"], "sphericity_mc": v["sphericity_mc"],
+                   "category": v["category"], "touches_border": v["touches_border"]},
+                  VOID_UNITS),
+        "fibres": ({"length_m": f["length"], "diameter_m": f["diameter"],
+                    "aspect_ratio": f["aspect_ratio"], "volume_m3": f["volume"],
+                    "has_tip_void": f["has_tip_void"], "fragments": f["fragments"],
+                    **direction}, FIBRE_UNITS),
+        "segments": ({"length_m": s["length"], "px": s["direction"][:, 0],
+                      "py": s["direction"][:, 1], "pz": s["direction"][:, 2]},
+                     SEGMENT_UNITS),
+    }
+    binary_only = []
+    for name, (cols, units) in columns.items():
+        folder.write_npz(f"{prefix}{name}.npz", cols, units)
+        if len(next(iter(cols.values()))) <= CSV_ROWS:
+            folder.write_csv(f"{prefix}{name}.csv", cols, units)
+        else:
+            binary_only.append(name)
+    return binary_only
+
+
+def table_notes(tables, prefix=""):
+    """The summary's note on the tables too long for CSV (:func:`write_tables`), or []."""
+    long = {name: len(next(iter(tables[name].values()))) for name in ("voids", "fibres",
+                                                                       "segments")}
+    long = {k: n for k, n in long.items() if n > CSV_ROWS}
+    if not long:
+        return []
+    listed = ", ".join(f"{prefix}{k}.npz ({n} rows)" for k, n in long.items())
+    return [f"tables longer than {CSV_ROWS} rows are written as .npz only (output.read_npz): "
+            f"{listed}"]
 
 
 _ROMAN = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")

@@ -227,6 +227,7 @@ def _compute(case, work):
             res["truth"] = _bead_truth(bead, block_maps, ch, engine)
         elif bead is not None:
             notes.append("synthetic ground truth is reported by the in-memory engine only")
+        notes.extend(scene.table_notes(ch.tables))
         central = np.asarray(zarr.open(ch.stores["labels"], mode="r")[shape[0] // 2])
         data = {"tables": ch.tables, "maps": block_maps, "representative": rs,
                 "corners": corners, "roi_size": mt.roi_size, "heavy": heavy,
