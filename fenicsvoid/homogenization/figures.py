@@ -148,7 +148,8 @@ def comparison_figure(fe, mt, path=None, *, ax=None):
     ax.set_xticklabels(labels)
     ax.set_xlabel("effective property")
     ax.set_ylabel("normalised by the matrix")
-    ax.legend()
+    # above the axes: inside, it covered the tallest bars (C11 or κ_eff)
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
     finish(fig, owned)
     return save(fig, path, DPI)
 

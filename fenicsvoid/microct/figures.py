@@ -63,10 +63,11 @@ def slices_figure(background, categories, path=None, *, spacing, axes, title="",
     handles = [Rectangle((0, 0), 1, 1, color=CLASS_COLOURS[k][1]) for k in (1, 2, 3, 4)]
     names = [CLASS_COLOURS[k][0] for k in (1, 2, 3, 4)]
     if owned:
-        fig.legend(handles, names, loc="lower center", ncol=4)
+        fig.legend(handles, names, loc="lower center", ncol=4, bbox_to_anchor=(0.5, 0.0),
+                   frameon=False)
     else:
         axs[-1].legend(handles, names, fontsize=7)
-    finish(fig, owned, title=title, rect=(0, 0.06, 1, 0.95))
+    finish(fig, owned, title=title, rect=(0, 0.09, 1, 0.95))  # room for the legend below
     return save(fig, path, 110)
 
 
