@@ -247,3 +247,17 @@ def test_write_figures():
         assert sorted(p.name for p in paths) == names
         for p in paths:
             assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_each_figure_writes_its_png_when_given_a_path(tmp_path):
+    """As the other scenes' figure functions: ``path`` writes the PNG, None writes nothing."""
+    f = _figure_result().data["figure"]
+    out = tmp_path / f"rank{MPI.COMM_WORLD.rank}"
+    out.mkdir()
+    figures.streamlines_figure(f["lines"], path=out / "s.png")
+    figures.pressure_bounds_figure(f, path=out / "b.png")
+    figures.margin_map_figure(list(f["histories"].values()), P_C, capillary_width=3.17e-3,
+                              gap=figures._gap(f), path=out / "m.png")
+    figures.streamlines_figure(f["lines"])
+    assert sorted(p.name for p in out.iterdir()) == ["b.png", "m.png", "s.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in out.iterdir())

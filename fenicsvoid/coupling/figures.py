@@ -25,7 +25,8 @@ so. ``result.results["corner_points"]`` (the singular points, m), where present,
 
 Choices: figures are :class:`matplotlib.figure.Figure` objects made without pyplot (no
 backend is chosen here, no global figure state; the CLI sets the backend for interactive use).
-Each figure function takes optional Axes and returns the Figure. The colour range of the map is
+Each figure function takes optional Axes (and ``path``: a PNG written when given, as in the
+other scenes) and returns the Figure. The colour range of the map is
 symmetric (0 is white, the two signs are comparable), ± the 99.5th percentile of ``|margin|`` over
 the nodes: the corner singularities (spec 07 §1.7) would otherwise set it and wash out the rest.
 """
@@ -33,7 +34,7 @@ the nodes: the corner singularities (spec 07 §1.7) would otherwise set it and w
 import numpy as np
 
 from fenicsvoid.coupling import pressure_bounds as pb
-from fenicsvoid.figures import new_figure
+from fenicsvoid.figures import new_figure, save
 
 __all__ = ["margin_map_figure", "pressure_bounds_figure", "streamlines_figure",
            "write_figures"]
@@ -58,12 +59,13 @@ def _corners(ax, corners, scale=1e3):
                 label="singular points (lips, contact point)")
 
 
-def streamlines_figure(lines, *, ax=None, corners=None):
+def streamlines_figure(lines, *, ax=None, corners=None, path=None):
     """The streamlines over the flow, coloured by the macro pressure p_ψ (MPa).
 
     Args:
         lines: :class:`fenicsvoid.coupling.streamlines.Streamline` objects.
         ax: Axes to draw in (default: a new figure).
+        path: PNG file to write (None: not written).
         corners: (k, 2) singular points, m, marked if given.
 
     Returns:
@@ -94,7 +96,7 @@ def streamlines_figure(lines, *, ax=None, corners=None):
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_title("streamlines")
-    return fig
+    return save(fig, path, DPI)
 
 
 def _bounds_history(fig_data, label):
@@ -117,12 +119,13 @@ def _zone_marks(ax, line):
         ax.axvline(s, color="0.4", lw=0.8, ls=style, label=key.replace("zone", "Zone "))
 
 
-def pressure_bounds_figure(fig_data, *, axes=None):
+def pressure_bounds_figure(fig_data, *, axes=None, path=None):
     """ΔP_min / ΔP_max bounds against arc length on the feature streamlines (Figs. 7.8–7.12).
 
     Args:
         fig_data: ``result.data["figure"]`` (module docstring).
         axes: one Axes per feature streamline (default: a new figure, one row each).
+        path: PNG file to write (None: not written).
 
     Returns:
         The Figure.
@@ -160,7 +163,7 @@ def pressure_bounds_figure(fig_data, *, axes=None):
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     axes[-1].set_xlabel("arc length s (mm)")
     fig.tight_layout()
-    return fig
+    return save(fig, path, DPI)
 
 
 def _gap(fig_data):
@@ -186,7 +189,7 @@ def _margin_lines(ax, histories, critical_pressure, norm):
     return lc
 
 
-def margin_map_figure(histories, critical_pressure, *, capillary_width, gap=None,
+def margin_map_figure(histories, critical_pressure, *, capillary_width, gap=None, path=None,
                       corners=None, axes=None):
     """The margin to nucleation p_tip − p_crit over the nozzle and zoomed on the gap (MPa).
 
@@ -203,6 +206,7 @@ def margin_map_figure(histories, critical_pressure, *, capillary_width, gap=None
         gap: H_g, m (the exit plane; None: the gap panel says it is unknown).
         corners: (k, 2) singular points, m, marked if given.
         axes: two Axes, (whole flow, gap); default a new figure.
+        path: PNG file to write (None: not written).
 
     Returns:
         The Figure.
@@ -262,7 +266,7 @@ def margin_map_figure(histories, critical_pressure, *, capillary_width, gap=None
     if lc is not None:
         fig.colorbar(lc, ax=list(axes), extend=extend, shrink=0.6,
                      label=r"$p_{tip} - p_{crit}$ (MPa)")
-    return fig
+    return save(fig, path, DPI)
 
 
 def write_figures(folder, result):
@@ -282,14 +286,9 @@ def write_figures(folder, result):
         maps = [histories[ln.label] for ln in f["lines"] if ln.label in histories]
     else:
         maps = list(f["jeffery"])
-    written = []
-    for name, fig in (
-            ("streamlines.png", streamlines_figure(f["lines"], corners=corners)),
-            ("pressure_bounds.png", pressure_bounds_figure(f)),
-            ("risk_map.png", margin_map_figure(maps, f["critical_pressure"],
-                                               capillary_width=f["capillary_width"],
-                                               gap=_gap(f), corners=corners))):
-        path = folder.file(name)
-        fig.savefig(path, dpi=DPI)
-        written.append(path)
-    return written
+    names = ("streamlines.png", "pressure_bounds.png", "risk_map.png")
+    streamlines_figure(f["lines"], corners=corners, path=folder.file(names[0]))
+    pressure_bounds_figure(f, path=folder.file(names[1]))
+    margin_map_figure(maps, f["critical_pressure"], capillary_width=f["capillary_width"],
+                      gap=_gap(f), corners=corners, path=folder.file(names[2]))
+    return [folder.file(n) for n in names]
