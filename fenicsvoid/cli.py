@@ -350,20 +350,18 @@ def main(argv=None):
                                      epilog=console.plain(rest.strip()),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"fenicsvoid {__version__}")
-    # -v/-q/--log before or after the command: the command's copies leave the namespace alone
-    # unless given (SUPPRESS), so that a top-level -v is not reset by the subcommand
+    # -v/-q/--log before or after the command: the command's copies go to their own names
+    # and are added to the top level's below (-v run x -v is -vv)
     common = argparse.ArgumentParser(add_help=False)
-    for where, unset in ((parser, False), (common, True)):
-        where.add_argument("--log", metavar="FILE",
-                           default=argparse.SUPPRESS if unset else None,
+    for where, prefix in ((parser, ""), (common, "command_")):
+        where.add_argument("--log", metavar="FILE", dest=f"{prefix}log", default=None,
                            help="also write every log record (INFO and up, all packages) to "
                                 "FILE")
-        where.add_argument("-v", "--verbose", action="count",
-                           default=argparse.SUPPRESS if unset else 0,
-                           help="more output: -v fenicsvoid's debug lines, -vv other "
-                                "packages' INFO lines too")
-        where.add_argument("-q", "--quiet", action="store_true",
-                           default=argparse.SUPPRESS if unset else False,
+        where.add_argument("-v", "--verbose", action="count", dest=f"{prefix}verbose",
+                           default=0, help="more output: -v fenicsvoid's debug lines, -vv "
+                                           "other packages' INFO lines too")
+        where.add_argument("-q", "--quiet", action="store_true", dest=f"{prefix}quiet",
+                           default=False,
                            help="warnings and errors only: no progress, no results lines")
     set_help = ("set a case key for this run (dotted: orientation.C_I=0.01; TOML values); "
                 "several values (KEY=V1,V2,...) run an ensemble, one member per combination")
@@ -402,6 +400,9 @@ def main(argv=None):
     p.add_argument("--voxel-size", type=float, default=0.0, help="voxel size in m (stored)")
     p.set_defaults(func=_cmd_convert)
     args = parser.parse_args(argv)
+    args.verbose += getattr(args, "command_verbose", 0)
+    args.quiet = args.quiet or getattr(args, "command_quiet", False)
+    args.log = getattr(args, "command_log", None) or args.log
     try:
         console.configure(quiet=args.quiet, verbose=args.verbose, log_file=args.log)
     except OSError as err:  # before any computation: one line, as for a refused --out

@@ -167,10 +167,11 @@ def test_verbose_before_the_command_is_kept_by_it():
         assert cli.main(["-v", "cases"]) == 0
         assert cli.main(["cases", "-vv"]) == 0
         assert cli.main(["cases"]) == 0
+        assert cli.main(["-v", "cases", "-v", "-q"]) == 0  # before and after: they add up
     finally:
         cli._cmd_cases = original
         console.configure()
-    assert parsed == [(1, False, None), (2, False, None), (0, False, None)]
+    assert parsed == [(1, False, None), (2, False, None), (0, False, None), (2, True, None)]
 
 
 def test_the_terminal_bar_yields_every_step_and_logs_no_lines(stream, monkeypatch, capsys):
