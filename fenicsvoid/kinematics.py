@@ -61,6 +61,27 @@ def _frame_rotation(frame):
     raise ValueError(f"frame: expected one of {', '.join(FRAMES)}, found {frame!r}")
 
 
+def rotate(R, values, *, order=2):
+    """Vectors (…, 3), tensors (…, 3, 3) or (…, 3, 3, 3, 3) in the frame ``x = R X``.
+
+    Args:
+        R: (3, 3) orthogonal matrix.
+        values: the array in the old frame.
+        order: tensor order, 1, 2 or 4.
+
+    Returns:
+        ``R v``, ``R T Rᵀ`` or the order-4 analogue.
+    """
+    v = np.asarray(values, dtype=float)
+    if order == 1:
+        return np.einsum("ki,...i->...k", R, v)
+    if order == 2:
+        return np.einsum("ki,lj,...ij->...kl", R, R, v)
+    if order == 4:
+        return np.einsum("ai,bj,ck,dl,...ijkl->...abcd", R, R, R, R, v)
+    raise ValueError(f"order: expected 1, 2 or 4, found {order!r}")
+
+
 def to_frame(values, frame, *, order=2):
     """Vectors (…, 3) or tensors (…, 3, 3) of the dissertation frame, in ``frame`` (exact).
 
@@ -73,24 +94,12 @@ def to_frame(values, frame, *, order=2):
         The array in ``frame``: ``R v`` or ``R T Rᵀ`` (entries permuted and signed, no
         rounding).
     """
-    R = _frame_rotation(frame)
-    v = np.asarray(values, dtype=float)
-    if order == 1:
-        return np.einsum("ij,...j->...i", R, v)
-    if order == 2:
-        return np.einsum("ik,...kl,jl->...ij", R, v, R)
-    raise ValueError(f"order: expected 1 or 2, found {order!r}")
+    return rotate(_frame_rotation(frame), values, order=order)
 
 
 def from_frame(values, frame, *, order=2):
     """Inverse of :func:`to_frame`: values given in ``frame``, in the dissertation frame."""
-    R = _frame_rotation(frame)
-    v = np.asarray(values, dtype=float)
-    if order == 1:
-        return np.einsum("ji,...j->...i", R, v)
-    if order == 2:
-        return np.einsum("ki,...kl,lj->...ij", R, v, R)
-    raise ValueError(f"order: expected 1 or 2, found {order!r}")
+    return rotate(_frame_rotation(frame).T, values, order=order)
 
 
 FLOW_TYPES = ("SS", "SUA", "UA", "BA", "PST", "SBA", "TA", "STA")

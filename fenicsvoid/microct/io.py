@@ -181,15 +181,9 @@ def index_to_physical(values, axes, *, order=1):
     Returns:
         The same array in the physical frame.
     """
-    R = rotation(axes)
-    values = np.asarray(values, dtype=float)
-    if order == 1:
-        return np.einsum("ki,...i->...k", R, values)
-    if order == 2:
-        return np.einsum("ki,lj,...ij->...kl", R, R, values)
-    if order == 4:
-        return np.einsum("ai,bj,ck,dl,...ijkl->...abcd", R, R, R, R, values)
-    raise ValueError(f"order: expected 1, 2 or 4, found {order}")
+    from fenicsvoid.kinematics import rotate
+
+    return rotate(rotation(axes), values, order=order)
 
 
 def to_xyz(volume, axes):

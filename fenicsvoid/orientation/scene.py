@@ -90,10 +90,13 @@ def principal_axes(a):
         signed so that its largest component is positive.
     """
     lam, vec = np.linalg.eigh(a)
-    lam, p = lam[..., ::-1], vec[..., :, -1]
+    return lam[..., ::-1], _signed(vec[..., :, -1])
+
+
+def _signed(p):
+    """Directions p (N, 3) with the sign that makes their largest component positive."""
     k = np.argmax(np.abs(p), axis=-1)
-    sign = np.sign(np.take_along_axis(p, k[..., None], axis=-1))
-    return lam, p * sign
+    return p * np.sign(np.take_along_axis(p, k[..., None], axis=-1))
 
 
 def angle_in_plane(p):
@@ -162,9 +165,10 @@ def _compute(case):
     a3 = _embed(res.a) if dim == 2 else res.a
     lam, p = principal_axes(a3)
     ang = angle_in_plane(p)  # frame-free: from the flow axis towards the gradient axis
-    # what the run reports is in the case's frame (exact: entries permuted and signed)
+    # what the run reports is in the case's frame (exact: entries permuted and signed; p is
+    # rotated and signed again rather than solved for once more)
     a3 = kinematics.to_frame(a3, frame)
-    p = principal_axes(a3)[1]
+    p = _signed(kinematics.to_frame(p, frame, order=1))
     rate = kinematics.scalar_rate(L3 if not field else L3[0])
     out = {
         "a_steady": a3[0], "eigenvalues": lam[0], "principal_direction": p[0],
