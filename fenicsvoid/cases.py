@@ -46,7 +46,7 @@ from pathlib import Path
 SCENES = {"jeffery": "fenicsvoid.jeffery", "orientation": "fenicsvoid.orientation",
           "fibre": "fenicsvoid.fibre", "microct": "fenicsvoid.microct",
           "rve": "fenicsvoid.homogenization", "deposition": "fenicsvoid.deposition",
-          "multiscale": "fenicsvoid.coupling"}
+          "multiscale": "fenicsvoid.coupling", "gated_disk": "fenicsvoid.gated_disk"}
 """Scene name → package: ``<package>.case`` has ``TABLES`` and ``check``, ``<package>.scene`` has
 ``run``. Adding a scene adds one line here."""
 

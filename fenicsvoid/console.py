@@ -151,6 +151,7 @@ HEADLINES = {
     "rve": ("magnitudes", "density", "dofs"),
     "microct": ("volume_fractions", "void_count", "fraction_void_volume_at_fibre_tips",
                 "fibre_count", "fibre_aspect_ratio_mean"),
+    "gated_disk": ("pbar_min_heights", "pbar_min_global", "pbar_min_least", "height_least"),
     "deposition": ("bead_height", "swell_ratio", "pressure_drop", "mass_balance_error"),
     "multiscale": ("global_p_fibre_min", "critical_pressure", "global_margin_min",
                    "risk_fraction"),

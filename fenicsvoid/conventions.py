@@ -98,6 +98,17 @@ def _deposition():
     }
 
 
+def _gated_disk():
+    return {
+        "frame": "Cartesian at the fibre's azimuth: x1 radial (outwards from the gate), x2 "
+                 "azimuthal, x3 across the gap; z = 0 the mid-plane, z = h a wall",
+        "heights": "z/h, dimensionless, in [0, 1] (the flow is symmetric about the mid-plane)",
+        "pressure": "p̄ = (p − p0)/(μ γ̇_c) with the local γ̇_c = sqrt(2Γ:Γ) and p0 the local "
+                    "lubrication pressure (B.50); p_* in Pa",
+        "directions": "unit fibre axes in the frame above, sign chosen with p1 ≥ 0",
+    }
+
+
 def of_case(case):
     """The ``conventions`` entry of a case's summary (a JSON-ready dict), or None."""
     scene = case.scene
@@ -117,4 +128,6 @@ def of_case(case):
         doc["fibres"] = ("the fibre along each streamline is planar in the (x, y) plane of the "
                          "flow; its pressures are those of the Jeffery/FEA path, Pa")
         return doc
+    if scene == "gated_disk":
+        return _gated_disk()
     return None

@@ -12,8 +12,8 @@ import types
 import numpy as np
 import pytest
 
-PACKAGES = ("coupling", "deposition", "fibre", "homogenization", "jeffery", "microct",
-            "orientation")
+PACKAGES = ("coupling", "deposition", "fibre", "gated_disk", "homogenization", "jeffery",
+            "microct", "orientation")
 HEAVY = ("dolfinx", "petsc4py", "gmsh", "dask", "matplotlib")
 LEFT_OUT = ("scene", "case", "figures")  # their names are not re-exported
 
