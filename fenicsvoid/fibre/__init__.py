@@ -15,6 +15,7 @@ _MODULES = {
         "tip_refined", "transfer"),
     "flows": ("check_flow", "flow_gradients"),
     "geometry": ("FAR_FIELD", "FLUID", "PARTICLE", "MeshSizes", "ParticleMesh", "cylinder_in_ball",
+        "cylinder_in_disk",
         "ellipse_in_disk", "particle_mesh", "spheroid_in_ball"),
     "motion": ("Orbit", "integrate", "nearest_rotation"),
     "stokes": ("FROZEN_LU_OPTIONS", "LINEAR_SOLVERS", "PRESSURE_MASS_OPTIONS", "NonlinearStokes",

@@ -29,6 +29,10 @@ Choices the spec leaves open (spec 05 §5 [CHOICE], §10 lessons):
   ∮x1n1 and ∮(x2n2 + x3n3)/2 differ by 4 % at h = 0.2 H1, r̄_κ = 0.1, while order 1 is
   consistent); the hemispherical ends are exact to 7e-5. Use ``order=1`` for filleted ends
   until this is resolved.
+* 2D cylinder (:func:`cylinder_in_disk`): the rectangle |x1| ≤ a, |x2| ≤ b with its corners
+  rounded to r_κ (straight lines and quarter circles of the built-in kernel; r_κ = b gives
+  semicircular ends). The end centres (±a, 0) are vertices, and the tip ramp of the size field
+  is measured from the rounded corners, where the pressure is extreme.
 * Physical tags: cells :data:`FLUID`; facets :data:`PARTICLE` and :data:`FAR_FIELD`.
 """
 
@@ -40,7 +44,7 @@ import numpy as np
 from fenicsvoid import compat
 
 __all__ = ["FAR_FIELD", "FLUID", "PARTICLE", "MeshSizes", "ParticleMesh", "cylinder_in_ball",
-           "ellipse_in_disk", "particle_mesh", "spheroid_in_ball"]
+           "cylinder_in_disk", "ellipse_in_disk", "particle_mesh", "spheroid_in_ball"]
 
 FLUID = 1
 """Cell tag of the fluid."""
@@ -125,8 +129,12 @@ class ParticleMesh:
         return self.mesh.geometry.dim
 
 
-def _size_field(model, particle_entities, tip_points, a, b, R, sizes, dim):
-    """Min of linear size ramps from the particle and from its tips, capped at h_far."""
+def _size_field(model, particle_entities, tip_points, a, b, R, sizes, dim, tip_curves=None):
+    """Min of linear size ramps from the particle and from its tips, capped at h_far.
+
+    ``tip_curves`` (2D: curves, 3D: surfaces) replace the tip points as the entities the tip
+    ramp is measured from: a cylinder's filleted edges, where its pressure is extreme.
+    """
     field = model.mesh.field
     h = {k: getattr(sizes, k) * b for k in ("tip", "surface", "far")}
     h_outer = max(h["far"], R / 8.0) if sizes.outer is None else sizes.outer * b
@@ -138,7 +146,12 @@ def _size_field(model, particle_entities, tip_points, a, b, R, sizes, dim):
         field.setNumbers(dist_p, "SurfacesList", particle_entities)
         compat.gmsh_distance_sampling(dist_p, max(40, int(4 * a / (sizes.surface * b))))
     dist_t = field.add("Distance")
-    field.setNumbers(dist_t, "PointsList", tip_points)
+    if tip_curves is None:
+        field.setNumbers(dist_t, "PointsList", tip_points)
+    else:
+        field.setNumbers(dist_t, "CurvesList" if dim == 2 else "SurfacesList", tip_curves)
+        compat.gmsh_distance_sampling(dist_t, sizes.samples if dim == 2 else
+                                      max(40, int(4 * b / (sizes.tip * b))))
     def threshold(dist, h0, d0, g):
         """h0 up to the distance d0, then h0 + g·(d − d0) up to h_outer."""
         ramp = field.add("Threshold")
@@ -193,6 +206,52 @@ def _build_2d(model, a, b, R, sizes):
     model.addPhysicalGroup(1, arcs, PARTICLE)
     model.addPhysicalGroup(1, outer, FAR_FIELD)
     _size_field(model, arcs, [tip_p, tip_m], a, b, R, sizes, 2)
+
+
+def _build_2d_cylinder(model, a, b, R, sizes, fillet):
+    """2D: a rectangle |x1| ≤ a, |x2| ≤ b with corners rounded to the radius ρ = ``fillet``.
+
+    The boundary, from the tip (a, 0) counter-clockwise: the end segment, a quarter arc about
+    (a − ρ, b − ρ), the flank, and so on; for ρ = b the end segments vanish (a stadium) and the
+    arcs meet at the tips. The tips (±a, 0) are vertices; the tip ramp of the size field is
+    measured from the four arcs.
+    """
+    geo = model.geo
+    c = geo.addPoint(0.0, 0.0, 0.0)
+    flat = fillet < b * (1 - 1e-9)
+    e = b - fillet  # half-length of an end segment
+    f = a - fillet  # half-length of a flank
+    tip_p, tip_m = geo.addPoint(a, 0.0, 0.0), geo.addPoint(-a, 0.0, 0.0)
+    curves, arcs = [], []
+    for sx, tip in ((1.0, tip_p), (-1.0, tip_m)):
+        # from this tip round the end with x1 = sx·a, in the sense of x2 = sx·(+)
+        sy = sx
+        start = geo.addPoint(sx * a, sy * e, 0.0) if flat else tip
+        if flat:
+            curves.append(geo.addLine(tip, start))
+        centre = geo.addPoint(sx * f, sy * e, 0.0)
+        top = geo.addPoint(sx * f, sy * b, 0.0)
+        arcs.append(geo.addCircleArc(start, centre, top))
+        curves.append(arcs[-1])
+        top_other = geo.addPoint(-sx * f, sy * b, 0.0)
+        curves.append(geo.addLine(top, top_other))
+        centre_other = geo.addPoint(-sx * f, sy * e, 0.0)
+        other_tip = tip_m if sx > 0 else tip_p
+        end_other = geo.addPoint(-sx * a, sy * e, 0.0) if flat else other_tip
+        arcs.append(geo.addCircleArc(top_other, centre_other, end_other))
+        curves.append(arcs[-1])
+        if flat:
+            curves.append(geo.addLine(end_other, other_tip))
+    far = [geo.addPoint(R, 0.0, 0.0), geo.addPoint(0.0, R, 0.0), geo.addPoint(-R, 0.0, 0.0),
+           geo.addPoint(0.0, -R, 0.0)]
+    outer = [geo.addCircleArc(far[k], c, far[(k + 1) % 4]) for k in range(4)]
+    loop_out, loop_in = geo.addCurveLoop(outer), geo.addCurveLoop(curves)
+    surface = geo.addPlaneSurface([loop_out, loop_in])
+    geo.synchronize()
+    model.addPhysicalGroup(2, [surface], FLUID)
+    model.addPhysicalGroup(1, curves, PARTICLE)
+    model.addPhysicalGroup(1, outer, FAR_FIELD)
+    _size_field(model, curves, [tip_p, tip_m], a, b, R, sizes, 2, tip_curves=arcs)
 
 
 def _pole_sphere(occ, x, r):
@@ -275,13 +334,14 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
 
     Args:
         comm: MPI communicator (collective).
-        semi_axes: (a, b) for the 2D ellipse or (a, b, b) for the 3D spheroid or cylinder
-            (a = half-length, b = radius), length.
+        semi_axes: (a, b) for the 2D ellipse or cylinder or (a, b, b) for the 3D spheroid or
+            cylinder (a = half-length, b = radius or half-height), length.
         radius: outer radius R > a, same length unit.
         sizes: :class:`MeshSizes` in units of b.
         order: geometry order (1 straight, 2 curved P2 cells).
         rank: the rank that runs gmsh.
-        shape: ``"spheroid"`` (3D; the 2D ellipse needs no shape) or ``"cylinder"``.
+        shape: ``"spheroid"`` (the ellipse in 2D) or ``"cylinder"`` (in 2D a rectangle with
+            rounded corners).
         fillet: cylinder edge-fillet radius r_κ (0 < r_κ ≤ b; r_κ = b: hemispherical ends).
 
     Returns:
@@ -304,8 +364,8 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
                          f"R = {radius}")
     if order not in (1, 2):
         raise ValueError(f"order: expected 1 or 2, found {order}")
-    if shape not in ("spheroid", "cylinder") or (shape == "cylinder" and dim != 3):
-        raise ValueError(f"shape: expected 'spheroid', or 'cylinder' in 3D, found {shape!r}")
+    if shape not in ("spheroid", "cylinder"):
+        raise ValueError(f"shape: expected 'spheroid' or 'cylinder', found {shape!r}")
     if shape == "cylinder" and not (0 < fillet <= b and a > fillet):
         raise ValueError(f"fillet: expected 0 < r_κ ≤ b = {b} (and < a), found {fillet}")
     compat.gmsh_initialize()  # this builder owns the gmsh session (4.8 cannot query it)
@@ -315,7 +375,9 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
             gmsh.option.setNumber("General.Terminal", 0)
             gmsh.model.add(f"particle{dim}d")
             try:
-                if dim == 2:
+                if dim == 2 and shape == "cylinder":
+                    _build_2d_cylinder(gmsh.model, a, b, radius, sizes, fillet)
+                elif dim == 2:
                     _build_2d(gmsh.model, a, b, radius, sizes)
                 else:
                     _build_3d(gmsh.model, a, b, radius, sizes, shape, fillet)
@@ -344,6 +406,26 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
 def ellipse_in_disk(comm, a, b, radius, sizes=MeshSizes(), *, order=2):
     """2D: :func:`particle_mesh` for the ellipse (a, b) in a disk of radius R."""
     return particle_mesh(comm, (a, b), radius, sizes, order=order)
+
+
+def cylinder_in_disk(comm, length, diameter, fillet, radius, sizes=MeshSizes(), *, order=2):
+    """2D: a rectangle (the section of a cylinder) with rounded corners in a disk of radius R.
+
+    Args:
+        comm: MPI communicator (collective).
+        length: end-to-end length 2a (tip to tip), length.
+        diameter: H1 = 2b, same unit.
+        fillet: corner radius r_κ (0 < r_κ ≤ H1/2; H1/2: semicircular ends), same unit.
+        radius: outer radius R > length/2.
+        sizes: :class:`MeshSizes` in units of H1/2; ``tip`` is the size on the rounded corners.
+        order: geometry order.
+
+    Returns:
+        :class:`ParticleMesh` with ``semi_axes = (length/2, H1/2)``; the end centres (±a, 0) are
+        mesh vertices.
+    """
+    return particle_mesh(comm, (0.5 * length, 0.5 * diameter), radius, sizes, order=order,
+                         shape="cylinder", fillet=fillet)
 
 
 def spheroid_in_ball(comm, a, b, radius, sizes=MeshSizes(), *, order=2):
