@@ -256,7 +256,9 @@ class Engine:
         Results are collected as the tasks finish, and each is released from its worker once
         collected. A worker then holds only the results not yet collected, not every result of
         the map until its last task ends. At 2000³ the fragment results grew the workers to
-        2.8 GB that way.
+        2.8 GB that way. At most :data:`MAP_WINDOW_PER_THREAD` tasks per worker thread (and at
+        least :data:`MAP_WINDOW_MIN`) are submitted at a time, the next as one finishes: the
+        client holds the pickled arguments of the tasks in flight only.
         """
         items = list(items)
         if not items:
@@ -268,21 +270,42 @@ class Engine:
             return list(self.compute(*tasks, label=label))
         import distributed
 
-        futures = self.client.map(func, items, pure=False)
-        position = {f.key: i for i, f in enumerate(futures)}
-        results = [None] * len(futures)
-        progress = _Progress(len(futures), label) if self.progress else None
-        pending = distributed.as_completed(futures, with_results=True)
-        del futures  # as_completed holds each future until it is yielded
+        # at most `window` tasks in flight: the client pickles an item when it submits it and
+        # keeps those bytes until the task ends, so submitting all at once held a second copy
+        # of every argument (the S5 chains carry the fragments' voxels: 2 GB more at 2000³)
+        threads = sum(self.client.nthreads().values()) or 1
+        window = max(MAP_WINDOW_MIN, MAP_WINDOW_PER_THREAD * threads)
+        results = [None] * len(items)
+        progress = _Progress(len(items), label) if self.progress else None
+        position = {}
+
+        def submit(i):
+            future = self.client.submit(func, items[i], pure=False)
+            position[future.key] = i
+            return future
+
+        first = [submit(i) for i in range(min(window, len(items)))]
+        pending = distributed.as_completed(first, with_results=True)
+        del first  # as_completed holds each future until it is yielded
+        following = len(position)
         for future, result in pending:
-            results[position[future.key]] = result
+            results[position.pop(future.key)] = result
             future.release()  # the worker drops its copy now, not when the whole map ends
+            if following < len(items):
+                pending.add(submit(following))
+                following += 1
             if progress:
                 progress.step()
         if progress:
             progress.close()
         return results
 
+
+MAP_WINDOW_PER_THREAD = 4
+"""Tasks of :meth:`Engine.map` in flight per worker thread (enough to keep them busy)."""
+
+MAP_WINDOW_MIN = 8
+"""The least number of tasks of :meth:`Engine.map` in flight."""
 
 _LOG_EVERY = 10.0
 """Seconds between progress lines when the console is not a terminal (a file, a pipe)."""
