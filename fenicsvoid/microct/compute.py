@@ -257,7 +257,7 @@ class Engine:
         collected. A worker then holds only the results not yet collected, not every result of
         the map until its last task ends. At 2000³ the fragment results grew the workers to
         2.8 GB that way. At most :data:`MAP_WINDOW_PER_THREAD` tasks per worker thread (and at
-        least :data:`MAP_WINDOW_MIN`) are submitted at a time, the next as one finishes: the
+        least :data:`MAP_WINDOW_MIN`) are in flight at a time, refilled by half a window: the
         client holds the pickled arguments of the tasks in flight only.
         """
         items = list(items)
@@ -275,25 +275,27 @@ class Engine:
         # of every argument (the S5 chains carry the fragments' voxels: 2 GB more at 2000³)
         threads = sum(self.client.nthreads().values()) or 1
         window = max(MAP_WINDOW_MIN, MAP_WINDOW_PER_THREAD * threads)
+        refill = max(1, window // 2)  # submitted together (one client.map: less overhead)
         results = [None] * len(items)
         progress = _Progress(len(items), label) if self.progress else None
         position = {}
+        following = 0
 
-        def submit(i):
-            future = self.client.submit(func, items[i], pure=False)
-            position[future.key] = i
-            return future
+        def submit(count):
+            nonlocal following
+            stop = min(following + count, len(items))
+            futures = self.client.map(func, items[following:stop], pure=False)
+            for i, future in enumerate(futures, start=following):
+                position[future.key] = i
+            following = stop
+            return futures
 
-        first = [submit(i) for i in range(min(window, len(items)))]
-        pending = distributed.as_completed(first, with_results=True)
-        del first  # as_completed holds each future until it is yielded
-        following = len(position)
+        pending = distributed.as_completed(submit(window), with_results=True)
         for future, result in pending:
             results[position.pop(future.key)] = result
             future.release()  # the worker drops its copy now, not when the whole map ends
-            if following < len(items):
-                pending.add(submit(following))
-                following += 1
+            if following < len(items) and len(position) <= window - refill:
+                pending.update(submit(refill))
             if progress:
                 progress.step()
         if progress:
@@ -301,8 +303,10 @@ class Engine:
         return results
 
 
-MAP_WINDOW_PER_THREAD = 4
-"""Tasks of :meth:`Engine.map` in flight per worker thread (enough to keep them busy)."""
+MAP_WINDOW_PER_THREAD = 16
+"""Tasks of :meth:`Engine.map` in flight per worker thread: 3000 tasks of 0.5 ms on 2 workers
+took 6.6 s at 16 (9.2 s all submitted at once, 9.5–11 s at 4); the next half-window is
+submitted together when half of it has finished."""
 
 MAP_WINDOW_MIN = 8
 """The least number of tasks of :meth:`Engine.map` in flight."""
