@@ -116,23 +116,54 @@ class FlowTable:
         return []
 
 
+PARTICLE_SHAPES = ("spheroid", "ellipse", "cylinder")
+"""Values of ``[particle] shape``; the cylinder is the fibre scene's."""
+
+
 @dataclasses.dataclass(frozen=True)
 class ParticleTable:
-    """``[particle]``: a rigid spheroid (3D) or ellipse (2D) with its initial orientation."""
+    """``[particle]``: a rigid particle with its initial orientation.
+
+    ``shape``: ``"spheroid"`` (3D), ``"ellipse"`` (2D) or ``"cylinder"`` (the fibre scene; 3D,
+    or its 2D section, a rectangle, with ``[solver] dimension = 2``): ``aspect_ratio`` is then
+    length/diameter (spec 05 §5: r_c), ``semi_minor`` the radius and ``fillet_radius`` r_κ the
+    radius of the rounded end edges (0 < r_κ ≤ semi_minor; semi_minor gives hemispherical ends;
+    the dissertation's r̄_κ = r_κ/diameter ∈ [0.05, 0.5]).
+    """
 
     shape: str = "spheroid"
     aspect_ratio: float = field(6.0, unit="-")
     semi_minor: float = field(10e-6, unit="m")
     orientation: tuple | None = field(None, kind="vec3", unit="rad")
     direction: tuple | None = field(None, kind="vec3", unit="-")
+    fillet_radius: float | None = field(None, kind=float, unit="m")
 
     def __post_init__(self):
-        if self.shape not in ("spheroid", "ellipse"):
-            raise Invalid("shape", "'spheroid' or 'ellipse'", f"'{self.shape}'")
+        if self.shape not in PARTICLE_SHAPES:
+            close = difflib.get_close_matches(self.shape, PARTICLE_SHAPES, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise Invalid("shape", f"one of {', '.join(PARTICLE_SHAPES)}", f"'{self.shape}'{hint}")
         if not (self.aspect_ratio > 0 and math.isfinite(self.aspect_ratio)):
             raise Invalid("aspect_ratio", "a positive finite number", self.aspect_ratio)
         if not (self.semi_minor > 0 and math.isfinite(self.semi_minor)):
             raise Invalid("semi_minor", "a positive length (m)", self.semi_minor)
+        if self.shape == "cylinder":
+            rho = self.fillet_radius
+            if rho is None:
+                raise Invalid("fillet_radius", "the radius r_κ of the cylinder's rounded end "
+                              "edges (m), 0 < r_κ ≤ semi_minor (semi_minor: hemispherical ends)",
+                              "nothing (missing key)")
+            if not 0.0 < rho <= self.semi_minor * (1 + 1e-12):
+                raise Invalid("fillet_radius", f"0 < r_κ ≤ semi_minor = {self.semi_minor:g} m",
+                              f"{rho:g} m")
+            if not self.semi_major > rho * (1 + 1e-9):
+                raise Invalid("aspect_ratio", "a cylinder longer than its rounded ends "
+                              "(aspect_ratio·semi_minor > fillet_radius)",
+                              f"{self.aspect_ratio:g} (half-length {self.semi_major:g} m, "
+                              f"r_κ {rho:g} m)")
+        elif self.fillet_radius is not None:
+            raise Invalid("fillet_radius", "no fillet_radius with shape = "
+                          f"'{self.shape}' (it is the cylinder's)", f"{self.fillet_radius:g} m")
         if self.orientation is not None and self.direction is not None:
             raise Invalid("direction", "either orientation or direction, not both", "both")
         if self.direction is not None:

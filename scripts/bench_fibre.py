@@ -457,6 +457,65 @@ def tip_ladder(comm, n, sizes=geometry.MeshSizes(tip=0.025, surface=0.1, far=3.0
             "rung_wall": list(est.seconds), "snes_iterations": est.snes_iterations}
 
 
+FILLETS = (0.2, 0.1, 0.05, 0.025, 0.0125)
+"""r̄_κ = r_κ/diameter of the fillet study (the dissertation's range is 0.05–0.5)."""
+
+CORNER_EXPONENT = 0.45552
+"""1 − λ of the Stokes corner singularity at a 270° fluid corner (Dean & Montagnon 1949,
+Moffatt 1964): the first root of sin(3πλ/2) = λ is λ = 0.54448, so the pressure near a sharp
+90° edge grows like r^(λ−1) and a fillet of radius ρ caps it at O(ρ^(λ−1))."""
+
+
+def fillet_rung(comm, fillet, *, r_c=6.0, m=20.0, cells_per_fillet=8, refine=1):
+    """2D cylinder of r_c with corner radius ``fillet``·H1 (b = 1): surface minimum at φ = π/4.
+
+    h_tip = r_κ/(``cells_per_fillet``·``refine``); the rest of the mesh is the scene's 2D
+    default. Returns the minimum p̄, where it sits, the equivalent aspect ratio, DOFs and CPU s.
+    """
+    rho = 2.0 * fillet  # H1 = 2b
+    cpu = time.process_time()
+    sizes = geometry.MeshSizes(tip=min(0.025, rho / (cells_per_fillet * refine)), surface=0.1,
+                               far=3.0, growth=0.2)
+    pm = geometry.cylinder_in_disk(comm, 2.0 * r_c, 2.0, rho, m * r_c, sizes)
+    problem = stokes.StokesProblem(pm)
+    sup = stokes.Superposition(problem)
+    ext = problem.extremes(sup.surface_pressure(_local2(math.pi / 4)))
+    w = [sup.velocity(_local2(phi))[2] for phi in (0.0, math.pi / 2)]
+    return {"fillet": fillet, "refine": refine, "h_tip": sizes.tip, "dofs": problem.dofs,
+            "pbar_min": float(ext["min"]), "x_min": [float(v) for v in ext["x_min"]],
+            "pbar_tip": float(np.mean(ext["tips"])),
+            "r_eq": float(math.sqrt(abs(w[0] / w[1]))),
+            "cpu": comm.allreduce(time.process_time() - cpu, op=MPI.MAX)}
+
+
+def fillet_study(comm):
+    """The fillet → 0 limit (issue: how the minimum scales with the fillet radius).
+
+    Each r̄_κ on two meshes (h_tip = r_κ/8 and r_κ/16) for the discretisation error; the
+    observed exponent ``s`` of ``p̄_min = A + B ρ^(−s)`` from three successive halvings,
+    ``s = log2((p_k − p_k+1)/(p_k+1 − p_k+2))``, against :data:`CORNER_EXPONENT`.
+    """
+    rows = [fillet_rung(comm, f, refine=k) for f in FILLETS for k in (1, 2)]
+    fine = [r["pbar_min"] for r in rows if r["refine"] == 2]
+    exponents = [math.log2((fine[k] - fine[k + 1]) / (fine[k + 1] - fine[k + 2]))
+                 for k in range(len(fine) - 2)]
+    return {"rows": rows, "exponents": exponents, "corner_exponent": CORNER_EXPONENT}
+
+
+def _fillet_table(study):
+    head = (f"{'r_k/H1':>7} {'h_tip':>8} {'DOFs':>7} {'pbar_min':>9} {'x_min':>16} "
+            f"{'pbar_tip':>9} {'r_eq':>7} {'CPU s':>6}")
+    lines = [head, "-" * len(head)]
+    for r in study["rows"]:
+        x = ", ".join(f"{v:.3f}" for v in r["x_min"])
+        lines.append(f"{r['fillet']:7.4f} {r['h_tip']:8.5f} {r['dofs']:7d} {r['pbar_min']:9.4f} "
+                     f"{x:>16} {r['pbar_tip']:9.4f} {r['r_eq']:7.4f} {r['cpu']:6.1f}")
+    lines.append("observed exponents s (finer mesh): "
+                 + ", ".join(f"{e:.3f}" for e in study["exponents"])
+                 + f"; corner singularity 1 − λ = {study['corner_exponent']:.4f}")
+    return "\n".join(lines)
+
+
 def _tip_table(rows):
     head = (f"{'n':>4} {'rung':>4} {'h_tip':>8} {'DOFs':>7} {'P_min':>8} {'d_min':>7} "
             f"{'wall s':>7} | {'order':>5} {'P_min∞':>8} {'err(f=1)':>9} {'err(∞)':>8} "
@@ -572,6 +631,8 @@ def main(argv=None):
                              "mat_mumps_icntl_7=5 mat_mumps_icntl_35=1")
     parser.add_argument("--tip-ladder", action="store_true",
                         help="the tip error estimate at the Table 5.2 state, n = 1, 0.5, 0.2")
+    parser.add_argument("--fillet", action="store_true",
+                        help="2D cylinders r_c = 6: the surface minimum as the fillet → 0")
     args = parser.parse_args(argv)
     for item in args.petsc:
         key, sep, value = item.partition("=")
@@ -592,6 +653,14 @@ def main(argv=None):
             parser.error(f"--rungs: unknown {unknown}; expected names from {sorted(known)}")
         ladder = [r for r in LADDER_2D if r[0] in args.rungs]
         ladder_3d = [r for r in LADDER_3D if r[0] in args.rungs]
+    if args.fillet:
+        study = fillet_study(comm)
+        if comm.rank == 0:
+            print(_fillet_table(study), flush=True)
+            (out / "bench_fibre_fillet.json").write_text(json.dumps(
+                {"ranks": comm.size, "load_average": os.getloadavg(), **study}, indent=2))
+        if args.rungs is None and not args.quick and not args.three_d and not args.tip_ladder:
+            return
     if args.tip_ladder:
         tips = [tip_ladder(comm, n) for n in TIP_LADDER_N]
         if comm.rank == 0:

@@ -444,7 +444,7 @@ def test_fibre_mesh_sizes_that_pass_are_accepted_by_the_mesher():
 
     for path in sorted((REPO / "cases").glob("fibre*.toml")):
         case = cases.load_case(path)
-        dim = {"ellipse": 2, "spheroid": 3}[case.particle.shape]
+        dim = fibre_case.dimension(case)
         geometry.MeshSizes(**{k: fibre_case.solver_option(case, f"h_{k}", dim)
                               for k in ("tip", "surface", "far")},
                            growth=fibre_case.solver_option(case, "growth", dim))

@@ -59,3 +59,84 @@ def test_pressure_minimum_sits_where_the_end_meets_its_rounded_corner():
         w = [sup.velocity(_local(phi))[2] for phi in (0.0, np.pi / 4, np.pi / 2)]
         assert w[1] == pytest.approx(0.5 * (w[0] + w[2]), rel=2e-3)
         assert w[0] / w[2] > 1.0
+
+
+def _cylinder_case(**particle):
+    from fenicsvoid import cases
+
+    data = {"scene": "fibre",
+            "particle": {"shape": "cylinder", "aspect_ratio": 4.0, "semi_minor": 1.0,
+                         "fillet_radius": 0.3, **particle},
+            "solver": {"dimension": 2, "domain_factor": 15.0, "h_tip": 0.06, "h_surface": 0.15,
+                       "growth": 0.3},
+            "time": {"dt": 0.4}, "output": {"figures": False}}
+    return cases.parse_case(data, "cylinder.toml")
+
+
+def test_scene_turns_the_cylinder_as_jefferys_particle_of_its_equivalent_aspect_ratio(tmp_path):
+    """Bretherton (1962): a centrally symmetric body in a linear Stokes flow turns as an ellipse
+    of some aspect ratio r_eq, since its rate is linear in L: φ̇(φ) = A + B cos 2φ exactly. The
+    FE orbit therefore has Jeffery's period at r_eq = sqrt(φ̇(0)/φ̇(π/2)) to the integrator's
+    error, and r_eq lies below the geometric r_c (the square ends turn like a shorter ellipse)."""
+    from pathlib import Path
+
+    from fenicsvoid import cli
+
+    case = _cylinder_case()
+    out = Path(MPI.COMM_WORLD.bcast(str(tmp_path), root=0)) / "cyl"
+    doc = cli.run_case(case, out, MPI.COMM_WORLD)
+    assert doc["shape"] == "cylinder" and doc["fillet_radius"] == 0.3
+    r_eq = doc["equivalent_aspect_ratio"]
+    assert 1.0 < r_eq < 4.0
+    assert doc["period"] == pytest.approx(2 * math.pi * (r_eq + 1 / r_eq), rel=1e-4)
+    assert doc["jeffery_period_difference"] == pytest.approx(0.0, abs=1e-4)
+    assert doc["jeffery_rate_difference"] < 1e-4
+    assert doc["jeffery_tip_pressure_difference"] is None
+    assert doc["tip_error_estimate"] is False and doc["p_min_extrapolated"] is None
+    # the minimum where an end meets its rounded corner, below the end-centre value
+    np.testing.assert_allclose(np.abs(doc["x_p_surface_min"]), (4.0, 0.7), atol=0.07)
+    assert doc["p_surface_min"] < doc["p_tip_min"] < 0.0
+
+
+@pytest.mark.parametrize("particle,solver,key", [
+    ({"fillet_radius": None}, {}, "[particle] fillet_radius"),
+    ({"fillet_radius": 1.5}, {}, "[particle] fillet_radius"),
+    ({"aspect_ratio": 1.0, "fillet_radius": 1.0}, {}, "[particle] aspect_ratio"),
+    ({}, {"h_tip": 0.5, "h_surface": 0.5}, "[solver] h_tip"),
+    ({}, {"tip_error_estimate": True}, "[solver] tip_error_estimate"),
+    ({}, {"dimension": 3}, "[solver] geometry_order"),
+    ({}, {"dimension": 0}, "[solver] geometry_order"),
+])
+def test_cylinder_cases_are_refused_with_the_key(particle, solver, key):
+    from fenicsvoid import cases
+
+    p = {"shape": "cylinder", "aspect_ratio": 4.0, "semi_minor": 1.0, "fillet_radius": 0.3,
+         **particle}
+    p = {k: v for k, v in p.items() if v is not None}
+    with pytest.raises(cases.CaseError) as err:
+        cases.parse_case({"scene": "fibre", "particle": p,
+                          "solver": {"dimension": 2, **solver}}, "bad.toml")
+    assert err.value.key == key
+
+
+def test_3d_cylinder_cases_pass_the_check():
+    """Hemispherical ends at order 2, filleted ends at order 1 (the case check only)."""
+    from fenicsvoid import cases
+
+    for fillet, order in ((1.0, 2), (0.3, 1)):
+        case = cases.parse_case({"scene": "fibre", "particle": {
+            "shape": "cylinder", "aspect_ratio": 4.0, "semi_minor": 1.0, "fillet_radius": fillet},
+            "solver": {"geometry_order": order}}, "ok.toml")
+        assert case.scene == "fibre"
+
+
+@pytest.mark.parametrize("scene,shape", [("fibre", "spheroid"), ("jeffery", "cylinder"),
+                                         ("gated_disk", "cylinder")])
+def test_fillet_belongs_to_the_fibre_scenes_cylinder(scene, shape):
+    from fenicsvoid import cases
+
+    p = {"shape": shape, "fillet_radius": 1e-6}
+    with pytest.raises(cases.CaseError) as err:
+        cases.parse_case({"scene": scene, "particle": p}, "bad.toml")
+    assert err.value.key == ("[particle] fillet_radius" if shape != "cylinder"
+                             else "[particle] shape")

@@ -11,7 +11,13 @@ p̄ = (p − p0)/(μ_ref γ̇_c) beside the absolute ones.
 
 Cross-table rules (:func:`check`):
 
-* ``[solver] dimension`` agrees with ``[particle] shape`` (ellipse 2, spheroid 3) or is 0;
+* ``[solver] dimension`` agrees with ``[particle] shape`` (ellipse 2, spheroid 3) or is 0; a
+  cylinder is 3D by default and its 2D section (a rectangle with rounded corners) with
+  ``dimension = 2`` (:func:`dimension`);
+* a cylinder's rounded edges are resolved: ``h_tip`` (the size on them; by default the
+  dimension's default or r_κ/4, the smaller) is at most r_κ, and it has no tip error estimate
+  (the tip-refinement ladder is the ellipsoids'); a 3D cylinder with filleted ends needs
+  ``[solver] geometry_order = 1`` (:mod:`fenicsvoid.fibre.geometry`: gmsh's order-2 fillets);
 * the flow is one the scene runs (:func:`fenicsvoid.fibre.flows.check_flow`: a rate of strain;
   for the 2D ellipse no component L_1j or L_i1 of the deviatoric L, the flow in the (X2, X3)
   plane), with the flow type and the offending components in the message;
@@ -50,7 +56,7 @@ from fenicsvoid.case_tables import (
 from fenicsvoid.cases import CaseError, Invalid, field, library_error
 
 __all__ = ["DEFAULT_STEP", "MAX_STEPS", "MAX_STEPS_SHEAR_THINNING", "SOLVER_DEFAULTS", "TABLES",
-           "FibreSolverTable", "check", "planned_steps", "solver_option"]
+           "FibreSolverTable", "check", "dimension", "planned_steps", "solver_option"]
 
 SOLVER_DEFAULTS = {2: {"domain_factor": 40.0, "h_tip": 0.025, "h_surface": 0.1, "h_far": 3.0,
                        "growth": 0.2},
@@ -136,14 +142,33 @@ TABLES = {"flow": FlowTable, "particle": ParticleTable, "fluid": FibreFluidTable
 """Tables of the fibre scene; a table not listed is an error."""
 
 
+def dimension(case):
+    """2 or 3: the ellipse 2, the spheroid 3, the cylinder ``[solver] dimension`` (0: 3)."""
+    shape = case.particle.shape
+    if shape == "cylinder":
+        return case.solver.dimension or 3
+    return {"ellipse": 2, "spheroid": 3}[shape]
+
+
+def fillet(case):
+    """A cylinder's r_κ in units of b (semi_minor), else 0."""
+    p = case.particle
+    return p.fillet_radius / p.semi_minor if p.shape == "cylinder" else 0.0
+
+
 def solver_option(case, key, dim):
-    """A ``[solver]`` size or factor with the scene's default for ``dim`` (0 = default)."""
+    """A ``[solver]`` size or factor with the scene's default for ``dim`` (0 = default).
+
+    A cylinder's default ``h_tip`` is the smaller of the dimension's default and r_κ/4.
+    """
     value = getattr(case.solver, key)
     if value:
         return value
     value = SOLVER_DEFAULTS[dim][key]
     if key == "h_far" and value == 0.0:
         value = case.particle.aspect_ratio
+    if key == "h_tip" and case.particle.shape == "cylinder":
+        value = min(value, 0.25 * fillet(case))
     return value
 
 
@@ -237,7 +262,7 @@ def planned_steps(case, dim=None, L_dev=None):
     """
     from fenicsvoid.fibre import flows
 
-    dim = dim or {"ellipse": 2, "spheroid": 3}[case.particle.shape]
+    dim = dim or dimension(case)
     if L_dev is None:
         L_dev = flows.flow_gradients(case.flow)[1]
     tm = case.time
@@ -282,10 +307,25 @@ def check(case):
             cannot run, an oblate particle, mesh sizes the mesher refuses or that exceed the
             particle or the domain, or more steps than the budget.
     """
-    dim = {"ellipse": 2, "spheroid": 3}[case.particle.shape]
+    dim = dimension(case)
     if case.solver.dimension not in (0, dim):
         raise CaseError(case.path, "[solver] dimension", f"{dim} for [particle] shape = "
                         f"'{case.particle.shape}' (or 0)", case.solver.dimension)
+    if case.particle.shape == "cylinder":
+        h_tip, rho = solver_option(case, "h_tip", dim), fillet(case)
+        if h_tip > rho * (1 + 1e-12):
+            raise CaseError(case.path, "[solver] h_tip", f"at most the fillet radius r_κ/b = "
+                            f"{rho:.6g} (units of b: the size on the rounded edges)",
+                            f"h_tip = {h_tip:.6g}")
+        if case.solver.tip_error_estimate:
+            raise CaseError(case.path, "[solver] tip_error_estimate", "false or unset for a "
+                            "cylinder (the tip-refinement ladder is the ellipsoids')", "true")
+        if dim == 3 and rho < 1.0 - 1e-9 and case.solver.geometry_order == 2:
+            raise CaseError(case.path, "[solver] geometry_order", "1 for a 3D cylinder with "
+                            "filleted (not hemispherical) ends: gmsh's curved order-2 cells on "
+                            "the fillets' torus patches are inconsistent (the divergence-theorem "
+                            "volumes differ by 4 %; fenicsvoid.fibre.geometry)",
+                            "geometry_order = 2 (the default)")
     _, L_dev = _check_flow(case, dim)
     if not case.particle.aspect_ratio >= 1:
         raise CaseError(case.path, "[particle] aspect_ratio", "r_e = a/b ≥ 1 (the fibre scene "

@@ -58,7 +58,8 @@ def pressure_figure(data, path=None, *, ax=None):
 
     Args:
         data: dict with ``field`` (2D: points (N, 2) m, p (N,) Pa) or ``surface`` (3D: points
-            (N, 3) m, p (N,) Pa), ``scale`` (Pa), ``axes`` (a, b) m and ``t`` (s).
+            (N, 3) m, p (N,) Pa), ``scale`` (Pa), ``axes`` (a, b) m, ``t`` (s) and optionally
+            ``outline`` (2D: the particle's boundary points (n, 2) m; default the ellipse).
         path: PNG file to write (None: not written).
         ax: Axes to draw in (default: a new figure).
 
@@ -74,13 +75,18 @@ def pressure_figure(data, path=None, *, ax=None):
         x, p = data["field"]
         keep = np.max(np.abs(x), axis=1) < 2.0 * a
         x, p = x[keep], p[keep] / data["scale"]
+        from matplotlib.path import Path
+
+        outline = data.get("outline")
+        if outline is None:
+            s = np.linspace(0, 2 * np.pi, 400)
+            outline = np.column_stack([a * np.cos(s), b * np.sin(s)])
         tri = mtri.Triangulation(x[:, 0], x[:, 1])
-        cx, cy = x[tri.triangles].mean(axis=1).T
-        tri.set_mask((cx / a) ** 2 + (cy / b) ** 2 < 1.0)
+        centres = x[tri.triangles].mean(axis=1)
+        tri.set_mask(Path(outline).contains_points(centres))
         lim = np.percentile(np.abs(p), 99.5)
         cs = ax.tricontourf(tri, p, levels=41, cmap="coolwarm", vmin=-lim, vmax=lim)
-        s = np.linspace(0, 2 * np.pi, 400)
-        ax.fill(a * np.cos(s), b * np.sin(s), color="0.7")
+        ax.fill(outline[:, 0], outline[:, 1], color="0.7")
         ax.set_aspect("equal")
         ax.set_xlim(-1.6 * a, 1.6 * a)
         ax.set_ylim(-0.8 * a, 0.8 * a)

@@ -44,7 +44,8 @@ import numpy as np
 from fenicsvoid import compat
 
 __all__ = ["FAR_FIELD", "FLUID", "PARTICLE", "MeshSizes", "ParticleMesh", "cylinder_in_ball",
-           "cylinder_in_disk", "ellipse_in_disk", "particle_mesh", "spheroid_in_ball"]
+           "cylinder_in_disk", "ellipse_in_disk", "outline_2d", "particle_mesh",
+           "spheroid_in_ball"]
 
 FLUID = 1
 """Cell tag of the fluid."""
@@ -401,6 +402,26 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
     return ParticleMesh(mesh, cell_tags, facet_tags, semi_axes, float(radius), tips, pin,
                         int(n_cells), "cylinder" if shape == "cylinder" else "ellipsoid",
                         sizes, order)
+
+
+def outline_2d(a, b, fillet=None, n=400):
+    """Closed boundary points (n, 2) of the 2D particle, for figures.
+
+    The ellipse (a, b), or with ``fillet`` the rectangle |x1| ≤ a, |x2| ≤ b with its corners
+    rounded to that radius.
+    """
+    if fillet is None:
+        s = np.linspace(0.0, 2.0 * np.pi, n)
+        return np.column_stack([a * np.cos(s), b * np.sin(s)])
+    k = max(2, n // 4)
+    pieces = []
+    for sx, sy, start in ((1, 1, 0.0), (-1, 1, 0.5 * np.pi), (-1, -1, np.pi),
+                          (1, -1, 1.5 * np.pi)):
+        s = np.linspace(start, start + 0.5 * np.pi, k)
+        pieces.append(np.column_stack([sx * (a - fillet) + fillet * np.cos(s),
+                                       sy * (b - fillet) + fillet * np.sin(s)]))
+    ring = np.concatenate(pieces)
+    return np.concatenate([ring, ring[:1]])
 
 
 def ellipse_in_disk(comm, a, b, radius, sizes=MeshSizes(), *, order=2):

@@ -57,6 +57,16 @@ Choices the spec leaves open:
   ``tip_pressure_error`` (the estimated error of ``p_surface_min``), ``tip_convergence_order``,
   the rung values, tip sizes and DOFs, and the cost ``tip_estimate_time``. Off: these keys
   are null.
+* Cylinders (``[particle] shape = "cylinder"``, ``fillet_radius`` r_κ; spec 05 §5 "Cylinder",
+  L2544–2558): 3D, or with ``[solver] dimension = 2`` the rectangle of its section with rounded
+  corners (:mod:`fenicsvoid.fibre.geometry`); ``aspect_ratio`` is r_c = length/diameter. The
+  Jeffery comparisons use the spheroid (ellipse) of the cylinder's equivalent aspect ratio
+  ``equivalent_aspect_ratio`` = sqrt(φ̇(0)/φ̇(π/2)) in simple shear from two superposition
+  solves: by linearity in L a centrally symmetric body turns exactly as a Jeffery particle of
+  some r_eq (Bretherton 1962), so the rate and period differences measure the orbit
+  integration only; its tip pressure is not the cylinder's, so no tip difference is reported.
+  ``p_tip_*`` are at the end-face centres (vertex values, no cap fit) and ``p_surface_*`` the
+  extremes, which sit where an end meets its rounded edge (L2783–2787); no tip error estimate.
 * Fields (``[output] fields = true``): velocity and pressure (interpolated to the geometry's
   degree) at the instant of the surface-pressure minimum and at the end, in ``fields.xdmf``;
   written (collectively) into ``scratch`` (the run's scratch folder beside the results folder,
@@ -88,6 +98,7 @@ UNITS = {
     "t_p_surface_min": "s", "x_p_surface_min": "m", "dofs": "", "cells": "", "steps": "",
     "dimension": "", "domain_factor": "", "shear_rate_c": "1/s", "reference_viscosity": "Pa s",
     "factor_time": "s", "solve_time": "s", "orbit_time": "s", "model": "",
+    "shape": "", "fillet_radius": "m", "equivalent_aspect_ratio": "",
     "jeffery_period": "s", "jeffery_period_difference": "", "jeffery_rate_difference": "",
     "jeffery_tip_pressure_difference": "", "jeffery_tip_pressure_vertex_difference": "",
     "snes_iterations": "", "continuations": "",
@@ -123,6 +134,14 @@ class Setup:
     mu_ref: float       # Pa s
     p0: float           # Pa
     angles0: tuple
+    shape: str = "ellipsoid"   # or "cylinder"
+    fillet: float = 0.0        # r_κ/b of a cylinder
+    r_jeffery: float = 0.0     # aspect ratio of the Jeffery particle compared with (r_e, or
+    #                            the cylinder's equivalent aspect ratio, set by build)
+
+    def __post_init__(self):
+        if not self.r_jeffery:
+            self.r_jeffery = self.r_e
 
 
 def setup(case):
@@ -132,15 +151,37 @@ def setup(case):
         ValueError: a flow the scene cannot run
             (:func:`fenicsvoid.fibre.flows.check_flow`).
     """
-    dim = {"ellipse": 2, "spheroid": 3}[case.particle.shape]
+    dim = fibre_case.dimension(case)
     L_full, L_dev = flows.check_flow(case.flow, dim)
     L = kinematics.in_plane_gradient(L_dev) if dim == 2 else L_dev
     rate = float(kinematics.scalar_rate(L_full))
     law = case.fluid.law(rate)
     scaled = stokes.ScaledLaw(law, rate)
     angles = tuple(case.particle.angles_in(case.flow.frame))
+    shape = "cylinder" if case.particle.shape == "cylinder" else "ellipsoid"
     return Setup(dim, case.particle.aspect_ratio, case.particle.semi_minor, L, rate, scaled,
-                 scaled.reference, case.fluid.reference_pressure, angles)
+                 scaled.reference, case.fluid.reference_pressure, angles, shape,
+                 fibre_case.fillet(case))
+
+
+def equivalent_aspect_ratio(s, sup):
+    """The aspect ratio of the Jeffery particle that turns like this one in simple shear.
+
+    ``r_eq = sqrt(φ̇(0)/φ̇(π/2))`` (spec 05 §5 "Cylinder", cheap matching [DER]): Jeffery's
+    ``φ̇ = (γ̇/2)(1 + κ cos 2φ)`` gives ``φ̇(0)/φ̇(π/2) = (1 + κ)/(1 − κ) = r_e²``; φ is the angle
+    of the axis from the gradient direction in the flow–gradient plane. Two Newtonian
+    superposition solves (microseconds).
+    """
+    L = kinematics.velocity_gradient("SS")
+    if s.dim == 2:
+        L2 = kinematics.in_plane_gradient(L)
+        rates = [sup.velocity(kinematics.local_gradient(L2, orbits.planar_rotation(phi)))[2]
+                 for phi in (0.0, 0.5 * math.pi)]
+    else:
+        rates = [np.linalg.norm(sup.velocity(kinematics.local_gradient(
+            L, kinematics.rotation_matrix(phi, -0.5 * math.pi, 0.0)))[3:6])
+            for phi in (0.0, 0.5 * math.pi)]
+    return float(math.sqrt(abs(rates[0] / rates[1])))
 
 
 def build(case, comm):
@@ -154,10 +195,14 @@ def build(case, comm):
                                growth=fibre_case.solver_option(case, "growth", dim),
                                outer=case.solver.h_outer or None)
     axes = (s.r_e, 1.0) if dim == 2 else (s.r_e, 1.0, 1.0)
-    pm = geometry.particle_mesh(comm, axes, m * s.r_e, sizes, order=case.solver.geometry_order)
+    shape = "cylinder" if s.shape == "cylinder" else "spheroid"
+    pm = geometry.particle_mesh(comm, axes, m * s.r_e, sizes, order=case.solver.geometry_order,
+                                shape=shape, fillet=s.fillet)
     problem = stokes.StokesProblem(pm, quadrature_degree=case.solver.quadrature_degree)
     sup = stokes.Superposition(problem, options=dict(case.solver.petsc),
                                linear=case.solver.linear)
+    if s.shape == "cylinder":
+        s.r_jeffery = equivalent_aspect_ratio(s, sup)
     return s, m, problem, sup
 
 
@@ -333,6 +378,9 @@ def run(case, comm, scratch=None):
         "reference_viscosity": s.mu_ref, "factor_time": sup.factor_time,
         "solve_time": sup.solve_time, "orbit_time": orbit_time,
         "model": case.fluid.model,
+        "shape": case.particle.shape,
+        "fillet_radius": case.particle.fillet_radius,
+        "equivalent_aspect_ratio": s.r_jeffery if s.shape == "cylinder" else None,
         "snes_iterations": None if gnf is None else gnf.snes_iterations,
         "continuations": None if gnf is None else gnf.continuations,
     }
@@ -347,7 +395,9 @@ def run(case, comm, scratch=None):
         w_end = sup.solution(_local(s, orb.Z[-1] if s.dim == 3 else orb.phi[-1]))
     else:
         w_min, w_end = orb.records[k_min]["w"], orb.records[-1]["w"]
-    figure = {"scale": scale, "b": s.b, "axes": (s.r_e * s.b, s.b), "t": t[k_min]}
+    figure = {"scale": scale, "b": s.b, "axes": (s.r_e * s.b, s.b), "t": t[k_min],
+              "outline": geometry.outline_2d(s.r_e * s.b, s.b, s.fillet * s.b
+                                             if s.shape == "cylinder" else None)}
     if s.dim == 2:
         field = _gather_field(problem, w_min)
         g = problem.gauge(w_min)
@@ -376,6 +426,14 @@ def run(case, comm, scratch=None):
                      f"p_tip_vertex_*: the P1 vertex values")
     elif s.dim == 3:
         notes.append(f"p_tip: the P1 tip vertex values ({problem.tip_fit_note})")
+    if s.shape == "cylinder":
+        notes.append(f"cylinder (r_c = {s.r_e:g}, r_κ/diameter = {0.5 * s.fillet:.4g}): its "
+                     "equivalent aspect ratio r_eq = sqrt(φ̇(0)/φ̇(π/2)) in simple shear is "
+                     f"{s.r_jeffery:.5g}; the Jeffery period, rate and history columns are "
+                     "those of the spheroid or ellipse of aspect ratio r_eq (its tip pressure "
+                     "is not the cylinder's: no tip pressure difference); p_tip is at the "
+                     "end-face centres, p_surface_min where the pressure is lowest (at the "
+                     "rounded edges)")
     if _at_rest(s):
         notes.append("the deviatoric flow is zero (TA): the particle stays at rest and the "
                      "pressure is p0; the Jeffery differences are normalised by gamma_c and "
@@ -402,7 +460,7 @@ def _tip_estimate(case, s, problem, sup, gnf, orb, k_min, notes):
     out = dict.fromkeys(keys + ["p_min_extrapolated", "p_min_extrapolated_error",
                                 "pbar_min_extrapolated"])
     on = case.solver.tip_error_estimate
-    out["tip_error_estimate"] = bool(s.dim == 2 if on is None else on)
+    out["tip_error_estimate"] = bool(s.dim == 2 and s.shape != "cylinder" if on is None else on)
     if not out["tip_error_estimate"] or _at_rest(s):
         out["tip_error_estimate"] = False
         return out
@@ -453,15 +511,15 @@ def _jeffery_reference(s):
     # quadrature (one sub-interval per 0.05 of strain) stays short at any rate
     t_probe = 1.0 / s.rate
     if s.dim == 3:
-        return orbits.orbit(s.L, s.r_e, s.angles0, t_probe, n_steps=1)
+        return orbits.orbit(s.L, s.r_jeffery, s.angles0, t_probe, n_steps=1)
     L3 = np.pad(s.L, ((1, 0), (1, 0)))  # the (X2, X3) block back in 3×3
-    return orbits.orbit(L3, s.r_e, (s.angles0[0], -0.5 * math.pi, 0.0), t_probe, planar=True,
-                        n_steps=1)
+    return orbits.orbit(L3, s.r_jeffery, (s.angles0[0], -0.5 * math.pi, 0.0), t_probe,
+                        planar=True, n_steps=1)
 
 
 def _horizon(s, reference):
     """Automatic run length in units of 1/γ̇_c (module docstring: three times this)."""
-    shear_period = 2 * math.pi * (s.r_e + 1 / s.r_e)  # simple shear at γ̇ = γ̇_c
+    shear_period = 2 * math.pi * (s.r_jeffery + 1 / s.r_jeffery)  # simple shear, γ̇ = γ̇_c
     times = [t * s.rate for t in (reference.period, reference.stall_time) if t]
     return max([shear_period, *times])
 
@@ -482,10 +540,11 @@ def _difference(values, reference, fallback):
 
 def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, reference):
     """Jeffery's φ̇ and tip pressure at the FEA orientations, and the largest differences."""
-    axes = np.array([s.r_e, 1.0] if s.dim == 2 else [s.r_e, 1.0, 1.0]) * s.b
+    r_j = s.r_jeffery
+    axes = np.array([r_j, 1.0] if s.dim == 2 else [r_j, 1.0, 1.0]) * s.b
     mu = s.mu_ref
     if s.dim == 2:
-        rate_j = orbits.planar_angular_velocity(s.L, orb.phi, s.r_e)
+        rate_j = orbits.planar_angular_velocity(s.L, orb.phi, r_j)
         L_loc = kinematics.local_gradient(s.L, orbits.planar_rotation(orb.phi))
         omega, omega_j = history["phi_rate"], rate_j
     else:
@@ -513,9 +572,15 @@ def _jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, referenc
     if not newtonian:
         return out
     out["jeffery_rate_difference"] = _difference(omega, omega_j, s.rate)
+    if s.shape == "cylinder":  # the equivalent spheroid turns alike, its tips are not alike
+        return _period_difference(out, orb, s)
     for key, values in (("jeffery_tip_pressure_difference", tips),
                         ("jeffery_tip_pressure_vertex_difference", tips_vertex)):
         out[key] = _difference(values.mean(axis=1), tip_j, mu * s.rate)
+    return _period_difference(out, orb, s)
+
+
+def _period_difference(out, orb, s):
     period = None if orb.period is None else orb.period / s.rate
     if period is not None and out["jeffery_period"]:
         out["jeffery_period_difference"] = period / out["jeffery_period"] - 1.0

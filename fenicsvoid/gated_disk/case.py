@@ -95,8 +95,8 @@ def check(case):
         raise CaseError(case.path, "[fluid] model", "'newtonian' (Jeffery's solution is "
                         "Newtonian)", f"'{case.fluid.model}'")
     if particle.shape != "spheroid":
-        raise CaseError(case.path, "[particle] shape", "'spheroid' (the disk's flow is 3D)",
-                        f"'{particle.shape}'")
+        raise CaseError(case.path, "[particle] shape", "'spheroid' (Jeffery's solution in the "
+                        "disk's 3D flow)", f"'{particle.shape}'")
     r1, r2 = disk.radii
     if not r1 < r2:
         key = "[disk] inlet_radius" if disk.inlet_radius is not None else "[disk] outlet_radius"

@@ -5,11 +5,12 @@ The shared flow, particle, fluid, time and output tables and ``[jeffery]`` (opti
 analytic scene).
 
 Cross-table rules (:func:`check`): Jeffery's solution is Newtonian, so ``[fluid] model`` must be
-``newtonian``; a 2D ellipse must lie in the (X2, X3) flow plane, and the flow must have shear
-or strain in that plane (BA and TA have none). ``[jeffery] integral_upper``
-is the one key of the case files where ``inf`` is a value (the exact integrals; 300 reproduces
-the dissertation's truncation). ``[fluid] viscosity`` keeps its default (1 Pa s): the summary
-reports the normalised pressures p̄ = (p − p0)/(μ γ̇_c) beside the absolute ones.
+``newtonian``, and an ellipsoid's (no ``cylinder``); a 2D ellipse must lie in the (X2, X3)
+flow plane, and the flow must have shear or strain in that plane (BA and TA have none).
+``[jeffery] integral_upper`` is the one key of the case files where ``inf`` is a value (the
+exact integrals; 300 reproduces the dissertation's truncation). ``[fluid] viscosity`` keeps
+its default (1 Pa s): the summary reports the normalised pressures p̄ = (p − p0)/(μ γ̇_c)
+beside the absolute ones.
 
 The orbit is planned as the scene runs it (:func:`plan`, with
 :func:`fenicsvoid.jeffery.orbits.orbit` summarising the motion without integrating it), so the
@@ -237,6 +238,10 @@ def check(case):
     if case.fluid.model != "newtonian":
         raise CaseError(case.path, "[fluid] model", "'newtonian' (Jeffery's solution is "
                         "Newtonian; shear-thinning needs scene = 'fibre')", f"'{case.fluid.model}'")
+    if case.particle.shape == "cylinder":
+        raise CaseError(case.path, "[particle] shape", "'spheroid' or 'ellipse' (Jeffery's "
+                        "solution is an ellipsoid's; a cylinder runs as scene = 'fibre')",
+                        "'cylinder'")
     if case.particle.shape == "ellipse":
         theta = case.particle.angles_in(case.flow.frame)[1]
         if abs(math.cos(theta)) > 1e-12:
