@@ -66,7 +66,12 @@ def interaction_coefficient(volume_fraction=0.084, aspect_ratio=6.0):
 
 
 def steady_angle(C_I, *, aspect_ratio=6.0, **options):
-    """θ_FT (rad) from the orientation Newton (spec 07 §3 item 2); options as ``steady_angle``."""
+    """θ_FT (rad) from the orientation Newton (spec 07 §3 item 2).
+
+    The steady in-plane angle of the Folgar–Tucker tensor in simple shear, by
+    :func:`fenicsvoid.orientation.interaction.steady_angle`, whose keywords ``options`` are
+    (``closure``, ``planar``, ``rate_factor``, ``tol``).
+    """
     return interaction.steady_angle(C_I, aspect_ratio=aspect_ratio, **options)
 
 

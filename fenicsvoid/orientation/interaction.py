@@ -143,7 +143,8 @@ def steady_angle(C_I, *, closure="VST", aspect_ratio=R_E_CH7, planar=True, rate_
         closure: closure name.
         aspect_ratio: r_e (κ = (r_e² − 1)/(r_e² + 1)).
         planar: planar model (α = 2, in-plane block of the 3-D closure) or 3-D (α = 3).
-        rate_factor: D_r = rate_factor·C_I·γ̇ / 1 relative to FT's ``C_Iγ̇`` (2 matches Eq. 7.8).
+        rate_factor: the rotary diffusion is ``D_r = rate_factor·C_I·γ̇`` instead of FT's
+            ``C_I·γ̇`` (2 matches Eq. 7.8).
         tol: Newton tolerance.
 
     Returns:
