@@ -106,8 +106,7 @@ def _settings(args, path):
         except ValueError as err:
             raise cases.CaseError(path, f"--set {text}", "KEY=VALUE or KEY=V1,V2,... with "
                                   "TOML values", str(err)) from None
-    keys = [s.key for s in settings]
-    twice = sorted({k for k in keys if keys.count(k) > 1})
+    twice = sweep.repeated_keys(settings)
     if twice:
         raise cases.CaseError(path, "--set", "each key once", f"{', '.join(twice)} more than "
                               "once (give its values together: KEY=V1,V2)")

@@ -31,7 +31,8 @@ from pathlib import Path
 
 from fenicsvoid import cases
 
-__all__ = ["Setting", "apply", "member_name", "members", "parse_setting", "parse_values"]
+__all__ = ["Setting", "apply", "member_name", "members", "parse_setting", "parse_values",
+           "repeated_keys"]
 
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*(\.[A-Za-z_][A-Za-z0-9_-]*)*$")
 
@@ -122,6 +123,12 @@ def apply(data, key, value):
     return data
 
 
+def repeated_keys(settings):
+    """The keys set more than once among ``settings``, sorted (each must be given once)."""
+    keys = [s.key for s in settings]
+    return sorted({k for k in keys if keys.count(k) > 1})
+
+
 def members(settings):
     """Every combination of the settings' values, as a list of ``{key: value}`` (first slowest).
 
@@ -129,7 +136,7 @@ def members(settings):
         ValueError: a key set twice.
     """
     keys = [s.key for s in settings]
-    twice = sorted({k for k in keys if keys.count(k) > 1})
+    twice = repeated_keys(settings)
     if twice:
         raise ValueError(f"{', '.join(twice)} set more than once (give its values together: "
                          f"KEY=V1,V2)")
