@@ -474,8 +474,8 @@ def fillet_rung(comm, fillet, *, r_c=6.0, m=20.0, cells_per_fillet=8, refine=1):
     """
     rho = 2.0 * fillet  # H1 = 2b
     cpu = time.process_time()
-    sizes = geometry.MeshSizes(tip=min(0.025, rho / (cells_per_fillet * refine)), surface=0.1,
-                               far=3.0, growth=0.2)
+    sizes = geometry.MeshSizes(tip=rho / (cells_per_fillet * refine), surface=0.1, far=3.0,
+                               growth=0.2)
     pm = geometry.cylinder_in_disk(comm, 2.0 * r_c, 2.0, rho, m * r_c, sizes)
     problem = stokes.StokesProblem(pm)
     sup = stokes.Superposition(problem)
@@ -493,12 +493,15 @@ def fillet_study(comm):
 
     Each r̄_κ on two meshes (h_tip = r_κ/8 and r_κ/16) for the discretisation error; the
     observed exponent ``s`` of ``p̄_min = A + B ρ^(−s)`` from three successive halvings,
-    ``s = log2((p_k − p_k+1)/(p_k+1 − p_k+2))``, against :data:`CORNER_EXPONENT`.
+    ``s = log2((p_k+1 − p_k+2)/(p_k − p_k+1))`` (ρ halves from k to k + 1, so the singular
+    part grows by 2^s), on each mesh family, against :data:`CORNER_EXPONENT`.
     """
     rows = [fillet_rung(comm, f, refine=k) for f in FILLETS for k in (1, 2)]
-    fine = [r["pbar_min"] for r in rows if r["refine"] == 2]
-    exponents = [math.log2((fine[k] - fine[k + 1]) / (fine[k + 1] - fine[k + 2]))
-                 for k in range(len(fine) - 2)]
+    exponents = {}
+    for refine in (1, 2):
+        p = [r["pbar_min"] for r in rows if r["refine"] == refine]
+        exponents[f"h = r_k/{8 * refine}"] = [math.log2((p[k + 1] - p[k + 2]) / (p[k] - p[k + 1]))
+                                              for k in range(len(p) - 2)]
     return {"rows": rows, "exponents": exponents, "corner_exponent": CORNER_EXPONENT}
 
 
@@ -510,9 +513,10 @@ def _fillet_table(study):
         x = ", ".join(f"{v:.3f}" for v in r["x_min"])
         lines.append(f"{r['fillet']:7.4f} {r['h_tip']:8.5f} {r['dofs']:7d} {r['pbar_min']:9.4f} "
                      f"{x:>16} {r['pbar_tip']:9.4f} {r['r_eq']:7.4f} {r['cpu']:6.1f}")
-    lines.append("observed exponents s (finer mesh): "
-                 + ", ".join(f"{e:.3f}" for e in study["exponents"])
-                 + f"; corner singularity 1 − λ = {study['corner_exponent']:.4f}")
+    for family, values in study["exponents"].items():
+        lines.append(f"observed exponents s ({family}), r_k/H1 from {FILLETS[0]} down: "
+                     + ", ".join(f"{e:.3f}" for e in values))
+    lines.append(f"corner singularity 1 − λ = {study['corner_exponent']:.4f}")
     return "\n".join(lines)
 
 
