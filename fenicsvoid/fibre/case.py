@@ -56,7 +56,7 @@ from fenicsvoid.case_tables import (
 from fenicsvoid.cases import CaseError, Invalid, field, library_error
 
 __all__ = ["DEFAULT_STEP", "MAX_STEPS", "MAX_STEPS_SHEAR_THINNING", "SOLVER_DEFAULTS", "TABLES",
-           "FibreSolverTable", "check", "dimension", "planned_steps", "solver_option"]
+           "FibreSolverTable", "check", "dimension", "fillet", "planned_steps", "solver_option"]
 
 SOLVER_DEFAULTS = {2: {"domain_factor": 40.0, "h_tip": 0.025, "h_surface": 0.1, "h_far": 3.0,
                        "growth": 0.2},
