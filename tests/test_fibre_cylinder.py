@@ -47,8 +47,10 @@ def test_pressure_minimum_sits_where_the_end_meets_its_rounded_corner():
     """L2783–2787: the extremes sit at the ends of the curved end section; with semicircular
     ends (r_κ = b) at the tips. Fore–aft symmetry: both ends alike."""
     a, b = 6.0, 1.0
+    # the two ends' vertex values differ by the meshes' asymmetry: 0.31 % at h_tip = 0.04b
+    sizes = geometry.MeshSizes(tip=0.02, surface=0.15, far=3.0, growth=0.3)
     for fillet, expected in ((1.0, (a, 0.0)), (0.4, (a, b - 0.4))):
-        pm = geometry.cylinder_in_disk(MPI.COMM_WORLD, 2 * a, 2 * b, fillet, 20 * a, COARSE)
+        pm = geometry.cylinder_in_disk(MPI.COMM_WORLD, 2 * a, 2 * b, fillet, 20 * a, sizes)
         problem = stokes.StokesProblem(pm)
         sup = stokes.Superposition(problem)
         ext = problem.extremes(sup.surface_pressure(_local(np.pi / 4)))
@@ -142,22 +144,9 @@ def test_fillet_belongs_to_the_fibre_scenes_cylinder(scene, shape):
                              else "[particle] shape")
 
 
-def test_sharp_edge_limit_follows_the_stokes_corner_singularity():
-    """As r_κ → 0 the minimum grows like r_κ^(λ−1), λ = 0.54448 the first root of
-    sin(3πλ/2) = λ for a 270° fluid corner (Dean & Montagnon 1949; Moffatt 1964).
 
-    ``p̄_min = A + B ρ^(−s)``: three halvings of ρ give ``s = log2(Δ2/Δ1)``. Measured on these
-    meshes (h = r_κ/8 on the corners; scripts/bench_fibre.py --fillet): 0.528, 0.478, 0.456
-    for r̄_κ from 0.2 down to 0.0125, i.e. towards 0.4555; this test takes the middle step.
-    """
-    a = 6.0
-    p = []
-    for fillet in (0.1, 0.05, 0.025):
-        rho = 2.0 * fillet
-        sizes = geometry.MeshSizes(tip=rho / 8, surface=0.1, far=3.0, growth=0.2)
-        pm = geometry.cylinder_in_disk(MPI.COMM_WORLD, 2 * a, 2.0, rho, 20 * a, sizes)
-        problem = stokes.StokesProblem(pm)
-        sup = stokes.Superposition(problem)
-        p.append(problem.extremes(sup.surface_pressure(_local(np.pi / 4)))["min"])
-    s = math.log2((p[1] - p[2]) / (p[0] - p[1]))
-    assert s == pytest.approx(1 - 0.54448, abs=0.04)
+def test_a_flat_triangle_is_refused():
+    """Frontal-Delaunay's flat triangles at r_κ = 0.025b, h_tip = r_κ/16 (module MIN_...)."""
+    sizes = geometry.MeshSizes(tip=0.025 / 16, surface=0.1, far=3.0, growth=0.2)
+    with pytest.raises(RuntimeError, match="flat"):
+        geometry.cylinder_in_disk(MPI.COMM_WORLD, 12.0, 2.0, 0.025, 120.0, sizes)

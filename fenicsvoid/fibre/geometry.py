@@ -255,6 +255,26 @@ def _build_2d_cylinder(model, a, b, R, sizes, fillet):
     _size_field(model, curves, [tip_p, tip_m], a, b, R, sizes, 2, tip_curves=arcs)
 
 
+def _min_triangle_quality(model):
+    """The least 4√3·area/Σ edge² of the 2D mesh's triangles (1 equilateral, 0 flat)."""
+    _, tags, nodes = model.mesh.getElements(2)
+    tri = np.asarray(nodes[0], dtype=np.int64).reshape(-1, 3)
+    node_tags, coords, _ = model.mesh.getNodes()
+    where = np.empty(int(node_tags.max()) + 1, dtype=np.int64)
+    where[node_tags.astype(np.int64)] = np.arange(len(node_tags))
+    x = coords.reshape(-1, 3)[:, :2][where[tri]]  # (n, 3, 2)
+    e = x[:, [1, 2, 0]] - x
+    area = 0.5 * np.abs(e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0])
+    return float(np.min(4.0 * np.sqrt(3.0) * area / np.sum(e**2, axis=(1, 2))))
+
+
+MIN_TRIANGLE_QUALITY = 1e-3
+"""A 2D mesh with a triangle below this quality (4√3·area/Σ edge²) is refused: a flat
+triangle of boundary nodes leaves Taylor–Hood's pressure undetermined there. gmsh's default
+(Frontal-Delaunay) makes such triangles of three nodes of a cylinder's end segment next to a
+small corner (r_κ = 0.025b at h_tip = r_κ/16: two of zero area, and a singular LU)."""
+
+
 def _pole_sphere(occ, x, r):
     """OCC sphere of radius r centred at (x, 0, 0), its poles turned onto the x1 axis."""
     s = occ.addSphere(0.0, 0.0, 0.0, r)
@@ -383,6 +403,11 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
                 else:
                     _build_3d(gmsh.model, a, b, radius, sizes, shape, fillet)
                 gmsh.model.mesh.generate(dim)
+                if dim == 2:
+                    worst = _min_triangle_quality(gmsh.model)
+                    if worst < MIN_TRIANGLE_QUALITY:
+                        raise RuntimeError(f"a triangle of quality {worst:.3g} (flat; below "
+                                           f"{MIN_TRIANGLE_QUALITY:g}): change h_tip or growth")
                 if order == 2:
                     gmsh.model.mesh.setOrder(2)
             except Exception as exc:  # gmsh raises plain Exceptions
