@@ -29,7 +29,7 @@ Choices the spec leaves open (spec 05 §5 [CHOICE], §10 lessons):
   ∮x1n1 and ∮(x2n2 + x3n3)/2 differ by 4 % at h = 0.2 H1, r̄_κ = 0.1, while order 1 is
   consistent); the hemispherical ends are exact to 7e-5. Use ``order=1`` for filleted ends
   until this is resolved.
-* 2D cylinder (:func:`cylinder_in_disk`): the rectangle |x1| ≤ a, |x2| ≤ b with its corners
+* 2D cylinder (:func:`cylinder_in_disk`): the rectangle ``|x1| ≤ a, |x2| ≤ b`` with its corners
   rounded to r_κ (straight lines and quarter circles of the built-in kernel; r_κ = b gives
   semicircular ends). The end centres (±a, 0) are vertices, and the tip ramp of the size field
   is measured from the rounded corners, where the pressure is extreme.
@@ -210,7 +210,7 @@ def _build_2d(model, a, b, R, sizes):
 
 
 def _build_2d_cylinder(model, a, b, R, sizes, fillet):
-    """2D: a rectangle |x1| ≤ a, |x2| ≤ b with corners rounded to the radius ρ = ``fillet``.
+    """2D: a rectangle ``|x1| ≤ a, |x2| ≤ b`` with corners rounded to the radius ρ = ``fillet``.
 
     The boundary, from the tip (a, 0) counter-clockwise: the end segment, a quarter arc about
     (a − ρ, b − ρ), the flank, and so on; for ρ = b the end segments vanish (a stadium) and the
@@ -432,7 +432,7 @@ def particle_mesh(comm, semi_axes, radius, sizes=MeshSizes(), *, order=2, rank=0
 def outline_2d(a, b, fillet=None, n=400):
     """Closed boundary points (n, 2) of the 2D particle, for figures.
 
-    The ellipse (a, b), or with ``fillet`` the rectangle |x1| ≤ a, |x2| ≤ b with its corners
+    The ellipse (a, b), or with ``fillet`` the rectangle ``|x1| ≤ a, |x2| ≤ b`` with its corners
     rounded to that radius.
     """
     if fillet is None:
