@@ -68,7 +68,7 @@ def test_oblate_particle_is_searched_at_its_rim(tmp_path):
     assert doc["grid_pbar_min_heights"] is None and doc["tip_coefficient"] is None
     assert not (out / "grid.csv").exists()
     assert any("rim" in n for n in doc["notes"])
-    # a thin disc's rim minimum in planar flow is below the prolate tip's of r_e = 6
+    # the centreline and the walls are both planar flows: the same minimum
     assert doc["pbar_min_centreline"] == pytest.approx(doc["pbar_min_wall"], rel=1e-9)
 
 

@@ -190,6 +190,23 @@ def _size_field(model, particle_entities, tip_points, a, b, R, sizes, dim, tip_c
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
 
 
+def _disk_around(model, centre, R, particle):
+    """The fluid disk of radius R with the particle's closed curve loop cut out (2D).
+
+    Built-in kernel; the far circle is four arcs about the point ``centre``; physical groups
+    :data:`FLUID`, :data:`PARTICLE` and :data:`FAR_FIELD`.
+    """
+    geo = model.geo
+    far = [geo.addPoint(R, 0.0, 0.0), geo.addPoint(0.0, R, 0.0), geo.addPoint(-R, 0.0, 0.0),
+           geo.addPoint(0.0, -R, 0.0)]
+    outer = [geo.addCircleArc(far[k], centre, far[(k + 1) % 4]) for k in range(4)]
+    surface = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(particle)])
+    geo.synchronize()
+    model.addPhysicalGroup(2, [surface], FLUID)
+    model.addPhysicalGroup(1, particle, PARTICLE)
+    model.addPhysicalGroup(1, outer, FAR_FIELD)
+
+
 def _build_2d(model, a, b, R, sizes):
     geo = model.geo
     c = geo.addPoint(0.0, 0.0, 0.0)
@@ -197,15 +214,7 @@ def _build_2d(model, a, b, R, sizes):
     up, down = geo.addPoint(0.0, b, 0.0), geo.addPoint(0.0, -b, 0.0)
     arcs = [geo.addEllipseArc(tip_p, c, tip_p, up), geo.addEllipseArc(up, c, tip_p, tip_m),
             geo.addEllipseArc(tip_m, c, tip_p, down), geo.addEllipseArc(down, c, tip_p, tip_p)]
-    far = [geo.addPoint(R, 0.0, 0.0), geo.addPoint(0.0, R, 0.0), geo.addPoint(-R, 0.0, 0.0),
-           geo.addPoint(0.0, -R, 0.0)]
-    outer = [geo.addCircleArc(far[k], c, far[(k + 1) % 4]) for k in range(4)]
-    loop_out, loop_in = geo.addCurveLoop(outer), geo.addCurveLoop(arcs)
-    surface = geo.addPlaneSurface([loop_out, loop_in])
-    geo.synchronize()
-    model.addPhysicalGroup(2, [surface], FLUID)
-    model.addPhysicalGroup(1, arcs, PARTICLE)
-    model.addPhysicalGroup(1, outer, FAR_FIELD)
+    _disk_around(model, c, R, arcs)
     _size_field(model, arcs, [tip_p, tip_m], a, b, R, sizes, 2)
 
 
@@ -243,15 +252,7 @@ def _build_2d_cylinder(model, a, b, R, sizes, fillet):
         curves.append(arcs[-1])
         if flat:
             curves.append(geo.addLine(end_other, other_tip))
-    far = [geo.addPoint(R, 0.0, 0.0), geo.addPoint(0.0, R, 0.0), geo.addPoint(-R, 0.0, 0.0),
-           geo.addPoint(0.0, -R, 0.0)]
-    outer = [geo.addCircleArc(far[k], c, far[(k + 1) % 4]) for k in range(4)]
-    loop_out, loop_in = geo.addCurveLoop(outer), geo.addCurveLoop(curves)
-    surface = geo.addPlaneSurface([loop_out, loop_in])
-    geo.synchronize()
-    model.addPhysicalGroup(2, [surface], FLUID)
-    model.addPhysicalGroup(1, curves, PARTICLE)
-    model.addPhysicalGroup(1, outer, FAR_FIELD)
+    _disk_around(model, c, R, curves)
     _size_field(model, curves, [tip_p, tip_m], a, b, R, sizes, 2, tip_curves=arcs)
 
 

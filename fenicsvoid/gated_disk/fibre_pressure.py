@@ -35,6 +35,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from fenicsvoid import kinematics
 from fenicsvoid.gated_disk import flow
 from fenicsvoid.jeffery import orbits, pressure
 from fenicsvoid.jeffery.optimise import exact_minimum
@@ -64,13 +65,11 @@ def tip_coefficient(axes, *, integral_upper=np.inf):
 
 
 def _strain(L):
-    G = 0.5 * (L + np.swapaxes(L, -1, -2))
-    return G - np.trace(G, axis1=-2, axis2=-1)[..., None, None] / 3.0 * np.eye(3)
+    """The trace-free Γ of L (the disk's L is trace-free already; kept for any L)."""
+    return kinematics.rate_of_strain(kinematics.deviatoric(L))
 
 
-def _rate(L):
-    G = 0.5 * (L + np.swapaxes(L, -1, -2))
-    return np.sqrt(2.0 * np.einsum("...ij,...ij->...", G, G))
+_rate = kinematics.scalar_rate  # γ̇_c = sqrt(2Γ:Γ)
 
 
 class PressureMap(NamedTuple):
