@@ -23,8 +23,10 @@ from fenicsvoid.orientation import closures
 
 REPO = Path(__file__).resolve().parent.parent
 NAN, INF = math.nan, math.inf
-INFINITE_FIELDS = {("jeffery", "jeffery", "integral_upper")}
-"""The only keys where inf is a value (the exact Jeffery integrals, spec 05 §4)."""
+INFINITE_FIELDS = {("jeffery", "jeffery", "integral_upper"),
+                   ("gated_disk", "disk", "integral_upper")}
+"""The only keys where inf is a value: the upper limit of the exact Jeffery integrals (spec 05
+§4), which the gated disk's tip pressure uses as well."""
 
 
 def _base(scene):
@@ -118,6 +120,8 @@ def test_inf_is_declared_meaningful_only_where_it_is():
     with pytest.raises(cases.CaseError, match=r"\[jeffery\] integral_upper: expected a number "
                        r"\(inf allowed\), not nan, found nan"):
         cases.parse_case({"scene": "jeffery", "jeffery": {"integral_upper": NAN}})
+    case = cases.parse_case({"scene": "gated_disk", "disk": {"integral_upper": INF}})
+    assert case.disk.integral_upper == INF
 
 
 @pytest.mark.parametrize("scene", list(cases.SCENES))
