@@ -103,6 +103,44 @@ def test_grey_intensity_and_filters_equal_in_memory(bead, tmp_path):
     _assert_tables_equal(got.tables, ref.tables)
 
 
+def _broken_and_crossing_fibres():
+    """Fibres broken by 2-voxel gaps across chunk borders, and two crossing pairs (clusters)."""
+    c, d, length = [], [], []
+    for y, z in ((12, 12), (40, 20), (24, 50)):  # along axis 2, broken at x ≈ 27
+        c += [(z, y, 14), (z, y, 40)]
+        d += [(0, 0, 1), (0, 0, 1)]
+        length += [22, 22]
+    c += [(14, 52, 52), (38, 52, 52)]  # along axis 0
+    d += [(1, 0, 0), (1, 0, 0)]
+    length += [20, 24]
+    s = np.sqrt(0.5)
+    c += [(48, 30, 32), (48, 30, 32), (8, 40, 44), (8, 40, 44)]
+    d += [(0, 0, 1), (0, s, s), (0, 1, 0), (0, s, -s)]
+    length += [40, 40, 36, 36]
+    labels, _, _ = synthetic.fibre_volume((64, 64, 64), np.array(c, float), np.array(d, float),
+                                          np.array(length, float), diameter=5.0, spacing=H)
+    return labels
+
+
+def test_stitches_and_clusters_across_chunks_equal_in_memory(tmp_path):
+    """Fragments stitched across chunk borders and split clusters, chunked as in memory.
+
+    The synthetic bead's fibres keep a clearance, so it has neither: this volume has 8
+    stitches and 2 clusters in memory, every broken fibre's gap on a 16³ chunk border or
+    inside a chunk of its neighbour's piece.
+    """
+    labels = _broken_and_crossing_fibres()
+    params = PipelineParameters(fibre_diameter=7e-6)
+    ref = analysis.characterise(labels, spacing=H, params=params)
+    assert ref.tables["stitches"] == 8 and ref.tables["clusters"] == 2
+    for chunks in ((16, 16, 16), (27, 21, 29)):
+        got = outofcore.characterise_chunked(da.from_array(labels, chunks=chunks), spacing=H,
+                                             params=params,
+                                             scratch=_scratch(tmp_path, f"s{chunks[1]}"))
+        _assert_tables_equal(got.tables, ref.tables)
+        _metrics_equal(got.metrics, ref.metrics)
+
+
 @pytest.mark.parametrize("phase", [1, 2])
 def test_an_absent_phase(bead, phase, tmp_path):
     """No fibres (or no voids): empty tables, null means, as in memory."""

@@ -22,9 +22,11 @@ How (the in-memory pipeline is object-based, so is this one):
   :mod:`fenicsvoid.microct.metrics` on the object's own crop, read from the zarr store: the
   same input, so the same output. Objects are batched by the chunk that holds their bounding
   box's low corner; a batch reads the union of its objects' boxes once.
-* **Global steps on small tables** (S5 e merging of overlapping fragments and stitching
-  across components, hence across chunks) run on the client with the in-memory code: they see
-  fragments (skeleton points), never voxels.
+* **Global steps on small tables** (S5 e stitching across components, hence across chunks)
+  run on the client with the in-memory code on a table of the fragments' axes and ends; the
+  fragments' skeleton points, the end extensions' voxels and the fibres' skeletons go to
+  part files in the scratch folder, which the tasks of S5 f–h read. The merging of
+  overlapping fragments, within one component, runs in the fragment tasks.
 * **Per-chunk steps** (S5 h voxel assignment to the nearest skeleton voxel, S8 contact by
   dilation, the voxel-face areas, the phase counts, the structure tensor) read the chunk with
   the halo the operation needs (none for S5 h, which first finds the component of every
@@ -37,8 +39,8 @@ How (the in-memory pipeline is object-based, so is this one):
 * ``fibre_intensity = "grey"`` reads the grey volume's crop for each cluster.
 
 Memory: a task holds its chunk (or its batch's region) and a few int32 copies of it; the client
-holds the object tables (fragments: about 100 skeleton points per fibre; tips: the voxel
-indices of each tip region) — O(number of objects), not O(voxels).
+holds the object tables (a fragment's axis and ends, a fibre's ends and segments, a tip's row,
+a void's sums) — O(number of objects) and a few hundred bytes each, never a voxel list.
 """
 
 import dataclasses
@@ -209,12 +211,24 @@ class _Window:
 # ----------------------------------------------------------------------------- per-object tasks
 
 def _fragments_task(args):
-    """S5 a–d on a batch of fibre components (as in :func:`features.detect_fibres`)."""
-    comp_path, grey_path, items, params, d_f = args
+    """S5 a–d and the overlap merge of S5 e on a batch of fibre components.
+
+    As :func:`features.detect_fibres` and :func:`features._merge_overlaps` (which works within
+    one component, so here). The fragments' voxels go to the batch's file ``path`` (one
+    (n, 3) float64 array, the fragments one after another); the client gets the rows of
+    :class:`_FragmentTable`: what S5 e's stitch and the free ends read, not the voxels
+    (≈ 1.7 GB of skeleton points held on the client at 2000³ otherwise).
+
+    Returns:
+        ``(columns, clusters, merges)``: ``columns`` the dict of :meth:`_FragmentTable.columns`
+        for this batch's fragments (components in the batch's order, each component's
+        fragments in the in-memory order).
+    """
+    comp_path, grey_path, items, params, d_f, path = args
     lo, hi = items.union()
     comp = _read(comp_path, lo, hi)
     grey = None if grey_path is None else _read(grey_path, lo, hi)
-    out = []
+    frags, clusters, merges = [], 0, 0
     for c, (blo, bhi) in items:
         local = _slices(np.asarray(blo) - lo, np.asarray(bhi) - lo)
         crop = comp[local] == c
@@ -224,60 +238,182 @@ def _fragments_task(args):
         if not segs:
             segs = [features.axis_points(np.argwhere(crop))]
         # each fragment's axis here, not on the client (11 s of serial work at 1000³)
-        out.append((c, [features.Fragment(s + offset, c) for s in segs], bool(cluster)))
-    return out
+        merged, m = features._merge_overlaps([features.Fragment(s + offset, c) for s in segs],
+                                             params, d_f)
+        frags.extend(merged)
+        clusters += bool(cluster)
+        merges += m
+    sizes = np.array([len(f.coords) for f in frags], np.int64)
+    stop = np.cumsum(sizes)
+    np.save(path, np.vstack([np.asarray(f.coords, float) for f in frags]))
+    return _FragmentTable.columns(frags, stop - sizes, stop), clusters, merges
+
+
+class _FragmentTable:
+    """The fragments of S5 as arrays on the client (what S5 e–g read), their voxels on disk.
+
+    ``table[i]`` is a view with the attributes of :class:`features.Fragment` that
+    :func:`features._stitch`, :func:`features.fibre_chains` and the free ends read
+    (``component``, ``centre``, ``direction``, ``ends``, ``outward``), not ``coords``: those
+    are rows ``start[i]:stop[i]`` of the part file ``part[i]`` (:func:`_part_path`).
+    """
+
+    NAMES = ("component", "centre", "direction", "ends", "part", "start", "stop")
+
+    def __init__(self, **columns):
+        for name in self.NAMES:
+            setattr(self, name, columns[name])
+
+    @staticmethod
+    def columns(frags, start, stop, part=-1):
+        """The columns of a list of :class:`features.Fragment` (``part``: their file's index)."""
+        n = len(frags)
+        return {"component": np.array([f.component for f in frags], np.int64),
+                "centre": np.array([f.centre for f in frags], float).reshape(n, 3),
+                "direction": np.array([f.direction for f in frags], float).reshape(n, 3),
+                "ends": np.array([f.ends for f in frags], float).reshape(n, 2, 3),
+                "part": np.full(n, part, np.int64),
+                "start": np.asarray(start, np.int64), "stop": np.asarray(stop, np.int64)}
+
+    @classmethod
+    def concatenate(cls, parts):
+        """One table from ``[(part index, columns)]``, ordered by component (stable)."""
+        cols = {name: np.concatenate([c[name] if name != "part" else np.full(len(c["start"]), k)
+                                      for k, c in parts])
+                for name in cls.NAMES} if parts else cls.columns([], [], [])
+        order = np.argsort(cols["component"], kind="stable")
+        return cls(**{name: arr[order] for name, arr in cols.items()})
+
+    def __len__(self):
+        return len(self.component)
+
+    def __getitem__(self, i):
+        return _FragmentView(self, int(i))
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
+class _FragmentView:
+    """Row ``i`` of a :class:`_FragmentTable`, read as a :class:`features.Fragment`."""
+
+    __slots__ = ("centre", "component", "direction", "ends")
+
+    def __init__(self, table, i):
+        self.component = int(table.component[i])
+        self.centre, self.direction, self.ends = table.centre[i], table.direction[i], table.ends[i]
+
+    def outward(self, end):
+        """As :meth:`features.Fragment.outward`."""
+        return -self.direction if end == 0 else self.direction
+
+
+@dataclasses.dataclass(frozen=True)
+class _Coords:
+    """A fragment's voxels for :func:`features.chain_fibres` (it reads ``coords`` only)."""
+
+    coords: np.ndarray
+
+
+def _part_path(folder, kind, k):
+    """The scratch file of part ``k`` of the S5 fragments (``kind`` "fragments") or ends."""
+    return os.path.join(str(folder), f"s5_{kind}_{int(k):06d}.npy")
+
+
+class _Parts:
+    """Rows of the S5 part files, each file opened (memory-mapped) once."""
+
+    def __init__(self, folder, kind):
+        self.folder, self.kind, self.open = folder, kind, {}
+
+    def rows(self, k, start, stop):
+        k = int(k)
+        if k not in self.open:
+            self.open[k] = np.load(_part_path(self.folder, self.kind, k), mmap_mode="r")
+        return np.array(self.open[k][start:stop])
 
 
 CHAIN_BATCH = 2048
 """Chains per task of S5 f–g (:func:`_chain_task`)."""
 
 
-def _chain_jobs(fragments, chains, extended, params, d_f):
+def _chain_jobs(table, chains, extended, params, d_f, folder, shape, bounds):
     """The chains of :func:`features.fibre_chains` in batches, each with what it needs.
 
     A batch holds consecutive chains (so the fibres keep :func:`features.chain_fibres`'s
-    order), their fragments, joined ends, gap fills and the S5 g result of each free end.
+    order), the file rows of their fragments, their joined ends and gap fills, the S5 g end
+    point and file rows of each free end, and the index of its first fibre.
+    ``extended`` is ``(end (2n, 3), part, start, stop (2n,))`` by key ``2·fragment + end``.
     """
     groups, used_ends, fills = chains
     roots = list(groups)
-    jobs = []
+    end, epart, estart, estop = extended
     for a in range(0, len(roots), CHAIN_BATCH):
         sub = {r: groups[r] for r in roots[a:a + CHAIN_BATCH]}
-        members = [i for m in sub.values() for i in m]
-        used = {x for i in members for x in (2 * i, 2 * i + 1) if x in used_ends}
-        ext = {(i, e): extended[(i, e)] for i in members for e in (0, 1)
-               if 2 * i + e not in used}
-        jobs.append(({i: fragments[i] for i in members},
-                     (sub, used, {r: fills[r] for r in sub if r in fills}), ext, params, d_f))
-    return jobs
+        members = np.array([i for m in sub.values() for i in m], np.int64)
+        keys = np.concatenate([2 * members, 2 * members + 1])
+        used = {int(x) for x in keys if int(x) in used_ends}
+        free = np.array(sorted(set(keys.tolist()) - used), np.int64)
+        frag_rows = {int(i): (int(table.part[i]), int(table.start[i]), int(table.stop[i]))
+                     for i in members}
+        ext_rows = {int(x): (end[x], int(epart[x]), int(estart[x]), int(estop[x]))
+                    for x in free}
+        yield ((sub, used, {r: fills[r] for r in sub if r in fills}), frag_rows, ext_rows,
+               params, d_f, str(folder), a, shape, bounds)
 
 
 def _chain_task(args):
     """S5 f–g of a batch of chains (:func:`features.chain_fibres`) and each fibre's map points.
 
-    Returns ``[(fibre, its segments' midpoints)]`` (:func:`maps.fibre_midpoints`): both
-    split the skeleton, which was 40 s of serial work on the client at 1000³.
+    Reads its fragments' voxels and free ends' added voxels from the S5 part files, writes
+    the fibres' skeleton voxels (rounded, inside the volume, with the 1-based fibre index) as
+    S5 h buckets to its own file (:func:`_save_buckets`, merged by :func:`_merge_buckets`),
+    and returns ``[(fibre without skeleton, its segments' midpoints)]``
+    (:func:`maps.fibre_midpoints`: both split the skeleton, which was 40 s of serial work on
+    the client at 1000³).
     """
-    fragments, chains, ext, params, d_f = args
-    fibres = features.chain_fibres(fragments, chains, lambda i, e: ext[(i, e)], params, d_f)
-    return [(f, maps.fibre_midpoints(f, params, d_f)) for f in fibres]
+    chains, frag_rows, ext_rows, params, d_f, folder, first, shape, bounds = args
+    frag_parts, end_parts = _Parts(folder, "fragments"), _Parts(folder, "ends")
+    fragments = {i: _Coords(frag_parts.rows(*rows)) for i, rows in frag_rows.items()}
+
+    def extend(i, e):
+        end, k, start, stop = ext_rows[2 * i + e]
+        return end, (end_parts.rows(k, start, stop) if stop > start
+                     else np.zeros((0, 3), np.int64))
+
+    fibres = features.chain_fibres(fragments, chains, extend, params, d_f)
+    out, skel_q, skel_k = [], [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)]
+    for k, f in enumerate(fibres, start=first + 1):
+        out.append((f, maps.fibre_midpoints(f, params, d_f)))
+        q = np.rint(f.skeleton).astype(np.int64)
+        q = q[np.all((q >= 0) & (q < np.array(shape)), axis=1)]
+        skel_q.append(q), skel_k.append(np.full(len(q), k))
+        f.skeleton = None  # on disk (the buckets): ~0.5 GB per 1e9 voxels on the client
+    _save_buckets(_part_path(folder, "skeleton", first), np.vstack(skel_q),
+                  np.concatenate(skel_k), bounds)
+    return out
 
 
 def _extend_task(args):
-    """S5 g for a batch of free ends, on a window of the labels around them."""
-    labels_path, items, cap, shape = args
+    """S5 g for a batch of free ends, on a window of the labels around them.
+
+    Writes the ends' added voxels to the part file ``path`` (one (m, 3) int64 array, the ends
+    one after another) and returns ``(keys, end points (k, 3), start, stop)``: the client
+    holds four arrays, not a voxel list per end (≈ 1M free ends at 2000³).
+    """
+    labels_path, keys, pts, outward, cap, shape, path = args
     reach = int(cap) + 2
-    pts = np.array([p for _, p, _ in items])
     lo = np.maximum(np.floor(pts.min(axis=0)).astype(int) - reach, 0)
     hi = np.minimum(np.ceil(pts.max(axis=0)).astype(int) + reach + 1, shape)
     window = _Window(_read(labels_path, lo, hi) == 1, lo, shape)
-    out = []
-    for key, p, u in items:
-        end, added = features._extend(p, u, window, cap)
-        # one (k, 3) int64 array per end, not k arrays of 3: the client holds every free
-        # end's result until S5 f (≈ 1M ends at 2000³; 144 B per voxel as a list, 24 here)
-        out.append((key, end, np.array(added, dtype=np.int64).reshape(-1, 3)))
-    return out
+    ends, added = np.empty((len(keys), 3)), []
+    for j, (p, u) in enumerate(zip(pts, outward, strict=True)):
+        ends[j], a = features._extend(p, u, window, cap)
+        added.append(np.array(a, dtype=np.int64).reshape(-1, 3))
+    sizes = np.array([len(a) for a in added], np.int64)
+    stop = np.cumsum(sizes)
+    np.save(path, np.vstack(added) if added else np.zeros((0, 3), np.int64))
+    return keys, ends, stop - sizes, stop
 
 
 def _finish_task(args):
@@ -652,6 +788,37 @@ def _save_buckets(path, coords, values, bounds):
     return path
 
 
+def _merge_buckets(path, parts, bounds):
+    """One bucket file (:func:`_save_buckets`) from several, rows of each chunk in part order.
+
+    Streamed chunk by chunk into a memory-mapped file; the parts are removed.
+    """
+    n_chunks = int(np.prod([len(b) - 1 for b in bounds]))
+    opened = [(np.load(p, mmap_mode="r"), np.load(p.replace(".npy", "_offsets.npy")))
+              for p in parts]
+    total = sum(len(d) for d, _ in opened)
+    # (an empty memory map cannot be made)
+    out = (np.lib.format.open_memmap(path, mode="w+", dtype=np.int64, shape=(total, 4))
+           if total else np.zeros((0, 4), np.int64))
+    offsets = np.zeros(n_chunks + 1, np.int64)
+    row = 0
+    for key in range(n_chunks):
+        for data, off in opened:
+            block = data[off[key]:off[key + 1]]
+            out[row:row + len(block)] = block
+            row += len(block)
+        offsets[key + 1] = row
+    if total:
+        out.flush()
+    else:
+        np.save(path, out)
+    del out, opened
+    np.save(path.replace(".npy", "_offsets.npy"), offsets)
+    for p in parts:
+        os.remove(p), os.remove(p.replace(".npy", "_offsets.npy"))
+    return path
+
+
 def _load_buckets(path, lo, hi, bounds):
     """The rows of :func:`_save_buckets` inside the box [lo, hi)."""
     data = np.load(path, mmap_mode="r")
@@ -748,51 +915,57 @@ def characterise_chunked(labels, *, spacing, scratch, axes="zyx", params=None, g
     box_lo, box_hi = c_lo[comps - 1], c_hi[comps - 1]
     del sizes, c_lo, c_hi
 
-    # S5 a–d per component, in component order
+    # S5 a–d and the overlap merge per component; voxels to part files, the table here
     batches = _batches(box_lo, bounds, box_hi)
     results = engine.map(_fragments_task, [
         (store["fibre_component"], grey_path if params.fibre_intensity == "grey" else None,
-         _Boxes.take(comps, box_lo, box_hi, b), params, d_f) for b in batches],
+         _Boxes.take(comps, box_lo, box_hi, b), params, d_f,
+         _part_path(scratch, "fragments", k)) for k, b in enumerate(batches)],
         label="S5 fibre fragments")
-    frag_by_comp = {}
-    clusters = 0
-    for batch in results:
-        for c, frags, cluster in batch:
-            frag_by_comp[c] = frags
-            clusters += cluster
-    fragments = [f for c in comps.tolist() for f in frag_by_comp[c]]
-    del results, frag_by_comp  # the command keeps only what later steps read
+    table = _FragmentTable.concatenate([(k, cols) for k, (cols, _, _) in enumerate(results)])
+    clusters = sum(r[1] for r in results)
+    merges = sum(r[2] for r in results)
+    n_fragment_parts = len(batches)
+    del results, batches
 
-    # S5 e on the client: merge overlaps, stitch (across components, hence chunks)
-    fragments, merges = features._merge_overlaps(fragments, params, d_f)
-    parent, joins, find = features._stitch(fragments, params, d_f)
-    chains = features.fibre_chains(fragments, joins, find)
+    # S5 e on the client: stitch (across components, hence chunks)
+    parent, joins, find = features._stitch(table, params, d_f)
+    chains = features.fibre_chains(table, joins, find)
+    del parent
 
     # S5 g: extension of every free end, batched by the chunk of the end point
     cap = params.extension_cap * d_f
-    free = features.free_ends(chains)
-    ends_pts = np.array([fragments[i].ends[e] for i, e in free]).reshape(-1, 3)
-    ext_items = [((i, e), fragments[i].ends[e], fragments[i].outward(e)) for i, e in free]
+    free = np.array(features.free_ends(chains), np.int64).reshape(-1, 2)
+    keys = 2 * free[:, 0] + free[:, 1]
+    ends_pts = table.ends[free[:, 0], free[:, 1]]
+    outward = np.where(free[:, 1:] == 0, -1.0, 1.0) * table.direction[free[:, 0]]
     corner = np.clip(np.floor(ends_pts).astype(int), 0, np.array(shape) - 1)
+    ext_batches = _batches(corner, bounds)
     ext = engine.map(_extend_task, [
-        (store["labels"], [ext_items[j] for j in b], cap, shape)
-        for b in _batches(corner, bounds)], label="S5 end extension")
-    extended = {key: (end, added) for batch in ext for key, end, added in batch}
-    chained = engine.map(_chain_task, _chain_jobs(fragments, chains, extended, params, d_f),
+        (store["labels"], keys[b], ends_pts[b], outward[b], cap, shape,
+         _part_path(scratch, "ends", k)) for k, b in enumerate(ext_batches)],
+        label="S5 end extension")
+    n_end_parts, n2 = len(ext_batches), 2 * len(table)
+    extended = (np.full((n2, 3), np.nan), np.full(n2, -1, np.int64), np.zeros(n2, np.int64),
+                np.zeros(n2, np.int64))
+    for k, (kk, end, start, stop) in enumerate(ext):
+        extended[0][kk], extended[1][kk] = end, k
+        extended[2][kk], extended[3][kk] = start, stop
+    del ext, ext_batches, free, keys, ends_pts, outward, corner
+    chained = engine.map(_chain_task, list(_chain_jobs(table, chains, extended, params, d_f,
+                                                       scratch, shape, bounds)),
                          label="S5 fibre chains")
     fibres = [f for batch in chained for f, _ in batch]
     midpoints = [m for batch in chained for _, m in batch]
-    del chained, ext, extended, ext_items, ends_pts, corner, fragments, chains, free
+    del chained, extended, chains, table
+    for kind, count in (("fragments", n_fragment_parts), ("ends", n_end_parts)):
+        for k in range(count):
+            os.remove(_part_path(scratch, kind, k))
 
     # S5 h: fibre_id chunk by chunk
-    skel_q, skel_k = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)]
-    for k, f in enumerate(fibres, start=1):
-        q = np.rint(f.skeleton).astype(np.int64)
-        q = q[np.all((q >= 0) & (q < np.array(shape)), axis=1)]
-        skel_q.append(q), skel_k.append(np.full(len(q), k))
-        f.skeleton = None  # kept on disk (the buckets below): ~0.5 GB per 1e9 voxels here
-    skel_path = _save_buckets(os.path.join(str(scratch), "skeleton.npy"), np.vstack(skel_q),
-                              np.concatenate(skel_k), bounds)
+    skel_path = _merge_buckets(os.path.join(str(scratch), "skeleton.npy"),
+                               [_part_path(scratch, "skeleton", a)
+                                for a in range(0, len(fibres), CHAIN_BATCH)], bounds)
     met = engine.map(_skeleton_chunk, [(store["fibre_component"], skel_path, bounds, ch)
                                        for ch in tasks_chunks], label="S5 skeleton components")
     met = np.vstack(met) if met else np.zeros((0, 5), np.int64)
