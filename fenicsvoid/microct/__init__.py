@@ -12,8 +12,8 @@ Out of core, on dask: :mod:`~.lazy` (every format as a lazy array; conversion to
 :mod:`~.compute` (the dask client: local cluster, a scheduler's address, or synchronous),
 :mod:`~.blockwise` (S1, S3, S4 chunk by chunk), :mod:`~.outofcore` (S4–S10 on a volume larger
 than memory), :mod:`~.maps` (block maps across a whole bead, ROIs I–IV, representative size),
-:mod:`~.bead` (bead-scale synthetic volumes with exact truth) and :mod:`~.wholebead` (the
-scene's dask engine).
+:mod:`~.bead` (bead-scale synthetic volumes with exact truth), :mod:`~.wholebead` (the
+scene's dask engine) and :mod:`~.xdmf` (cell data on a grid for ParaView).
 
 The public functions, classes and constants of the package's modules are also available at package
 level, imported on first use (e.g. ``fenicsvoid.microct.segment_phases``).
@@ -75,10 +75,11 @@ _MODULES = {
         "spheroid_voxels", "synthetic_bead", "truth_fibres"),
     "vesselness": ("frangi_at",),
     "wholebead": ("compute_scene", "default_sizes"),
+    "xdmf": ("CellGrid", "NUMBER_TYPES"),
 }
 _SUBMODULES = ("analysis", "bead", "blockwise", "case", "compute", "features", "figures",
                "handover", "io", "lazy", "maps", "metrics", "outofcore", "parameters", "render",
-               "scene", "segment", "synthetic", "vesselness", "wholebead")
+               "scene", "segment", "synthetic", "vesselness", "wholebead", "xdmf")
 """Submodules, also imported on first attribute access (``fenicsvoid.microct.analysis``)."""
 
 __all__, _EXPORTS, __getattr__, __dir__ = lazy_exports(__name__, _MODULES, _SUBMODULES)

@@ -1269,11 +1269,6 @@ def read_volume(path, *, shape=None, dtype=None, byte_order="little", offset=0, 
                               offset=offset, dataset=dataset), mmap)
 
 
-_XDMF_NUMBER = {np.dtype(np.uint8): ("UChar", "1"), np.dtype(np.int8): ("Char", "1"),
-                np.dtype(np.int32): ("Int", "4"), np.dtype(np.uint32): ("UInt", "4"),
-                np.dtype(np.float32): ("Float", "4"), np.dtype(np.float64): ("Float", "8")}
-
-
 def write_volume_xdmf(volumes, path, *, spacing, axes="zyx"):
     """Voxel volumes as one image for ParaView: an XDMF file with its data in HDF5 beside it.
 
@@ -1296,47 +1291,19 @@ def write_volume_xdmf(volumes, path, *, spacing, axes="zyx"):
         ValueError: no volumes, shapes that differ, a type XDMF cannot name, or a path that
             does not end in ``.xdmf``.
     """
-    import xml.etree.ElementTree as ET
+    from fenicsvoid.microct.xdmf import CellGrid
 
-    import h5py
-
-    path = Path(path)
-    if path.suffix != ".xdmf":
-        raise ValueError(f"path: expected a file name ending in .xdmf, found {path.name!r}")
     if not volumes:
         raise ValueError("volumes: expected at least one volume, found none")
     shapes = {name: np.shape(v) for name, v in volumes.items()}
     if len(set(shapes.values())) != 1 or len(next(iter(shapes.values()))) != 3:
         raise ValueError(f"volumes: expected 3-D volumes of one shape, found {shapes}")
     h = check_spacing(spacing)
-    h5_path = path.with_suffix(".h5")
-    nx, ny, nz = to_xyz(np.empty(next(iter(shapes.values())), np.uint8), axes).shape
-    root = ET.Element("Xdmf", Version="3.0")
-    grid = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name="voxels",
-                         GridType="Uniform")
-    ET.SubElement(grid, "Topology", TopologyType="3DCoRectMesh",
-                  Dimensions=f"{nz + 1} {ny + 1} {nx + 1}")
-    geometry = ET.SubElement(grid, "Geometry", GeometryType="ORIGIN_DXDYDZ")
-    for name, text in (("Origin", "0.0 0.0 0.0"), ("Spacing", f"{h!r} {h!r} {h!r}")):
-        item = ET.SubElement(geometry, "DataItem", Name=name, Dimensions="3",
-                             NumberType="Float", Precision="8", Format="XML")
-        item.text = text
-    with h5py.File(h5_path, "w") as f:
+    cells = to_xyz(np.empty(next(iter(shapes.values())), np.uint8), axes).shape
+    grid = CellGrid(path, "voxels", cells, spacing=(h, h, h))
+    with grid:
         for name, volume in volumes.items():
-            data = np.ascontiguousarray(np.transpose(to_xyz(np.asarray(volume), axes),
-                                                     (2, 1, 0)))
-            if data.dtype not in _XDMF_NUMBER:
-                raise ValueError(f"{name}: expected one of the types "
-                                 f"{sorted(str(t) for t in _XDMF_NUMBER)}, found {data.dtype}")
-            f.create_dataset(name, data=data, compression="gzip", compression_opts=1)
-            number, precision = _XDMF_NUMBER[data.dtype]
-            attribute = ET.SubElement(grid, "Attribute", Name=name, AttributeType="Scalar",
-                                      Center="Cell")
-            item = ET.SubElement(attribute, "DataItem", Dimensions=f"{nz} {ny} {nx}",
-                                 NumberType=number, Precision=precision, Format="HDF")
-            item.text = f"{h5_path.name}:/{name}"
-        f.attrs["spacing"] = h
-        f.attrs["axes"] = axes
-    ET.indent(root)
-    path.write_text('<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode") + "\n")
-    return path, h5_path
+            grid.cell_data(name, to_xyz(np.asarray(volume), axes), compress=True)
+        grid.h5.attrs["spacing"] = h
+        grid.h5.attrs["axes"] = axes
+    return grid.path, grid.h5_path

@@ -82,8 +82,6 @@ Choices the spec leaves open:
 
 import dataclasses
 import math
-import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 
@@ -668,73 +666,32 @@ def write_xdmf(maps, path):
     Raises:
         ValueError: a path that does not end in ``.xdmf``.
     """
-    import h5py
+    from fenicsvoid.microct.xdmf import CellGrid
 
-    path = Path(path)
-    if path.suffix != ".xdmf":
-        raise ValueError(f"path: expected a file name ending in .xdmf, found {path.name!r}")
-    h5_path, npz_path = path.with_suffix(".h5"), path.with_suffix(".npz")
     nodes = [_nodes(maps, k) for k in range(3)]
     cells = [len(v) - 1 for v in nodes]
-    dims_cells = f"{cells[2]} {cells[1]} {cells[0]}"
-    regular = all(maps.shape[a] % maps.block == 0 for a in range(3))
-    root = ET.Element("Xdmf", Version="3.0")
-    grid = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name="block_maps",
-                         GridType="Uniform")
-    dims_nodes = f"{cells[2] + 1} {cells[1] + 1} {cells[0] + 1}"
-
-    def item(parent, text, dims, number="Float", fmt="XML", name=None):
-        attrs = {"Dimensions": dims, "NumberType": number, "Precision": "8", "Format": fmt}
-        if name:
-            attrs["Name"] = name
-        el = ET.SubElement(parent, "DataItem", attrs)
-        el.text = text
-        return el
-
-    def numbers(values):
-        return " ".join(repr(float(v)) for v in values)
-
-    with h5py.File(h5_path, "w") as f:
-        if regular:
-            ET.SubElement(grid, "Topology", TopologyType="3DCoRectMesh", Dimensions=dims_nodes)
-            geo = ET.SubElement(grid, "Geometry", GeometryType="ORIGIN_DXDYDZ")
-            d = maps.block * maps.spacing
-            item(geo, numbers([nodes[2][0], nodes[1][0], nodes[0][0]]), "3", name="Origin")
-            item(geo, numbers([d, d, d]), "3", name="Spacing")
-        else:
-            ET.SubElement(grid, "Topology", TopologyType="3DRectMesh", Dimensions=dims_nodes)
-            geo = ET.SubElement(grid, "Geometry", GeometryType="VXVYVZ")
-            for k, name in enumerate(("x", "y", "z")):
-                f.create_dataset(f"geometry/{name}", data=nodes[k])
-                item(geo, f"{h5_path.name}:/geometry/{name}", str(len(nodes[k])), fmt="HDF")
+    if all(maps.shape[a] % maps.block == 0 for a in range(3)):
+        d = maps.block * maps.spacing
+        grid = CellGrid(path, "block_maps", cells, origin=[v[0] for v in nodes],
+                        spacing=(d, d, d))
+    else:
+        grid = CellGrid(path, "block_maps", cells, nodes=nodes)
+    path, npz_path = grid.path, grid.path.with_suffix(".npz")
+    with grid:
         for name in _FIELDS:
             value = getattr(maps, name)
-            if value is None:
-                continue
-            xyz = _xyz(value, maps.axes)
-            data = np.ascontiguousarray(np.transpose(xyz, (2, 1, 0) + tuple(range(3, xyz.ndim))))
-            tensor = data.ndim == 5
-            if tensor:
-                data = data.reshape(data.shape[:3] + (9,))
-            f.create_dataset(name, data=data)
-            f[name].attrs["unit"] = UNITS[name]
-            number = "Int" if np.issubdtype(data.dtype, np.integer) else "Float"
-            att = ET.SubElement(grid, "Attribute", Name=name,
-                                AttributeType="Tensor" if tensor else "Scalar", Center="Cell")
-            item(att, f"{h5_path.name}:/{name}", dims_cells + (" 9" if tensor else ""),
-                 number=number, fmt="HDF")
-        f.attrs["block"] = maps.block
-        f.attrs["spacing"] = maps.spacing
-        f.attrs["axes"] = maps.axes
-        f.attrs["shape"] = np.asarray(maps.shape, np.int64)
-    ET.indent(root)
-    path.write_text('<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode") + "\n")
+            if value is not None:
+                grid.cell_data(name, _xyz(value, maps.axes), unit=UNITS[name])
+        grid.h5.attrs["block"] = maps.block
+        grid.h5.attrs["spacing"] = maps.spacing
+        grid.h5.attrs["axes"] = maps.axes
+        grid.h5.attrs["shape"] = np.asarray(maps.shape, np.int64)
     save = {k: getattr(maps, k) for k in ("voxels", "phase_voxels", "void_fraction",
                                           "fibre_fraction", "centres") + _FIELDS
             if getattr(maps, k) is not None}
     np.savez(npz_path, shape=np.asarray(maps.shape, np.int64), block=maps.block,
              spacing=maps.spacing, axes=np.str_(maps.axes), **save)
-    return path, h5_path, npz_path
+    return path, grid.h5_path, npz_path
 
 
 def load_maps(path):
