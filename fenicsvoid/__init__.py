@@ -6,3 +6,7 @@ Scenes (one package each): ``jeffery`` (analytic rigid spheroid in linear Newton
 """
 
 __version__ = "0.1.0"
+
+from fenicsvoid import logsetup as _logsetup
+
+_logsetup.install()  # FFCx's and setuptools' import-time logging set-up is undone

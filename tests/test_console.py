@@ -79,6 +79,49 @@ print("compiled")
     assert "build_ext" not in out.stderr and "gcc" not in out.stderr, out.stderr[:2000]
 
 
+LIBRARY_SCRIPT = """
+import logging
+import fenicsvoid
+from mpi4py import MPI
+import dolfinx.fem, dolfinx.mesh, ufl
+from fenicsvoid import compat
+m = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 2, 2)
+V = compat.function_space(m, 1)
+u, v = ufl.TrialFunction(V), ufl.TestFunction(V)
+dolfinx.fem.form(ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx + 0.6875 * u * v * ufl.dx)
+print("compiled", len(logging.getLogger().handlers))
+logging.getLogger("some.library").warning("a warning is kept")
+logging.basicConfig(level=logging.INFO)
+logging.getLogger("user").info("the script's own logging works")
+"""
+
+
+def test_a_library_script_compiling_a_fresh_form_prints_nothing(tmp_path):
+    """No console.configure(): FFCx's basicConfig at import and setuptools' INFO level are
+    undone (:mod:`fenicsvoid.logsetup`); Python's default and a later basicConfig still work."""
+    pytest.importorskip("dolfinx")
+    out = _python(LIBRARY_SCRIPT, tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert any((tmp_path / "cache").rglob("*.so")), "nothing was compiled: the test proves nothing"
+    assert out.stdout.strip() == "compiled 0"
+    assert "build_ext" not in out.stderr and "gcc" not in out.stderr, out.stderr[:2000]
+    assert out.stderr.splitlines() == ["a warning is kept",
+                                       "INFO:user:the script's own logging works"]
+
+
+def test_a_script_that_configured_logging_keeps_its_handler(tmp_path):
+    """Its handler stays. setuptools still lowers the root logger to INFO around a build: a
+    level on the handler (as console.configure sets) is what keeps the build lines out."""
+    pytest.importorskip("dolfinx")
+    code = ("import logging, sys\n"
+            "h = logging.StreamHandler(sys.stdout); h.setLevel(logging.WARNING)\n"
+            "logging.basicConfig(handlers=[h], format='mine %(message)s')\n"
+            + LIBRARY_SCRIPT)
+    out = _python(code, tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == ["compiled 1", "mine a warning is kept"]
+
+
 def test_version_and_module_entry_point(tmp_path):
     out = _python(None, tmp_path, "-m", "fenicsvoid", "--version")
     assert out.returncode == 0, out.stderr
