@@ -44,14 +44,22 @@ _RVE_PHASES = ("matrix", "fibre", "void")
 class RveMicrostructureTable:
     """``[microstructure]`` of the rve scene: the voxel labels and the Mori–Tanaka inputs.
 
-    ``voxels`` is an integer ``.npy`` in axis order x, y, z (relative to the case file); empty
-    means "use ``[generator]``". ``labels`` maps label values to phase names. ``orientation`` and
+    ``voxels`` is a file of integer labels (relative to the case file) in any format the
+    micro-CT reader reads: ``.npy``, a multi-page ``.tif``/``.tiff``, a folder of TIFF slices,
+    ``.h5``/``.hdf5`` or a zarr store (``dataset`` names its array when there are several; raw
+    binary needs shape and dtype: convert it with ``fenicsvoid convert`` first). Empty means
+    "use ``[generator]``". ``axes`` is the physical axis of each array axis
+    (:func:`fenicsvoid.microct.io.parse_axes`): the default ``"xyz"`` is the hand-over's
+    ``.npy``; a TIFF stack, slices along z, is ``"zyx"``. ``labels`` maps label values to
+    phase names. ``orientation`` and
     ``aspect_ratio`` feed Mori–Tanaka; when not given they come from the hand-over's
     ``microstructure.json`` next to the labels, or from the generated fibres.
     ``subvolumes = n`` also solves the n³ sub-cubes for the RVE-size dispersion (spec 04 §2.12).
     """
 
     voxels: str = ""
+    axes: str = "xyz"
+    dataset: str = ""
     voxel_size: float = field(1.4e-6, unit="m")
     labels: tuple = field((("0", "matrix"), ("1", "fibre"), ("2", "void")), kind="options")
     void_free: bool = False
@@ -65,6 +73,13 @@ class RveMicrostructureTable:
     def __post_init__(self):
         if not (math.isfinite(self.voxel_size) and self.voxel_size > 0):
             raise Invalid("voxel_size", "a positive voxel size (m)", self.voxel_size)
+        from fenicsvoid.microct.io import parse_axes
+
+        try:
+            parse_axes(self.axes)
+        except ValueError:
+            raise Invalid("axes", "a permutation of x, y, z such as \"xyz\" or \"zyx\" (a '-' "
+                          "before an axis reverses it)", f"'{self.axes}'") from None
         seen = {}
         for key, name in self.labels:
             if not (isinstance(key, str) and key.lstrip("-").isdigit()):
@@ -252,20 +267,24 @@ def load_rve_labels(case):
             (relative to the case file).
 
     Returns:
-        (nx, ny, nz) integer array, axis order x, y, z.
+        (nx, ny, nz) integer array, axis order x, y, z (``[microstructure] axes`` applied).
 
     Raises:
         CaseError: unreadable file, not a 3-D integer array, a side below 3 voxels, or labels
             missing from ``[microstructure] labels``.
     """
-    path = Path(case.microstructure.voxels)
+    from fenicsvoid.microct import io
+
+    micro = case.microstructure
+    path = Path(micro.voxels)
     if not path.is_absolute():
         path = Path(case.path).resolve().parent / path
     key = "[microstructure] voxels"
     try:
-        labels = np.load(path, allow_pickle=False)
+        labels = io.to_xyz(np.asarray(io.read_volume(path, dataset=micro.dataset)), micro.axes)
     except (OSError, ValueError) as err:
-        raise CaseError(case.path, key, "a readable .npy file of integer labels",
+        raise CaseError(case.path, key, "a readable file of integer labels (.npy, .tif/.tiff, "
+                        "a folder of TIFF slices, .h5/.hdf5 or zarr)",
                         f"{path}: {err}") from None
     if labels.ndim != 3 or not np.issubdtype(labels.dtype, np.integer) or min(labels.shape) < 3:
         raise CaseError(case.path, key, "a 3-D integer array (x, y, z) with sides ≥ 3",
