@@ -11,7 +11,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fenicsvoid.homogenization import bounds, effective, generator, tensors
+from fenicsvoid.homogenization import bounds, effective, generator, laminate, tensors
 from fenicsvoid.homogenization.conduction import solve_conduction
 from fenicsvoid.homogenization.elasticity import ElasticPhase, soft_void, solve_mechanics
 from fenicsvoid.homogenization.periodic import expected_slave_count, periodic_space
@@ -119,25 +119,6 @@ def test_periodicity_and_hill_mandel():
     assert np.abs(cond.energy - work).max() < 1e-10 * np.abs(work).max()
 
 
-def _laminate_stiffness(fractions, stiffnesses):
-    """Exact laminate with normal x3 (spec 04 V3): N = {3,4,5}, T = {1,2,6} in Voigt."""
-    N, T = [2, 3, 4], [0, 1, 5]
-    inv_nn = [np.linalg.inv(C[np.ix_(N, N)]) for C in stiffnesses]
-    avg = lambda items: sum(c * x for c, x in zip(fractions, items, strict=True))  # noqa: E731
-    C_NN = np.linalg.inv(avg(inv_nn))
-    tn_inv = avg([C[np.ix_(T, N)] @ i for C, i in zip(stiffnesses, inv_nn, strict=True)])
-    C_TN = tn_inv @ C_NN
-    C_TT = (avg([C[np.ix_(T, T)] for C in stiffnesses])
-            - avg([C[np.ix_(T, N)] @ i @ C[np.ix_(N, T)]
-                   for C, i in zip(stiffnesses, inv_nn, strict=True)])
-            + tn_inv @ C_NN @ avg([i @ C[np.ix_(N, T)]
-                                   for C, i in zip(stiffnesses, inv_nn, strict=True)]))
-    out = np.zeros((6, 6))
-    out[np.ix_(N, N)], out[np.ix_(T, N)], out[np.ix_(N, T)] = C_NN, C_TN, C_TN.T
-    out[np.ix_(T, T)] = C_TT
-    return out
-
-
 @pytest.mark.parametrize("cell, degree", [("hexahedron", 1), ("tetrahedron", 1),
                                           ("tetrahedron", 2)])
 def test_laminate_exact(cell, degree):
@@ -151,14 +132,12 @@ def test_laminate_exact(cell, degree):
     fibre_ti = tensors.transversely_isotropic_stiffness(230e9, 15e9, 24e9, 0.2, 0.3, axis=0)
     mech = solve_mechanics(vm, [MATRIX, ElasticPhase(fibre_ti, FIBRE.cte)], method="lu",
                            degree=degree)
-    exact = _laminate_stiffness(c, [MATRIX.stiffness, fibre_ti])
+    exact = laminate.laminate_stiffness(c, [MATRIX.stiffness, fibre_ti], normal=2)
     full = effective.fit_stiffness(mech.stress, mech.strain)["C_full"]
     assert _rel(full, exact) < EXACT
     cond = solve_conduction(vm, [KAPPA_M, KAPPA_F], method="lu", degree=degree)
     kappa, _ = effective.conductivity_from_flux(cond.flux, cond.gradient)
-    parallel = c @ [KAPPA_M, KAPPA_F]
-    series = 1.0 / (c @ [1 / KAPPA_M, 1 / KAPPA_F])
-    assert _rel(kappa, np.diag([parallel, parallel, series])) < EXACT
+    assert _rel(kappa, laminate.laminate_conductivity(c, [KAPPA_M, KAPPA_F])) < EXACT
 
 
 def test_levin_and_bounds():
