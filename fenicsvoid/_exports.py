@@ -23,11 +23,15 @@ def lazy_exports(package, modules, submodules):
         ``(__all__, exports, __getattr__, __dir__)``.
 
     Raises:
-        ImportError: a name listed under two submodules (never shadowed silently).
+        ImportError: a name listed under two submodules, or a name that is also a submodule's
+            (never shadowed silently).
     """
     exports = {name: module for module, names in modules.items() for name in names}
     if len(exports) != sum(map(len, modules.values())):
         raise ImportError(f"{package}: a public name is listed under two submodules")
+    shadowed = sorted(set(exports) & set(submodules))
+    if shadowed:  # importing the submodule would rebind the package attribute to it
+        raise ImportError(f"{package}: public names that are also submodules: {shadowed}")
     names = sorted(exports)
 
     def __getattr__(name):

@@ -11,7 +11,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fenicsvoid.homogenization import bounds, effective, generator, laminate, tensors
+from fenicsvoid.homogenization import bounds, effective, generator, laminates, tensors
 from fenicsvoid.homogenization.conduction import solve_conduction
 from fenicsvoid.homogenization.elasticity import ElasticPhase, soft_void, solve_mechanics
 from fenicsvoid.homogenization.periodic import expected_slave_count, periodic_space
@@ -132,12 +132,12 @@ def test_laminate_exact(cell, degree):
     fibre_ti = tensors.transversely_isotropic_stiffness(230e9, 15e9, 24e9, 0.2, 0.3, axis=0)
     mech = solve_mechanics(vm, [MATRIX, ElasticPhase(fibre_ti, FIBRE.cte)], method="lu",
                            degree=degree)
-    exact = laminate.laminate_stiffness(c, [MATRIX.stiffness, fibre_ti], normal=2)
+    exact = laminates.laminate_stiffness(c, [MATRIX.stiffness, fibre_ti], normal=2)
     full = effective.fit_stiffness(mech.stress, mech.strain)["C_full"]
     assert _rel(full, exact) < EXACT
     cond = solve_conduction(vm, [KAPPA_M, KAPPA_F], method="lu", degree=degree)
     kappa, _ = effective.conductivity_from_flux(cond.flux, cond.gradient)
-    assert _rel(kappa, laminate.laminate_conductivity(c, [KAPPA_M, KAPPA_F])) < EXACT
+    assert _rel(kappa, laminates.laminate_conductivity(c, [KAPPA_M, KAPPA_F])) < EXACT
 
 
 def test_levin_and_bounds():

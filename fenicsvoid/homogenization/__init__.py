@@ -44,7 +44,7 @@ _MODULES = {
         "eshelby_spheroid", "hill_polarization", "shape_factors"),
     "generator": ("GeneratorParameters", "Microstructure", "centred_sphere", "fibre_prism",
         "generate", "laminate", "orientation_sampler"),
-    "laminate": ("laminate_conductivity", "laminate_stiffness"),
+    "laminates": ("laminate_conductivity", "laminate_stiffness"),
     "mori_tanaka": ("MTResult", "Phase", "UDResult", "advani_tucker_coefficients", "compliance",
         "dilute_strain_concentration", "matrix_poisson", "mori_tanaka_ud",
         "orientation_average_stiffness", "orientation_average_tensor2", "void_phase",
@@ -64,7 +64,8 @@ _MODULES = {
     "voxel_mesh": ("VoxelMesh", "phase_indicators", "volume_fractions"),
 }
 _SUBMODULES = ("bounds", "case", "conduction", "effective", "elasticity", "eshelby", "figures",
-               "generator", "laminate", "mori_tanaka", "periodic", "scene", "tensors", "voxel_mesh")
+               "generator", "laminates", "mori_tanaka", "periodic", "scene", "tensors",
+               "voxel_mesh")
 """Submodules, also imported on first attribute access (``fenicsvoid.homogenization.bounds``)."""
 
 __all__, _EXPORTS, __getattr__, __dir__ = lazy_exports(__name__, _MODULES, _SUBMODULES)

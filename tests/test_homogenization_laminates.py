@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fenicsvoid.homogenization import bounds, tensors
-from fenicsvoid.homogenization.laminate import laminate_conductivity, laminate_stiffness
+from fenicsvoid.homogenization.laminates import laminate_conductivity, laminate_stiffness
 
 pytestmark = pytest.mark.skip_in_parallel
 
