@@ -23,7 +23,7 @@ from fenicsvoid.homogenization import figures as hfig
 from fenicsvoid.jeffery import figures as jfig
 from fenicsvoid.microct import figures as mfig
 from fenicsvoid.microct import maps, metrics, wholebead
-from fenicsvoid.orientation import scene as oscene
+from fenicsvoid.orientation import figures as ofig
 
 PNG = b"\x89PNG\r\n\x1a\n"
 H = 1.4e-6
@@ -70,6 +70,18 @@ def _fibre_surface():
     x = np.stack([a * np.cos(v), b * np.sin(v) * np.cos(u), b * np.sin(v) * np.sin(u)],
                  axis=-1).reshape(-1, 3)
     return {"surface": (x, 1e3 * x[:, 0] / a), "scale": 1e3, "axes": (a, b), "t": 0.3, "b": b}
+
+
+def _orientation_points(n=12):
+    """A field of steady states: mostly stable, one unstable, two failed points."""
+    lam = np.sort(np.random.default_rng(2).dirichlet([4, 2, 1], n), axis=1)[:, ::-1]
+    rate = -np.linspace(0.5, 3.0, n)
+    rate[3] = 0.2
+    code = np.zeros(n)
+    code[[5, 9]] = [2, 1]  # maxiter, nonphysical
+    rate[9] = np.nan
+    return {"point": np.arange(n), "lambda1": lam[:, 0], "lambda2": lam[:, 1],
+            "lambda3": lam[:, 2], "growth_rate": rate, "status_code": code}
 
 
 def _orientation_history(n=30):
@@ -213,7 +225,9 @@ CASES = {
     "fibre.pressure_figure[3d]": Case(
         lambda path, **kw: ffig.pressure_figure(_fibre_surface(), path, **kw)),
     "orientation.history_figure": Case(
-        lambda path, **kw: oscene.history_figure(_orientation_history(), path, **kw)),
+        lambda path, **kw: ofig.history_figure(_orientation_history(), path, **kw)),
+    "orientation.points_figure": Case(
+        lambda path, **kw: ofig.points_figure(_orientation_points(), path, **kw), "axes", 2),
     "homogenization.microstructure_figure": Case(
         lambda path, **kw: hfig.microstructure_figure(_phases(), ["matrix", "fibre", "void"],
                                                       path, **kw), "axes", 3),

@@ -111,7 +111,7 @@ def test_field_from_L_file(tmp_path):
     assert len(cols["point"]) == n and cols["a33"][7] == pytest.approx(field[7, 2, 2])
     assert units["angle_in_plane"] == "rad" and units["growth_rate"] == "1/s"
     assert doc["status_counts"] == {"converged": n}
-
+    assert (out / "points.png").is_file()  # the steady states as a figure
 
 def test_planar_case(tmp_path):
     data = {"scene": "orientation",

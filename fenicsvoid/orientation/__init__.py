@@ -50,8 +50,8 @@ _MODULES = {
     "reduced": ("ReducedFT", "ReducedRSC"),
     "transient": ("Transient", "integrate", "long_time_state", "rk4"),
 }
-_SUBMODULES = ("case", "closures", "eigen", "interaction", "models", "newton", "reduced", "scene",
-               "transient")
+_SUBMODULES = ("case", "closures", "eigen", "figures", "interaction", "models", "newton", "reduced",
+               "scene", "transient")
 """Submodules, also imported on first attribute access (``fenicsvoid.orientation.closures``)."""
 
 __all__, _EXPORTS, __getattr__, __dir__ = lazy_exports(__name__, _MODULES, _SUBMODULES)

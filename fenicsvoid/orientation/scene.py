@@ -53,7 +53,7 @@ import numpy as np
 
 from fenicsvoid import kinematics, output, progress
 from fenicsvoid.case_tables import TRACE_TOLERANCE
-from fenicsvoid.orientation import newton, transient
+from fenicsvoid.orientation import figures, newton, transient
 from fenicsvoid.orientation.case import load_gradient_file
 
 UNITS = {
@@ -66,6 +66,9 @@ UNITS = {
     "transient_method": "", "transient_t_end": "s", "transient_t_steady": "s",
     "transient_steady": "", "transient_max_difference": "", "transient_steps": "",
 }
+
+history_figure = figures.history_figure
+"""Kept here for scripts that imported it from the scene (now in :mod:`.figures`)."""
 
 _COMPONENTS = ("a11", "a12", "a13", "a22", "a23", "a33")
 
@@ -249,42 +252,6 @@ def _transient(model, L, a0, a_newton, tm, dim, frame):
     return hist, info
 
 
-def history_figure(history, path=None, *, title="", ax=None):
-    """a_ij(t) of the transient (solid) approaching the Newton steady values (dashed).
-
-    Drawn on a :class:`matplotlib.figure.Figure` made without pyplot (:mod:`fenicsvoid.figures`).
-
-    Args:
-        history: the scene's history columns (t, a11 … a33) and ``_newton`` (3, 3).
-        path: PNG file to write (None: not written).
-        title: axes title.
-        ax: Axes to draw in (default: a new figure).
-
-    Returns:
-        The Figure.
-    """
-    from fenicsvoid.figures import finish, new_figure, save
-
-    owned = ax is None
-    fig, ax = new_figure(ax, (7.5, 4.8))
-    t = np.asarray(history["t"])
-    an = history["_newton"]
-    for n, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
-        key = f"a{i + 1}{j + 1}"
-        color = f"C{n}"
-        ax.plot(t, history[key], color=color, label=f"$a_{{{i + 1}{j + 1}}}$")
-        ax.axhline(an[i, j], color=color, ls="--", lw=0.8)
-    ax.set_xscale("symlog", linthresh=max(t[-1] * 1e-3, 1e-12))
-    ax.set_xlim(0.0, max(t[-1], 1e-12))
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("orientation tensor component")
-    ax.set_title(title or "transient (solid) and Newton steady state (dashed)")
-    ax.legend(loc="best", ncol=3)
-    ax.grid(alpha=0.3)
-    finish(fig, owned)
-    return save(fig, path, 120)
-
-
 def _write(folder, result):
     """Write the history CSV and figure, and for a field a_steady.npy and points.csv (rank 0).
 
@@ -294,11 +261,13 @@ def _write(folder, result):
     if data["field"] is not None:
         np.save(folder.file("a_steady.npy"), data["field"])
         folder.write_csv("points.csv", data["points"], POINT_UNITS)
+        if data["figures"]:
+            figures.points_figure(data["points"], folder.file("points.png"))
     if data["history"] is not None:
         cols = {k: v for k, v in data["history"].items() if not k.startswith("_")}
         folder.write_csv("history.csv", cols, HISTORY_UNITS)
         if data["figures"]:
-            history_figure(data["history"], folder.file("history.png"))
+            figures.history_figure(data["history"], folder.file("history.png"))
 
 
 def run(case, comm):
