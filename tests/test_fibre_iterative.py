@@ -118,3 +118,28 @@ def test_pressure_mass_spectrum_within_chebyshev_bounds(problem):
     assert 0.5 * (1 - 1e-3) <= smallest <= largest <= 2.5 * (1 + 1e-3)
     ksp.destroy()
     M.destroy()
+
+
+@pytest.mark.parametrize("n", [0.5, 0.2])
+def test_shear_thinning_iterative_jacobian_equals_lu(problem, lu, n):
+    """The torque-free GNF solve with MINRES + the viscosity-weighted block preconditioner
+    (rebuilt at each Jacobian; no factorisation) gives the LU answer: the angular velocity
+    and the surface pressure of the coarse spheroid in shear at n = 0.5 and 0.2."""
+    from fenicsvoid import rheology
+
+    law = stokes.ScaledLaw(rheology.PowerLaw(1.0, n, 1e-3), 1.0)
+    Z = kinematics.rotation_matrix(0.4, -1.2, 0.3)
+    L_loc = kinematics.local_gradient(kinematics.deviatoric(kinematics.velocity_gradient("SS")),
+                                      Z)
+    results = {}
+    for linear in ("lu", "iterative"):
+        gnf = stokes.NonlinearStokes(problem, lu, law, linear=linear,
+                                     options={"ksp_rtol": 1e-11} if linear != "lu" else None)
+        omega, w, outer = gnf.solve(L_loc, lu.velocity(L_loc)[3:6])
+        p = problem.surface_pressure(w) - problem.gauge(w)
+        results[linear] = (omega, p, gnf.snes_iterations)
+    (o_lu, p_lu, _), (o_it, p_it, its) = results["lu"], results["iterative"]
+    comm = MPI.COMM_WORLD
+    assert np.abs(o_it - o_lu).max() < 1e-7 * np.abs(o_lu).max()
+    assert _max(comm, p_it - p_lu) < 1e-6 * _max(comm, p_lu)
+    assert its > 0

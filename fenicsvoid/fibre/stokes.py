@@ -858,14 +858,32 @@ class NonlinearStokes:
         torque_tolerance: outer-Newton tolerance on ``|Q|`` (non-dimensional, units μ_ref γ̇_c b^d).
         max_outer: outer Newton iterations before failing.
         continuation_step: step in n of the continuation from n = 1.
+        linear: the Jacobian solves: ``"lu"`` (direct, default) or ``"iterative"``
+            (``"iterative-hypre"``, ``"iterative-gamg"``): MINRES with the block-diagonal
+            preconditioner of :func:`block_solver` rebuilt at each Jacobian from the current
+            viscosity, ``P = diag(∫ 2μ(γ̇) D(u):D(v), ∫ p q/μ(γ̇))``. The Jacobian of a
+            generalised Newtonian law is symmetric (the residual is the derivative of the
+            dissipation potential), and for 0 < n ≤ 1 its velocity block is positive definite
+            (the tangent viscosity along D is nμ > 0), so MINRES applies; no factorisation
+            is stored (3D rungs whose LU does not fit).
     """
 
     def __init__(self, problem, superposition, law, *, options=None, torque_tolerance=None,
-                 max_outer=25, continuation_step=0.2):
+                 max_outer=25, continuation_step=0.2, linear="lu"):
         from dolfinx import fem
 
+        if linear not in LINEAR_SOLVERS:
+            raise ValueError(f"linear: expected one of {LINEAR_SOLVERS}, found {linear!r}")
         self.problem, self.sup, self.law = problem, superposition, law
-        self.options = dict(options or {})
+        self.linear = linear
+        self.velocity_pc = "gamg" if linear == "iterative-gamg" else "hypre"
+        base = {}
+        if linear != "lu":
+            base = solvers.saddle_point_options(self.velocity_pc)
+            base.update(PRESSURE_MASS_OPTIONS)
+            base["ksp_rtol"] = 1e-9
+        base.update(options or {})
+        self.options = base
         self.frozen = self.options.get("snes_lag_preconditioner") is not None and \
             self.options.get("ksp_type", "preonly") != "preonly"
         self.refactorisations = 0
@@ -895,8 +913,18 @@ class NonlinearStokes:
         key = law.power_index
         if key not in self._forms:
             F, J = _stokes_forms(self.problem, law)
-            self._forms[key] = (fem.form(F), fem.form(J), fem.form(ufl.action(J, self.dw)))
-        self.F_form, self.J_form, self.Jdw_form = self._forms[key]
+            P = None
+            if self.linear != "lu":
+                from fenicsvoid import rheology
+
+                pr = self.problem
+                u, p = ufl.TrialFunctions(pr.W)
+                v, q = ufl.TestFunctions(pr.W)
+                mu = rheology.ufl_viscosity(law, ufl.split(pr.w)[0])
+                P = fem.form(2.0 * mu * ufl.inner(ufl.sym(ufl.grad(u)), ufl.sym(ufl.grad(v)))
+                             * pr.dx + (1.0 / mu) * p * q * pr.dx)
+            self._forms[key] = (fem.form(F), fem.form(J), fem.form(ufl.action(J, self.dw)), P)
+        self.F_form, self.J_form, self.Jdw_form, self.P_form = self._forms[key]
         changed = self.snes is not None and law is not getattr(self, "current", None)
         self.current = law
         if self.snes is not None:
@@ -907,11 +935,22 @@ class NonlinearStokes:
             return
         self._fresh = True
         self.A = fpetsc.create_matrix(self.J_form)
+        self.P = None if self.P_form is None else fpetsc.create_matrix(self.P_form)
         self.b = fpetsc.create_vector(self.F_form)
         self.snes = solvers.nonlinear_solver(self.problem.comm,
                                              solvers.prefix("fibre", "snes"), self.options)
         self.snes.setFunction(self._F, self.b)
-        self.snes.setJacobian(self._J, self.A)
+        if self.P is None:
+            self.snes.setJacobian(self._J, self.A)
+        else:
+            self.snes.setJacobian(self._J, self.A, self.P)
+            is_u, is_p, order = velocity_index_sets(self.problem)
+            if self.velocity_pc == "gamg":
+                is_u.compose("nearnullspace", rigid_near_nullspace(self.problem, order))
+            pc = self.snes.getKSP().getPC()
+            pc.setType("fieldsplit")
+            pc.setFieldSplitIS(("u", is_u), ("p", is_p))
+            self._index_sets = (is_u, is_p)
 
     def _F(self, snes, x, b):
         from dolfinx.fem import petsc as fpetsc
@@ -939,6 +978,10 @@ class NonlinearStokes:
         A.zeroEntries()
         fpetsc.assemble_matrix(A, self.J_form, self.problem.bcs)
         A.assemble()
+        if self.P_form is not None and P is not None and P.handle != A.handle:
+            P.zeroEntries()
+            fpetsc.assemble_matrix(P, self.P_form, self.problem.bcs)
+            P.assemble()
 
     def _refactorise(self):
         """Rebuild the LU at the next Jacobian, then freeze it again (lag −2)."""
@@ -1047,8 +1090,9 @@ class NonlinearStokes:
         if self.snes.getIterationNumber() == 0:
             # the SNES took no step (converged at its start): no factorisation of this law's
             # Jacobian may exist yet; assemble it at the solution, the KSP factorises on solve
-            self._J(self.snes, compat.petsc_vector(pr.w), self.A, self.A)
-            ksp.setOperators(self.A)
+            P = self.A if self.P is None else self.P
+            self._J(self.snes, compat.petsc_vector(pr.w), self.A, P)
+            ksp.setOperators(self.A, P)
         self.u_far_t.x.array[:] = 0.0
         J = np.zeros((len(self.rot), len(self.rot)))
         for col, j in enumerate(self.rot):
