@@ -110,7 +110,10 @@ n      P_min on the rungs f = 1, 2, 4  order  P_min∞    err(f = 1)   err(P_min
 (25k, 38k, 106k DOFs; n = 0.2: base cold solve 11–27 s, rungs 24 s and 83 s.)
 
 Run from the tree root (2 ranks): ``mpirun -n 2 .venv/bin/python scripts/bench_fibre.py
-[--out DIR] [--quick] [--3d] [--rungs NAME ...] [--gnf-max-dofs N] [--tip-ladder]``. Writes
+[--out DIR] [--quick] [--3d] [--rungs NAME ...] [--gnf-max-dofs N] [--tip-ladder]
+[--orbits RUNG ...]``. ``--orbits`` runs whole planar orbits (simple shear, n = 1, 0.5, 0.2) on
+the named rungs and writes ``DIR/bench_fibre_orbits.json``: half period and pressure minima
+against the finest rung given, against the CPU seconds of each orbit. Writes
 ``DIR/bench_fibre.json``, ``DIR/bench_fibre_pareto.png`` and ``DIR/bench_fibre_tip.png`` (rank 0)
 and prints a table. ``--quick``: two 2D rungs (< 2 min).
 """
@@ -618,6 +621,94 @@ def _figures(rows, out):
     plt.close(fig)
 
 
+ORBIT_POWERS = (1.0, 0.5, 0.2)
+"""Power indices of ``--orbits``."""
+
+
+def _rung_sizes(name):
+    for rung in LADDER_2D + LADDER_3D:
+        if rung[0] == name:
+            m, tip, surface, far, growth = rung[1:6]
+            return int(name[0]), {"domain_factor": m, "h_tip": tip, "h_surface": surface,
+                                  "h_far": far, "growth": growth}
+    raise ValueError(f"rung: unknown {name!r}")
+
+
+def orbit_study(comm, names, powers=ORBIT_POWERS, folder=None):
+    """Speed against error of whole planar orbits (issue part 4): SS, r_e = 6, per rung and n.
+
+    Each row is one fibre-scene run with ``[solver] orbit = "planar"`` (the rate at 16+
+    angles, :mod:`fenicsvoid.fibre.planar`): half period, surface and tip minima, the planar
+    nodes, SNES iterations, wall time of the orbit and CPU seconds of the run (max over
+    ranks). Errors are against the finest rung of the same dimension and n, and at n = 1
+    also against Jeffery's half period (confinement included).
+    """
+    import shutil
+    import tempfile
+
+    from fenicsvoid import cases, cli
+
+    root = Path(comm.bcast(tempfile.mkdtemp(prefix="fenicsvoid-orbits-") if comm.rank == 0
+                           else None, root=0)) if folder is None else Path(folder)
+    rows = []
+    try:
+        for name in names:
+            dim, sizes = _rung_sizes(name)
+            for n in powers:
+                fluid = ({"model": "newtonian", "viscosity": 1.0} if n == 1.0 else
+                         {"model": "power_law", "consistency": 1.0, "power_index": n})
+                doc = {"scene": "fibre", "title": f"orbit {name} n = {n:g}",
+                       "particle": {"shape": "ellipse" if dim == 2 else "spheroid",
+                                    "aspect_ratio": R_E, "semi_minor": 10e-6},
+                       "fluid": fluid,
+                       "solver": {**sizes, "orbit": "planar", "planar_nodes": 16,
+                                  "planar_tolerance": 1e-4,
+                                  "linear": LINEAR[3] if dim == 3 else "lu",
+                                  "tip_error_estimate": False},
+                       "output": {"figures": False}}
+                cpu = time.process_time()
+                summary = cli.run_case(cases.parse_case(doc), root / f"{name}_n{n:g}", comm)
+                cpu = comm.allreduce(time.process_time() - cpu, op=MPI.MAX)
+                rows.append({"rung": name, "dim": dim, "n": n, "dofs": summary["dofs"],
+                             "half_period": summary["half_period"],
+                             "pbar_surface_min": summary["pbar_surface_min"],
+                             "pbar_tip_min": summary["pbar_tip_min"],
+                             "planar_nodes": summary["planar_nodes"],
+                             "planar_rate_error": summary["planar_rate_error"],
+                             "snes_iterations": summary["snes_iterations"],
+                             "orbit_time": summary["orbit_time"], "cpu": cpu})
+                if comm.rank == 0:
+                    print(json.dumps(rows[-1]), flush=True)
+    finally:
+        if folder is None and comm.rank == 0:
+            shutil.rmtree(root, ignore_errors=True)
+    for row in rows:
+        same = [r for r in rows if r["dim"] == row["dim"] and r["n"] == row["n"]]
+        finest = max(same, key=lambda r: r["dofs"])
+        for key in ("half_period", "pbar_surface_min", "pbar_tip_min"):
+            row[f"{key}_error"] = (None if finest is row else
+                                   row[key] / finest[key] - 1.0)
+        row["jeffery_half_period_error"] = (row["half_period"] / orbits.half_period(R_E) - 1.0
+                                            if row["n"] == 1.0 else None)
+    return rows
+
+
+def _orbit_table(rows):
+    def pct(v):
+        return "—" if v is None else f"{100 * v:+.3f} %"
+
+    lines = [f"{'rung':6} {'n':>4} {'DOFs':>7} {'nodes':>5} {'SNES':>5} {'orbit s':>8} "
+             f"{'CPU s':>7} {'τ/2':>9} {'err τ/2':>10} {'P̄min':>8} {'err P̄min':>10} "
+             f"{'vs Jeffery':>10}"]
+    for r in rows:
+        lines.append(f"{r['rung']:6} {r['n']:4g} {r['dofs']:7d} {r['planar_nodes']:5d} "
+                     f"{r['snes_iterations'] or 0:5d} {r['orbit_time']:8.1f} {r['cpu']:7.1f} "
+                     f"{r['half_period']:9.4f} {pct(r['half_period_error']):>10} "
+                     f"{r['pbar_surface_min']:8.3f} {pct(r['pbar_surface_min_error']):>10} "
+                     f"{pct(r['jeffery_half_period_error']):>10}")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     """Run the ladder and write JSON + PNG (rank 0)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -637,6 +728,9 @@ def main(argv=None):
                         help="the tip error estimate at the Table 5.2 state, n = 1, 0.5, 0.2")
     parser.add_argument("--fillet", action="store_true",
                         help="2D cylinders r_c = 6: the surface minimum as the fillet → 0")
+    parser.add_argument("--orbits", nargs="+", default=None, metavar="RUNG",
+                        help="whole planar SS orbits at n = 1, 0.5, 0.2 on these rungs: "
+                             "speed against error")
     args = parser.parse_args(argv)
     for item in args.petsc:
         key, sep, value = item.partition("=")
@@ -663,6 +757,19 @@ def main(argv=None):
             print(_fillet_table(study), flush=True)
             (out / "bench_fibre_fillet.json").write_text(json.dumps(
                 {"ranks": comm.size, "load_average": os.getloadavg(), **study}, indent=2))
+        if args.rungs is None and not args.quick and not args.three_d and not args.tip_ladder:
+            return
+    if args.orbits:
+        known = {r[0] for r in LADDER_2D + LADDER_3D}
+        unknown = sorted(set(args.orbits) - known)
+        if unknown:
+            parser.error(f"--orbits: unknown {unknown}; expected names from {sorted(known)}")
+        study = orbit_study(comm, args.orbits)
+        if comm.rank == 0:
+            print(_orbit_table(study), flush=True)
+            (out / "bench_fibre_orbits.json").write_text(json.dumps(
+                {"ranks": comm.size, "load_average": os.getloadavg(), "rows": study},
+                indent=2))
         if args.rungs is None and not args.quick and not args.three_d and not args.tip_ladder:
             return
     if args.tip_ladder:

@@ -60,7 +60,7 @@ def test_a_trigonometric_polynomial_is_interpolated_exactly():
 
 @pytest.mark.parametrize("D", [0.0, -0.1, 0.25])
 def test_2d_tumbling_half_period_is_jefferys(D):
-    orb, info = planar.integrate(_jeffery_2d(D), 0.0, stall_tolerance=1e-4, nodes=4)
+    orb, info = planar.planar_orbit(_jeffery_2d(D), 0.0, stall_tolerance=1e-4, nodes=4)
     # Jeffery's rate has the harmonics 0 and 2φ: N = 4 holds it, and the check against N/2
     # confirms it at N = 4 for cos 2φ alone, at N = 8 with the sin 2φ of an extension
     assert info.nodes == (4 if D == 0 else 8)
@@ -80,7 +80,7 @@ def test_3d_stall_angle_and_time(D, phi0):
     L = _gradient(D)
     calls = []
     Z0 = kinematics.rotation_matrix(phi0, -0.5 * math.pi, 0.0)
-    orb, info = planar.integrate(_jeffery_3d(L, calls), Z0, stall_tolerance=1e-4, nodes=4,
+    orb, info = planar.planar_orbit(_jeffery_3d(L, calls), Z0, stall_tolerance=1e-4, nodes=4,
                                  phi0=phi0)
     assert info.off_plane < 1e-12 and info.nodes == 8 and len(calls) == 8
     assert orb.half_period is None
@@ -98,7 +98,7 @@ def test_stall_time_of_the_tables_at_n_equal_1():
     """The |φ̇| < 1e-4 s⁻¹ criterion gives 4.012 s (SUA) and 10.129 s (PST) [CMP, spec §2.3]."""
     for D, expected in ((-3.0, 4.012), (-1.0, 10.129)):
         Z0 = kinematics.rotation_matrix(0.0, -0.5 * math.pi, 0.0)
-        orb, _ = planar.integrate(_jeffery_3d(_gradient(D)), Z0, stall_tolerance=1e-4, nodes=4,
+        orb, _ = planar.planar_orbit(_jeffery_3d(_gradient(D)), Z0, stall_tolerance=1e-4, nodes=4,
                                   phi0=0.0)
         assert orb.stall_time == pytest.approx(expected, abs=1e-3)
 
@@ -112,7 +112,7 @@ def test_a_rate_with_higher_harmonics_is_refined_until_it_converges():
         calls.append(phi)
         return 0.02 + 0.5 * (1 + math.cos(2 * phi)) ** 3, {}
 
-    orb, info = planar.integrate(rate, 0.0, stall_tolerance=1e-6, nodes=4, tolerance=1e-6,
+    orb, info = planar.planar_orbit(rate, 0.0, stall_tolerance=1e-6, nodes=4, tolerance=1e-6,
                                  max_nodes=256)
     from scipy.integrate import quad
     exact = quad(lambda x: 1 / (0.02 + 0.5 * (1 + math.cos(2 * x)) ** 3), 0, math.pi,
@@ -121,7 +121,7 @@ def test_a_rate_with_higher_harmonics_is_refined_until_it_converges():
     assert len(calls) == info.nodes  # every node once, the refinements reuse the old ones
     assert orb.half_period == pytest.approx(exact, rel=1e-5)
     # a node limit below convergence is reported, not hidden
-    _, capped = planar.integrate(rate, 0.0, stall_tolerance=1e-6, nodes=4, tolerance=1e-6,
+    _, capped = planar.planar_orbit(rate, 0.0, stall_tolerance=1e-6, nodes=4, tolerance=1e-6,
                                  max_nodes=8)
     assert not capped.converged and capped.nodes == 8 and capped.rate_error > 1e-6
 
@@ -135,4 +135,4 @@ def test_non_planar_orbits_are_named():
     tilted = kinematics.rotation_matrix(0.0, -0.4 * math.pi, 0.0)
     assert "out of the (X2, X3) plane" in planar.planar_reason(_gradient(), tilted)
     with pytest.raises(ValueError, match="even N"):
-        planar.integrate(_jeffery_2d(), 0.0, stall_tolerance=1e-4, nodes=5)
+        planar.planar_orbit(_jeffery_2d(), 0.0, stall_tolerance=1e-4, nodes=5)

@@ -17,13 +17,14 @@ _MODULES = {
     "geometry": ("FAR_FIELD", "FLUID", "PARTICLE", "MeshSizes", "ParticleMesh", "cylinder_in_ball",
         "cylinder_in_disk", "ellipse_in_disk", "outline_2d", "particle_mesh", "spheroid_in_ball"),
     "motion": ("Orbit", "integrate", "nearest_rotation"),
+    "planar": ("FINE", "PlanarInfo", "RateSeries", "planar_orbit", "planar_reason"),
     "stokes": ("FROZEN_LU_OPTIONS", "LINEAR_SOLVERS", "PRESSURE_MASS_OPTIONS", "NonlinearStokes",
         "ScaledLaw", "StokesProblem", "Superposition", "SurfaceTraction", "block_solver",
         "far_field_basis", "rigid_modes", "rigid_near_nullspace", "velocity_index_sets"),
     "tip": ("CAP", "TipFit"),
 }
-_SUBMODULES = ("case", "convergence", "figures", "flows", "geometry", "motion", "scene", "stokes",
-               "tip")
+_SUBMODULES = ("case", "convergence", "figures", "flows", "geometry", "motion", "planar", "scene",
+               "stokes", "tip")
 """Submodules, also imported on first attribute access (``fenicsvoid.fibre.convergence``)."""
 
 __all__, _EXPORTS, __getattr__, __dir__ = lazy_exports(__name__, _MODULES, _SUBMODULES)

@@ -87,7 +87,9 @@ class FibreSolverTable:
     ``petsc`` and ``snes`` are tables of PETSc options (without prefix) for the linear Stokes
     solver (``fenicsvoid_fibre_stokes_``) and the nonlinear one (``fenicsvoid_fibre_snes_``).
     ``linear`` selects the Newtonian unit-solution solver: ``"lu"`` (default) or ``"iterative"``
-    (MINRES + block AMG/pressure-mass preconditioner; ``"iterative-gamg"``, ``"iterative-hypre"``).
+    (MINRES + block AMG/pressure-mass preconditioner; ``"iterative-gamg"``, ``"iterative-hypre"``),
+    and the shear-thinning Jacobian solves with it (MINRES with the preconditioner weighted by
+    the current viscosity, no factorisation).
     ``tip_error_estimate`` adds the tip-refinement error estimate of the surface minimum
     (:mod:`fenicsvoid.fibre.convergence`: two tip-refined solves at the instant of the minimum,
     the reported minimum extrapolated with its estimated error). Left out (null), it is on in
@@ -97,6 +99,14 @@ class FibreSolverTable:
     n = 0.2) 107 s against 11–27 s for one cold torque-free solve, i.e. a fraction of any
     shear-thinning orbit (tens of such solves). In 3D the rungs are tip-refined 3D meshes
     (several times the run's DOFs each): set ``true`` to pay for it.
+
+    ``orbit`` chooses how the orientation is advanced: ``"rk4"`` (default; four solves per
+    step, any flow and start) or ``"planar"`` (:mod:`fenicsvoid.fibre.planar`: the rate at
+    ``planar_nodes`` angles of the flow–gradient plane, doubled while the interpolant's
+    estimated relative error exceeds ``planar_tolerance``, up to ``planar_max_nodes``; a half
+    period or the run to the stall from 16–64 solves). ``"planar"`` needs an axis that starts
+    in the (X2, X3) plane and a flow that does not couple X1 to it (SS, SUA, PST, SBA, STA,
+    every 2D flow); ``[time]`` then sets only ``stall_tolerance``.
     """
 
     dimension: int = 0
@@ -114,8 +124,25 @@ class FibreSolverTable:
     snes: tuple = field((), kind="options")
     linear: str = "lu"
     tip_error_estimate: bool = field(None, kind=bool)
+    orbit: str = "rk4"
+    planar_nodes: int = field(16, unit="-")
+    planar_tolerance: float = field(1e-4, unit="-")
+    planar_max_nodes: int = field(128, unit="-")
 
     def __post_init__(self):
+        if self.orbit not in ("rk4", "planar"):
+            raise Invalid("orbit", "'rk4' or 'planar'", self.orbit)
+        if self.planar_nodes < 4 or self.planar_nodes % 2:
+            raise Invalid("planar_nodes", "an even number of angles ≥ 4", self.planar_nodes)
+        if not (self.planar_max_nodes >= self.planar_nodes
+                and self.planar_max_nodes % self.planar_nodes == 0
+                and _power_of_two(self.planar_max_nodes // self.planar_nodes)):
+            raise Invalid("planar_max_nodes", f"planar_nodes · 2^k (planar_nodes = "
+                          f"{self.planar_nodes}: the refinements halve the spacing)",
+                          self.planar_max_nodes)
+        if not 0 < self.planar_tolerance < 1:
+            raise Invalid("planar_tolerance", "a relative rate error in (0, 1)",
+                          self.planar_tolerance)
         if self.linear not in ("lu", "iterative", "iterative-hypre", "iterative-gamg"):
             raise Invalid("linear", "'lu', 'iterative', 'iterative-hypre' or 'iterative-gamg'",
                           self.linear)
@@ -135,6 +162,10 @@ class FibreSolverTable:
             raise Invalid("torque_tolerance", "a positive tolerance", self.torque_tolerance)
         if not 0 < self.continuation_step <= 1:
             raise Invalid("continuation_step", "a step in (0, 1]", self.continuation_step)
+
+
+def _power_of_two(k):
+    return k >= 1 and k & (k - 1) == 0
 
 
 TABLES = {"flow": FlowTable, "particle": ParticleTable, "fluid": FibreFluidTable,
@@ -332,4 +363,22 @@ def check(case):
                         "meshes prolate particles; an oblate one runs as scene = 'jeffery')",
                         case.particle.aspect_ratio)
     _check_mesh(case, dim)
-    _check_steps(case, dim, L_dev)
+    if case.solver.orbit == "planar":
+        _check_planar(case, dim, L_dev)
+    else:
+        _check_steps(case, dim, L_dev)
+
+
+def _check_planar(case, dim, L_dev):
+    """A planar orbit needs the axis in the (X2, X3) plane and a flow without X1 coupling."""
+    from fenicsvoid import kinematics
+    from fenicsvoid.fibre import planar
+
+    if dim == 2:
+        return
+    phi, theta, psi = case.particle.angles_in(case.flow.frame)
+    why = planar.planar_reason(L_dev, kinematics.rotation_matrix(phi, theta, psi), tol=1e-9)
+    if why is not None:
+        key = "[flow]" if "flow" in why else "[particle] orientation or direction"
+        raise CaseError(case.path, "[solver] orbit", f"'rk4' here: 'planar' needs an in-plane "
+                        f"orbit, and {why} ({key})", "'planar'")

@@ -38,7 +38,7 @@ from scipy import optimize
 from fenicsvoid import progress
 from fenicsvoid.fibre.motion import Orbit, _phi_and_rate, nearest_rotation
 
-__all__ = ["PlanarInfo", "RateSeries", "integrate", "planar_reason"]
+__all__ = ["FINE", "PlanarInfo", "RateSeries", "planar_orbit", "planar_reason"]
 
 FINE = 2048
 """Points per period of the grid on which interpolants are compared and roots bracketed."""
@@ -168,7 +168,7 @@ def _time_to(series, phi0, phi):
     return float(value)
 
 
-def integrate(rate, start, *, stall_tolerance, nodes=16, tolerance=1e-4, max_nodes=256,
+def planar_orbit(rate, start, *, stall_tolerance, nodes=16, tolerance=1e-4, max_nodes=256,
               phi0=None):
     """A planar orbit from the rates at N angles (module notes).
 

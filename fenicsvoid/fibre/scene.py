@@ -28,7 +28,9 @@ Choices the spec leaves open:
   h_surface = b/3, h_far = a, growth 0.3.
 * Shear-thinning SNES: plain Newton (one LU per step) in 2D, the frozen-LU Newton–Krylov
   variant (:data:`fenicsvoid.fibre.stokes.FROZEN_LU_OPTIONS`) in 3D, unless ``[solver.snes]``
-  is given.
+  is given; with ``[solver] linear = "iterative"`` each Newton step is solved by MINRES with
+  the viscosity-weighted block preconditioner (no factorisation: the 3D rungs whose LU does
+  not fit in memory).
 * Default step Δt = 0.1/γ̇_c; ``t_end = 0`` runs one full period (tumbling) or until the stall
   (``stall_tolerance`` on ``|φ̇|``), at most three times the longer of Jeffery's period or stall
   time for this flow and start and the simple-shear period 2π(r_e + 1/r_e)/γ̇_c (the rate of
@@ -87,7 +89,7 @@ import numpy as np
 from fenicsvoid import kinematics, output, progress
 from fenicsvoid import scratch as run_scratch
 from fenicsvoid.fibre import case as fibre_case
-from fenicsvoid.fibre import convergence, flows, geometry, motion, stokes, tip
+from fenicsvoid.fibre import convergence, flows, geometry, motion, planar, stokes, tip
 from fenicsvoid.jeffery import orbits, pressure
 
 UNITS = {
@@ -101,7 +103,8 @@ UNITS = {
     "shape": "", "fillet_radius": "m", "equivalent_aspect_ratio": "",
     "jeffery_period": "s", "jeffery_period_difference": "", "jeffery_rate_difference": "",
     "jeffery_tip_pressure_difference": "", "jeffery_tip_pressure_vertex_difference": "",
-    "snes_iterations": "", "continuations": "",
+    "snes_iterations": "", "continuations": "", "orbit": "", "planar_nodes": "",
+    "planar_rate_error": "", "planar_converged": "", "planar_off_plane": "",
     "tip_error_estimate": "", "p_min_extrapolated": "Pa", "p_min_extrapolated_error": "Pa",
     "pbar_min_extrapolated": "", "tip_pressure_error": "Pa", "tip_pressure_relative_error": "",
     "tip_convergence_order": "", "tip_convergence_p_min": "Pa", "tip_convergence_h_tip": "m",
@@ -301,12 +304,17 @@ def run(case, comm, scratch=None):
     newtonian = s.law.newtonian
     gnf = None
     if not newtonian:
-        # 3D: one LU kept across Newton steps and RK4 stages (stokes.FROZEN_LU_OPTIONS)
-        snes = dict(case.solver.snes) or (dict(stokes.FROZEN_LU_OPTIONS) if s.dim == 3 else {})
+        # 3D with LU: one LU kept across Newton steps and RK4 stages
+        # (stokes.FROZEN_LU_OPTIONS); [solver] linear = "iterative": MINRES on each Jacobian
+        # with the viscosity-weighted block preconditioner (no factorisation)
+        linear = case.solver.linear
+        snes = dict(case.solver.snes) or (dict(stokes.FROZEN_LU_OPTIONS)
+                                          if s.dim == 3 and linear == "lu" else {})
         gnf = stokes.NonlinearStokes(problem, sup, s.law, options=snes,
                                      torque_tolerance=case.solver.torque_tolerance
                                      * s.r_e ** s.dim,
-                                     continuation_step=case.solver.continuation_step)
+                                     continuation_step=case.solver.continuation_step,
+                                     linear=linear)
     rot = 2 if s.dim == 2 else slice(3, 6)
     warm = {"omega": None, "w": None}
 
@@ -331,11 +339,19 @@ def run(case, comm, scratch=None):
     if tm.n_steps:
         dt_hat = t_end_hat / tm.n_steps
     start = time.perf_counter()
+    sv = case.solver
+    planar_info = None
     with progress.stage("orbit"):
-        orb = motion.integrate(rate, _initial_state(s), dt=dt_hat, t_end=t_end_hat,
-                               stall_tolerance=tm.stall_tolerance / s.rate,
-                               stop_at_period=auto, stop_at_stall=auto,
-                               phi0=s.angles0[0])
+        if sv.orbit == "planar":
+            orb, planar_info = planar.planar_orbit(
+                rate, _initial_state(s), stall_tolerance=tm.stall_tolerance / s.rate,
+                nodes=sv.planar_nodes, tolerance=sv.planar_tolerance,
+                max_nodes=sv.planar_max_nodes, phi0=s.angles0[0])
+        else:
+            orb = motion.integrate(rate, _initial_state(s), dt=dt_hat, t_end=t_end_hat,
+                                   stall_tolerance=tm.stall_tolerance / s.rate,
+                                   stop_at_period=auto, stop_at_stall=auto,
+                                   phi0=s.angles0[0])
     orbit_time = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
     scale = s.mu_ref * s.rate
     t = orb.t / s.rate
@@ -383,9 +399,23 @@ def run(case, comm, scratch=None):
         "equivalent_aspect_ratio": s.r_jeffery if s.shape == "cylinder" else None,
         "snes_iterations": None if gnf is None else gnf.snes_iterations,
         "continuations": None if gnf is None else gnf.continuations,
+        "orbit": sv.orbit,
+        "planar_nodes": None if planar_info is None else planar_info.nodes,
+        "planar_rate_error": None if planar_info is None else planar_info.rate_error,
+        "planar_converged": None if planar_info is None else planar_info.converged,
+        "planar_off_plane": None if planar_info is None else planar_info.off_plane,
     }
     res.update(_jeffery_differences(s, orb, history, tips, newtonian, tips_vertex, reference))
     notes = list(case.flow.notes)
+    if planar_info is not None:
+        notes.append(f"orbit: planar (fenicsvoid.fibre.planar), the rate at "
+                     f"{planar_info.nodes} angles over π, estimated relative rate error "
+                     f"{planar_info.rate_error:.2g}; the history rows are those angles and "
+                     "the period is twice the half period")
+        if not planar_info.converged:
+            notes.append(f"orbit: the rate interpolant did not meet planar_tolerance = "
+                         f"{sv.planar_tolerance:g} within planar_max_nodes = "
+                         f"{sv.planar_max_nodes} (estimated {planar_info.rate_error:.2g})")
     with progress.stage("tip pressure"):
         res.update(_tip_estimate(case, s, problem, sup, gnf, orb, k_min, notes))
     # figure data (collective gathers) and fields
