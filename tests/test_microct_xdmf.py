@@ -1,6 +1,9 @@
 # SPDX-License-Identifier: MIT
 """The XDMF + HDF5 cell grids of the micro-CT outputs, read back by VTK's XDMF reader.
 
+(Where the VTK build has no XDMF module, Debian 13's, the reader tests skip and the layout
+test checks the files themselves.)
+
 VTK's ``vtkXdmfReader`` is the reader ParaView's "XDMF Reader" wraps: what it returns is
 what a ParaView user sees. Each cell must land at its physical position (x fastest, origin
 and spacing in m), scalars and 3×3 tensors alike, on uniform and on partial-block grids.
@@ -17,8 +20,12 @@ pytestmark = pytest.mark.skip_in_parallel
 
 
 def _vtk_read(path):
+    # Debian 13's VTK 9.3 Python build has no XDMF module: there the layout test below stands
+    reader_module = pytest.importorskip("vtkmodules.vtkIOXdmf2",
+                                        reason="this VTK build has no XDMF reader")
     from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOXdmf2 import vtkXdmfReader
+
+    vtkXdmfReader = reader_module.vtkXdmfReader
 
     reader = vtkXdmfReader()
     reader.SetFileName(str(path))
@@ -74,6 +81,37 @@ def test_uniform_grid_cells_sit_at_their_physical_place(tmp_path):
         assert arrays["labels"][k] == labels[ix, iy, iz]
         assert arrays["field"][k] == field[ix, iy, iz]
         np.testing.assert_array_equal(arrays["tensor"][k], tensor[ix, iy, iz].ravel())
+
+
+def test_the_files_say_what_a_reader_needs(tmp_path):
+    """Without a reader: the XML names the grid, the dimensions in z, y, x order, the
+    geometry and each attribute's type, and the HDF5 holds [iz, iy, ix] (x fastest)."""
+    import xml.etree.ElementTree as ET
+
+    import h5py
+
+    cells = (4, 3, 2)
+    values = np.arange(24, dtype=np.int32).reshape(cells)
+    tensor = np.arange(24 * 9, dtype=np.float64).reshape(cells + (3, 3))
+    with CellGrid(tmp_path / "g.xdmf", "g", cells, origin=(1.0, 2.0, 3.0),
+                  spacing=(0.1, 0.2, 0.3)) as grid:
+        grid.cell_data("v", values)
+        grid.cell_data("t", tensor)
+    root = ET.parse(tmp_path / "g.xdmf").getroot()
+    topo = root.find(".//Topology")
+    assert topo.get("TopologyType") == "3DCoRectMesh" and topo.get("Dimensions") == "3 4 5"
+    items = {i.get("Name"): i.text.split() for i in root.findall(".//Geometry/DataItem")}
+    assert [float(x) for x in items["Origin"]] == [3.0, 2.0, 1.0]
+    assert [float(x) for x in items["Spacing"]] == [0.3, 0.2, 0.1]
+    attrs = {a.get("Name"): a for a in root.findall(".//Attribute")}
+    v_item, t_item = attrs["v"].find("DataItem"), attrs["t"].find("DataItem")
+    assert (v_item.get("NumberType"), v_item.get("Precision")) == ("Int", "4")
+    assert attrs["t"].get("AttributeType") == "Tensor" and t_item.get("Dimensions") == "2 3 4 9"
+    with h5py.File(tmp_path / "g.h5", "r") as f:
+        v, t = f["v"][...], f["t"][...]
+    for ix, iy, iz in np.ndindex(cells):
+        assert v[iz, iy, ix] == values[ix, iy, iz]
+        np.testing.assert_array_equal(t[iz, iy, ix], tensor[ix, iy, iz].ravel())
 
 
 def test_partial_blocks_are_a_rectilinear_grid(tmp_path):
