@@ -116,7 +116,7 @@ def test_2d_shear_thinning_planar_node_times_are_the_rk4_ones(tmp_path):
     error = planar["planar_rate_error"]
     assert 0 < error < 0.05
     cols, _ = output.read_csv(_shared(tmp_path) / "planar" / "history.csv")
-    t_node, phi_node = cols["t"][2], cols["phi"][2]
+    t_node, phi_node = float(cols["t"][2]), float(cols["phi"][2])
     assert phi_node == pytest.approx(math.pi / 4, abs=1e-12)
     _run(tmp_path, "rk4", ELLIPSE.format(fluid=POWER_LAW, solver="",
                                          time=f"t_end = {t_node!r}\nn_steps = 6"))
