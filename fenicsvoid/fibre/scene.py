@@ -412,6 +412,9 @@ def run(case, comm, scratch=None):
                      f"{planar_info.nodes} angles over π, estimated relative rate error "
                      f"{planar_info.rate_error:.2g}; the history rows are those angles and "
                      "the period is twice the half period")
+        if tm.t_end or tm.dt or tm.n_steps:
+            notes.append("orbit: planar runs a half period or to the stall; [time] t_end, dt "
+                         "and n_steps are not used (only stall_tolerance)")
         if not planar_info.converged:
             notes.append(f"orbit: the rate interpolant did not meet planar_tolerance = "
                          f"{sv.planar_tolerance:g} within planar_max_nodes = "
