@@ -17,7 +17,7 @@ symmetric; for any generalised Newtonian law, since the local problem at φ + π
    the tolerance, N is doubled (the new nodes halve the spacing), up to a maximum.
 2. The orbit follows from ``dt/dφ = 1/f(φ)``: tumbling (f of one sign) gives the time of every
    node and the half period ``∫ dφ/f`` over π; the period is twice that (the state at φ + π
-   is the state at φ). A root of f ahead of φ0 is a stall: the stall angle is where |f| first
+   is the state at φ). A root of f ahead of φ0 is a stall: the stall angle is where ``|f|`` first
    falls to the stall tolerance (as :func:`fenicsvoid.fibre.motion.integrate` reports it),
    the stall time the integral up to it.
 3. The history is the FEA evaluations at the nodes reached, at their times (each row an exact
@@ -25,7 +25,7 @@ symmetric; for any generalised Newtonian law, since the local problem at φ + π
    a tip sees over a period, and the surface field at φ + π is the one at φ turned by π.
 
 In 3D the mesh is not exactly mirror-symmetric, so the solves carry a small rotation about
-the other axes: its largest size relative to |φ̇| is reported (``off_plane``).
+the other axes: its largest size relative to ``|φ̇|`` is reported (``off_plane``).
 """
 
 import dataclasses
@@ -121,7 +121,8 @@ class PlanarInfo:
         nodes: angles evaluated (N).
         rate_error: the interpolant's estimated relative error (:meth:`RateSeries.relative_error`).
         converged: whether ``rate_error`` met the tolerance within the node limit.
-        off_plane: the largest rotation rate about the in-plane axes relative to |φ̇| (0 in 2D).
+        off_plane: the largest rotation rate about the in-plane axes relative to ``|φ̇|`` (0 in
+            2D).
         series: the :class:`RateSeries`.
     """
 
@@ -133,10 +134,10 @@ class PlanarInfo:
 
 
 def _root_ahead(series, phi0, sign, level):
-    """The first φ ahead of φ0 (direction sign, within π) where |f| falls to ``level``.
+    """The first φ ahead of φ0 (direction sign, within π) where ``|f|`` falls to ``level``.
 
     The grid brackets the first sign change of f (a fixed point) or the first point with
-    |f| ≤ level (a near-tangency); the crossing of ``level`` before it is then solved for.
+    ``|f| ≤ level`` (a near-tangency); the crossing of ``level`` before it is then solved for.
     """
     def g(s):  # as a function of the distance s ≥ 0 travelled from φ0
         return abs(float(series(phi0 + sign * s))) - level
@@ -176,7 +177,7 @@ def planar_orbit(rate, start, *, stall_tolerance, nodes=16, tolerance=1e-4, max_
         rate: ``rate(state) -> (omega, record)`` as for :func:`fenicsvoid.fibre.motion.integrate`
             (2D: φ → φ̇; 3D: Z → local Ψ̇), warm-starting from its previous call.
         start: φ0 (2D) or Z0 (3D, the axis in the (X2, X3) plane).
-        stall_tolerance: the stall criterion on |φ̇| (non-dimensional, > 0).
+        stall_tolerance: the stall criterion on ``|φ̇|`` (non-dimensional, > 0).
         nodes: the first N (≥ 4, even).
         tolerance: the target relative rate error of the interpolant.
         max_nodes: the largest N.

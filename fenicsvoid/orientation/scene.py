@@ -68,7 +68,8 @@ UNITS = {
 }
 
 history_figure = figures.history_figure
-"""Kept here for scripts that imported it from the scene (now in :mod:`.figures`)."""
+"""Kept here for scripts that imported it from the scene (now in
+:mod:`fenicsvoid.orientation.figures`)."""
 
 _COMPONENTS = ("a11", "a12", "a13", "a22", "a23", "a33")
 
