@@ -145,8 +145,39 @@ def test_fillet_belongs_to_the_fibre_scenes_cylinder(scene, shape):
 
 
 
+def test_the_triangle_quality_measure():
+    """4√3·area/Σ edge²: 1 for an equilateral triangle, ~0 for a flat one, below the
+    refusal threshold (geometry.MIN_TRIANGLE_QUALITY)."""
+    import gmsh
+
+    gmsh.initialize()
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        for lift, expected in ((math.sqrt(3) / 2, 1.0), (1e-9, 0.0)):
+            gmsh.model.add(f"tri{lift}")
+            s = gmsh.model.addDiscreteEntity(2)
+            gmsh.model.mesh.addNodes(2, s, [1, 2, 3], [0, 0, 0, 1, 0, 0, 0.5, lift, 0])
+            gmsh.model.mesh.addElementsByType(s, 2, [1], [1, 2, 3])
+            q = geometry._min_triangle_quality(gmsh.model)
+            assert q == pytest.approx(expected, abs=1e-8)
+            gmsh.model.remove()
+    finally:
+        gmsh.finalize()
+    assert 1e-8 < geometry.MIN_TRIANGLE_QUALITY < 0.1
+
+
 def test_a_flat_triangle_is_refused():
-    """Frontal-Delaunay's flat triangles at r_κ = 0.025b, h_tip = r_κ/16 (module MIN_...)."""
+    """Frontal-Delaunay's flat triangles at r_κ = 0.025b, h_tip = r_κ/16 (module MIN_...).
+
+    They come from Debian 12's gmsh 4.11; another gmsh may mesh this corner without one, and
+    then the mesh must be good (the quality measure itself is tested above)."""
     sizes = geometry.MeshSizes(tip=0.025 / 16, surface=0.1, far=3.0, growth=0.2)
-    with pytest.raises(RuntimeError, match="flat"):
-        geometry.cylinder_in_disk(MPI.COMM_WORLD, 12.0, 2.0, 0.025, 120.0, sizes)
+    try:
+        pm = geometry.cylinder_in_disk(MPI.COMM_WORLD, 12.0, 2.0, 0.025, 120.0, sizes)
+    except RuntimeError as err:
+        assert "flat" in str(err)
+        return
+    import gmsh
+
+    assert not gmsh.__version__.startswith("4.11"), "Debian 12's gmsh made no flat triangle"
+    assert pm.mesh.topology.index_map(2).size_global > 0
