@@ -265,14 +265,14 @@ class _FragmentTable:
             setattr(self, name, columns[name])
 
     @staticmethod
-    def columns(frags, start, stop, part=-1):
-        """The columns of a list of :class:`features.Fragment` (``part``: their file's index)."""
+    def columns(frags, start, stop):
+        """The columns of a list of :class:`features.Fragment` (``part``: by concatenate)."""
         n = len(frags)
         return {"component": np.array([f.component for f in frags], np.int64),
                 "centre": np.array([f.centre for f in frags], float).reshape(n, 3),
                 "direction": np.array([f.direction for f in frags], float).reshape(n, 3),
                 "ends": np.array([f.ends for f in frags], float).reshape(n, 2, 3),
-                "part": np.full(n, part, np.int64),
+                "part": np.full(n, -1, np.int64),
                 "start": np.asarray(start, np.int64), "stop": np.asarray(stop, np.int64)}
 
     @classmethod
